@@ -1,0 +1,23 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test binary per unit: tests/<module>/<unit>_test.cpp becomes <module>_<unit>_test,
+# labelled with its module so that `ctest -L planner` runs one module alone.
+function(sprr_module_tests module)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
+  foreach(source IN LISTS sources)
+    get_filename_component(unit ${source} NAME_WE)
+    set(target ${module}_${unit})
+    add_executable(${target} ${source})
+    target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main sprr_warnings)
+    target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${module}")
+  endforeach()
+endfunction()
+
+sprr_module_tests(perception sprr::perception)
+sprr_module_tests(planner sprr::planner)
+sprr_module_tests(dynamics sprr::dynamics)
+sprr_module_tests(agents sprr::agent_core)
+
+add_subdirectory(bench)
