@@ -1,0 +1,123 @@
+#include "sprr/agents/drone_logic.h"
+
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+
+namespace sprr::agents {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+}  // namespace
+
+DroneLogic::DroneLogic(const DroneConfig& config, const perception::KdTree* map,
+                       const perception::VoxelMap* voxels)
+    : config_(config), builder_(map, config.sprr), voxels_(voxels) {
+  if (config_.id < 0) throw std::invalid_argument("DroneLogic: drone id must be >= 0");
+  if (voxels_ != nullptr && config_.role == planner::Role::kPursuer)
+    router_ = std::make_unique<planner::GridRouter>(voxels_, config_.route);
+}
+
+void DroneLogic::FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal) {
+  Decision& d = decision_;
+  d.routed = false;
+  d.route_status = planner::RouteStatus::kOk;
+  if (router_ == nullptr || goal->kind == planner::GoalKind::kHold ||
+      voxels_->IsSegmentFree(self, goal->aim)) {
+    route_.clear();
+    route_target_.setConstant(std::numeric_limits<double>::quiet_NaN());
+    return;
+  }
+  const auto t0 = Clock::now();
+  d.routed = true;
+  const auto plan = [&] {
+    d.route_status = router_->Plan(self, goal->aim, &route_);
+    route_target_ = goal->aim;
+  };
+  // A cached route stays good while its target is near the aim (NaN compares false) and the
+  // drone still sees a point of it.
+  bool planned = false;
+  if (!((route_target_ - goal->aim).norm() <= config_.route_replan_m)) {
+    plan();
+    planned = true;
+  }
+  Eigen::Vector3d carrot;
+  if (!router_->Carrot(self, route_, &carrot) && !planned) {
+    plan();
+    router_->Carrot(self, route_, &carrot);
+  }
+  if (!route_.empty()) goal->point = goal->projected ? own_.polytope.ClosestPoint(carrot) : carrot;
+  d.timing.route_ms = MsSince(t0);
+}
+
+const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
+                                   const std::vector<planner::AgentPosition>& peers) {
+  using planner::Role;
+  Decision& d = decision_;
+  d.timing = {};
+  const planner::AgentPosition me{config_.id, config_.role, self};
+
+  auto t0 = Clock::now();
+  d.own_status = builder_.Build(me, peers, &own_);
+  d.timing.own_region_ms = MsSince(t0);
+
+  if (config_.role == Role::kEvader) {
+    t0 = Clock::now();
+    planner::EvaderView view;
+    view.self = self;
+    view.own = &own_;
+    view.pursuers = &peers;
+    view.world = config_.sprr.world;
+    d.goal = planner::EvaderGoal(config_.policy, view, config_.evasion);
+    d.evader_volume_m3 = own_.polytope.empty() ? 0.0 : own_.polytope.Volume();
+    d.timing.strategy_ms = MsSince(t0);
+    return d;
+  }
+
+  // A pursuer sees the evader's region as the evader would build it: against every pursuer.
+  const planner::AgentPosition* evader = nullptr;
+  team_.clear();
+  evader_peers_.clear();
+  team_.push_back(me);
+  for (const auto& p : peers) {
+    if (p.role == Role::kEvader) {
+      evader = &p;
+    } else {
+      team_.push_back(p);
+    }
+  }
+  std::sort(team_.begin(), team_.end(),
+            [](const planner::AgentPosition& a, const planner::AgentPosition& b) { return a.id < b.id; });
+
+  planner::PursuerView view;
+  view.self_id = config_.id;
+  view.self = self;
+  view.own = &own_;
+  view.team = &team_;
+  if (evader == nullptr) {
+    d.goal = planner::Goal{self, planner::GoalKind::kHold};
+    d.evader_volume_m3 = 0.0;
+    return d;
+  }
+  view.evader = evader->position;
+
+  if (config_.method == planner::PursuerMethod::kSprr) {
+    t0 = Clock::now();
+    builder_.Build(*evader, team_, &evader_);
+    d.timing.evader_region_ms = MsSince(t0);
+    view.evader_region = &evader_;
+    d.evader_volume_m3 = evader_.polytope.empty() ? 0.0 : evader_.polytope.Volume();
+  }
+  t0 = Clock::now();
+  d.goal = planner::PursuerGoal(config_.method, view, config_.pursuit);
+  d.timing.strategy_ms = MsSince(t0);
+  FollowRoute(self, &d.goal);
+  return d;
+}
+
+}  // namespace sprr::agents

@@ -1,0 +1,253 @@
+#include "sprr/planner/strategy.h"
+
+#include <Eigen/Geometry>
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace sprr::planner {
+namespace {
+
+// Shared faces smaller than this carry no usable gradient (m^2).
+constexpr double kMinSharedAreaM2 = 1e-9;
+// Convex-hull facets and sides are decided with this tolerance (m).
+constexpr double kHullTolM = 1e-9;
+// B-ECBVC assigns at most this many pursuers to slots (DESIGN.md s.1: N in 2..16).
+constexpr int kMaxTeam = 16;
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+Goal Make(const Eigen::Vector3d& point, GoalKind kind) { return Goal{point, kind, point, false}; }
+Goal Hold(const Eigen::Vector3d& at) { return Make(at, GoalKind::kHold); }
+Goal Projected(const Polytope& cell, const Eigen::Vector3d& aim, GoalKind kind) {
+  return Goal{cell.ClosestPoint(aim), kind, aim, true};
+}
+
+bool OwnUsable(const PursuerView& v) { return v.own != nullptr && v.own->usable(); }
+
+// Unit vectors spread evenly on the sphere (Fibonacci lattice), n of them.
+Eigen::Vector3d FibonacciDirection(int k, int n) {
+  const double golden_angle = M_PI * (3.0 - std::sqrt(5.0));
+  const double z = 1.0 - 2.0 * (k + 0.5) / n;
+  const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+  const double phi = golden_angle * k;
+  return {r * std::cos(phi), r * std::sin(phi), z};
+}
+
+}  // namespace
+
+const char* ToString(PursuerMethod method) {
+  switch (method) {
+    case PursuerMethod::kSprr: return "sprr";
+    case PursuerMethod::kBvcG: return "bvc-g";
+    case PursuerMethod::kBEcbvc: return "b-ecbvc";
+  }
+  return "unknown";
+}
+
+const char* ToString(EvaderPolicy policy) {
+  switch (policy) {
+    case EvaderPolicy::kGreedy: return "gp";
+    case EvaderPolicy::kMoveToCentroid: return "mcp";
+    case EvaderPolicy::kPotentialField: return "pfp";
+  }
+  return "unknown";
+}
+
+bool Parse(const std::string& text, PursuerMethod* out) {
+  const std::string t = Lower(text);
+  if (t == "sprr") *out = PursuerMethod::kSprr;
+  else if (t == "bvc-g" || t == "bvcg") *out = PursuerMethod::kBvcG;
+  else if (t == "b-ecbvc" || t == "becbvc") *out = PursuerMethod::kBEcbvc;
+  else return false;
+  return true;
+}
+
+bool Parse(const std::string& text, EvaderPolicy* out) {
+  const std::string t = Lower(text);
+  if (t == "gp" || t == "greedy") *out = EvaderPolicy::kGreedy;
+  else if (t == "mcp" || t == "centroid") *out = EvaderPolicy::kMoveToCentroid;
+  else if (t == "pfp" || t == "potential") *out = EvaderPolicy::kPotentialField;
+  else return false;
+  return true;
+}
+
+SharedFace FindSharedFace(const Region& evader_region, int pursuer_id) {
+  SharedFace face;
+  if (evader_region.polytope.empty()) return face;
+  const int i = evader_region.polytope.FindFace({FaceKind::kPeer, pursuer_id});
+  if (i < 0) return face;
+  face.area_m2 = evader_region.polytope.FaceArea(i);
+  if (!(face.area_m2 > kMinSharedAreaM2)) return face;
+  face.exists = true;
+  face.centroid = evader_region.polytope.FaceCentroid(i);
+  return face;
+}
+
+Eigen::Vector3d VolumeGradient(const SharedFace& face, const Eigen::Vector3d& x_i,
+                               const Eigen::Vector3d& x_e) {
+  if (!face.exists) return Eigen::Vector3d::Zero();
+  const double d = (x_i - x_e).norm();
+  if (!(d > 0.0)) return Eigen::Vector3d::Zero();
+  return face.area_m2 * (x_i - face.centroid) / d;
+}
+
+Goal SprrPursuerGoal(const PursuerView& view) {
+  if (!OwnUsable(view)) return Hold(view.self);
+  if (view.evader_region != nullptr) {
+    const SharedFace face = FindSharedFace(*view.evader_region, view.self_id);
+    if (face.exists) return Make(face.centroid, GoalKind::kSharedFace);
+  }
+  return Make(view.evader, GoalKind::kChaseEvader);
+}
+
+Goal BvcGreedyGoal(const PursuerView& view) {
+  if (!OwnUsable(view)) return Hold(view.self);
+  return Projected(view.own->polytope, view.evader, GoalKind::kClosestToEvader);
+}
+
+bool InsideConvexHull(const std::vector<AgentPosition>& points, const Eigen::Vector3d& p) {
+  const int n = static_cast<int>(points.size());
+  if (n < 4) return false;
+  bool any_facet = false;
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      for (int k = j + 1; k < n; ++k) {
+        const Eigen::Vector3d& a = points[static_cast<std::size_t>(i)].position;
+        Eigen::Vector3d normal = (points[static_cast<std::size_t>(j)].position - a)
+                                     .cross(points[static_cast<std::size_t>(k)].position - a);
+        const double norm = normal.norm();
+        if (!(norm > kHullTolM)) continue;
+        normal /= norm;
+        // A supporting plane has every point on one side; orient it outward.
+        int above = 0, below = 0;
+        for (const auto& q : points) {
+          const double s = normal.dot(q.position - a);
+          if (s > kHullTolM) ++above;
+          if (s < -kHullTolM) ++below;
+        }
+        if (above > 0 && below > 0) continue;
+        if (above == 0 && below == 0) return false;  // every point on one plane: flat hull
+        if (above > 0) normal = -normal;
+        any_facet = true;
+        if (normal.dot(p - a) >= -kHullTolM) return false;
+      }
+    }
+  }
+  return any_facet;
+}
+
+Goal BEcbvcGoal(const PursuerView& view, const PursuitParams& params) {
+  if (!OwnUsable(view) || view.team == nullptr) return Hold(view.self);
+  const std::vector<AgentPosition>& team = *view.team;
+  const int n = static_cast<int>(team.size());
+  if (n < 1 || n > kMaxTeam) return Hold(view.self);
+  const Polytope& cell = view.own->polytope;
+  if (InsideConvexHull(team, view.evader)) {
+    return Projected(cell, view.evader, GoalKind::kClosestToEvader);
+  }
+
+  // Greedy assignment by bearing: repeatedly give the (pursuer, slot) pair with the smallest
+  // angle, ties broken by pursuer then slot index, so every pursuer computes the same answer.
+  std::array<double, kMaxTeam * kMaxTeam> cosine{};
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector3d bearing = team[static_cast<std::size_t>(i)].position - view.evader;
+    const double norm = bearing.norm();
+    bearing = norm > 0.0 ? Eigen::Vector3d(bearing / norm) : Eigen::Vector3d::UnitX();
+    for (int k = 0; k < n; ++k) cosine[static_cast<std::size_t>(i * n + k)] = bearing.dot(FibonacciDirection(k, n));
+  }
+  std::array<bool, kMaxTeam> pursuer_done{}, slot_done{};
+  for (int round = 0; round < n; ++round) {
+    int best_i = -1, best_k = -1;
+    double best = -std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) {
+      if (pursuer_done[static_cast<std::size_t>(i)]) continue;
+      for (int k = 0; k < n; ++k) {
+        if (slot_done[static_cast<std::size_t>(k)]) continue;
+        const double c = cosine[static_cast<std::size_t>(i * n + k)];
+        if (c > best) best = c, best_i = i, best_k = k;
+      }
+    }
+    pursuer_done[static_cast<std::size_t>(best_i)] = true;
+    slot_done[static_cast<std::size_t>(best_k)] = true;
+    if (team[static_cast<std::size_t>(best_i)].id == view.self_id) {
+      const Eigen::Vector3d slot =
+          view.evader + params.encircle_radius_m * FibonacciDirection(best_k, n);
+      return Projected(cell, slot, GoalKind::kEncircleSlot);
+    }
+  }
+  return Hold(view.self);  // self is not in the team list
+}
+
+Goal PursuerGoal(PursuerMethod method, const PursuerView& view, const PursuitParams& params) {
+  switch (method) {
+    case PursuerMethod::kSprr: return SprrPursuerGoal(view);
+    case PursuerMethod::kBvcG: return BvcGreedyGoal(view);
+    case PursuerMethod::kBEcbvc: return BEcbvcGoal(view, params);
+  }
+  return Hold(view.self);
+}
+
+Goal GreedyEvaderGoal(const EvaderView& view, const EvasionParams& params) {
+  if (view.pursuers == nullptr || view.pursuers->empty()) return Hold(view.self);
+  const AgentPosition* nearest = nullptr;
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& p : *view.pursuers) {
+    const double d = (p.position - view.self).norm();
+    if (d < best) best = d, nearest = &p;
+  }
+  if (!(best > 0.0)) return Hold(view.self);
+  const Eigen::Vector3d away = (view.self - nearest->position) / best;
+  return Make(view.self + params.v_max_mps * params.lookahead_s * away, GoalKind::kEvasion);
+}
+
+Goal CentroidEvaderGoal(const EvaderView& view) {
+  if (view.own == nullptr || !view.own->usable()) return Hold(view.self);
+  return Make(view.own->polytope.Centroid(), GoalKind::kEvasion);
+}
+
+Goal PotentialFieldEvaderGoal(const EvaderView& view, const EvasionParams& params) {
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+  if (view.pursuers != nullptr) {
+    for (const auto& p : *view.pursuers) {
+      const Eigen::Vector3d d = view.self - p.position;
+      const double d2 = d.squaredNorm();
+      if (d2 > 0.0) force += params.pfp_pursuer_gain * d / d2;
+    }
+  }
+  for (int axis = 0; axis < 3; ++axis) {
+    const double to_min = view.self[axis] - view.world.min[axis];
+    const double to_max = view.world.max[axis] - view.self[axis];
+    if (to_min > 0.0 && to_min < params.pfp_range_m)
+      force[axis] += params.pfp_wall_gain / to_min;
+    if (to_max > 0.0 && to_max < params.pfp_range_m)
+      force[axis] -= params.pfp_wall_gain / to_max;
+  }
+  if (view.own != nullptr) {
+    for (const Eigen::Vector3d& o : view.own->obstacles.support_points) {
+      const Eigen::Vector3d d = view.self - o;
+      const double d2 = d.squaredNorm();
+      if (d2 > 0.0 && d2 < params.pfp_range_m * params.pfp_range_m)
+        force += params.pfp_obstacle_gain * d / d2;
+    }
+  }
+  const double norm = force.norm();
+  if (!(norm > 0.0) || !std::isfinite(norm)) return Hold(view.self);
+  return Make(view.self + params.v_max_mps * params.lookahead_s * force / norm, GoalKind::kEvasion);
+}
+
+Goal EvaderGoal(EvaderPolicy policy, const EvaderView& view, const EvasionParams& params) {
+  switch (policy) {
+    case EvaderPolicy::kGreedy: return GreedyEvaderGoal(view, params);
+    case EvaderPolicy::kMoveToCentroid: return CentroidEvaderGoal(view);
+    case EvaderPolicy::kPotentialField: return PotentialFieldEvaderGoal(view, params);
+  }
+  return Hold(view.self);
+}
+
+}  // namespace sprr::planner
