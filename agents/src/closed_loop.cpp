@@ -17,7 +17,8 @@ using planner::Role;
 double Separation(const std::vector<Eigen::Vector3d>& positions, std::size_t n) {
   double best = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < n; ++i)
-    for (std::size_t j = i + 1; j < n; ++j) best = std::min(best, (positions[i] - positions[j]).norm());
+    for (std::size_t j = i + 1; j < n; ++j)
+      best = std::min(best, (positions[i] - positions[j]).norm());
   return best;
 }
 
@@ -57,16 +58,12 @@ StartConfig SampleStart(const perception::World& world, const perception::KdTree
   return start;
 }
 
-PlanningMap::PlanningMap(const perception::PointCloud& points, const Box& world, double r_plan_m)
-    : tree(points), voxels(points, world, r_plan_m) {}
+PlanningMap::PlanningMap(const perception::PointCloud& points, const Box& world)
+    : tree(points), route_voxels(points, world, 0.0) {}
 
 TrialResult RunKinematicTrial(const PlanningMap& planning_map, const TrialConfig& config,
                               const StartConfig& start) {
   const perception::KdTree& map = planning_map.tree;
-  if (std::abs(planning_map.voxels.r_safe_m() - config.r_plan_m()) > 1e-12)
-    throw std::invalid_argument("RunKinematicTrial: the voxel map was built for r = " +
-                                std::to_string(planning_map.voxels.r_safe_m()) + " m, the trial plans with " +
-                                std::to_string(config.r_plan_m()) + " m");
   const int n = static_cast<int>(start.pursuers.size());
   if (n != config.num_pursuers || n < 1)
     throw std::invalid_argument("RunKinematicTrial: start has " + std::to_string(n) +
@@ -87,7 +84,7 @@ TrialResult RunKinematicTrial(const PlanningMap& planning_map, const TrialConfig
     dc.sprr.r_safe_m = config.r_plan_m();
     dc.sprr.sensing_range_m = config.sensing_range_m;
     dc.evasion.v_max_mps = config.v_max_mps;
-    drones.emplace_back(dc, &map, &planning_map.voxels);
+    drones.emplace_back(dc, &map, &planning_map.route_voxels);
   }
 
   std::vector<Eigen::Vector3d> pos(start.pursuers);
@@ -108,13 +105,17 @@ TrialResult RunKinematicTrial(const PlanningMap& planning_map, const TrialConfig
     s.t_s = t;
     s.capture_distance_m = std::numeric_limits<double>::infinity();
     for (int k = 0; k < n; ++k)
-      s.capture_distance_m = std::min(s.capture_distance_m, (pos[static_cast<std::size_t>(k)] - pos.back()).norm());
+      s.capture_distance_m =
+          std::min(s.capture_distance_m, (pos[static_cast<std::size_t>(k)] - pos.back()).norm());
     s.min_obstacle_clearance_m = std::numeric_limits<double>::infinity();
-    for (const auto& p : pos) s.min_obstacle_clearance_m = std::min(s.min_obstacle_clearance_m, map.NearestDistance(p));
+    for (const auto& p : pos)
+      s.min_obstacle_clearance_m = std::min(s.min_obstacle_clearance_m, map.NearestDistance(p));
     s.min_pursuer_separation_m = Separation(pos, static_cast<std::size_t>(n));
     s.evader_volume_m3 = evader_volume;
-    result.min_pursuer_separation_m = std::min(result.min_pursuer_separation_m, s.min_pursuer_separation_m);
-    result.min_obstacle_clearance_m = std::min(result.min_obstacle_clearance_m, s.min_obstacle_clearance_m);
+    result.min_pursuer_separation_m =
+        std::min(result.min_pursuer_separation_m, s.min_pursuer_separation_m);
+    result.min_obstacle_clearance_m =
+        std::min(result.min_obstacle_clearance_m, s.min_obstacle_clearance_m);
     if (config.record_history) {
       result.history.push_back(s);
       for (std::size_t k = 0; k < pos.size(); ++k) result.paths[k].push_back(pos[k]);
@@ -144,8 +145,8 @@ TrialResult RunKinematicTrial(const PlanningMap& planning_map, const TrialConfig
       }
       const Eigen::Vector3d delta = d.goal.point - pos[k];
       const double dist = delta.norm();
-      const Eigen::Vector3d wanted = dist > step_m ? Eigen::Vector3d(pos[k] + delta * (step_m / dist))
-                                                   : d.goal.point;
+      const Eigen::Vector3d wanted =
+          dist > step_m ? Eigen::Vector3d(pos[k] + delta * (step_m / dist)) : d.goal.point;
       // Projection onto a convex set holding pos[k] never lengthens the step.
       next[k] = region.polytope.ClosestPoint(wanted);
     }

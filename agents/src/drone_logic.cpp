@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 
 namespace sprr::agents {
@@ -23,12 +24,24 @@ DroneLogic::DroneLogic(const DroneConfig& config, const perception::KdTree* map,
     router_ = std::make_unique<planner::GridRouter>(voxels_, config_.route);
 }
 
+bool DroneLogic::Blocked(const Eigen::Vector3d& self, const Eigen::Vector3d& aim) const {
+  // Near its ends the segment is judged by the regions, not the grid: the drone and its aim
+  // (an evader hugging a wall, a face centroid by an obstacle) may both lie within the grid's
+  // conservative inflation, at most 4 half voxel diagonals beyond its radius.
+  const double slack_m = 2.0 * std::sqrt(3.0) * voxels_->resolution_m();
+  const double skip_start_m = slack_m, skip_end_m = slack_m + config_.sprr.r_safe_m;
+  const Eigen::Vector3d d = aim - self;
+  const double length = d.norm();
+  if (!(length > skip_start_m + skip_end_m)) return false;
+  const Eigen::Vector3d u = d / length;
+  return !voxels_->IsSegmentFree(self + skip_start_m * u, aim - skip_end_m * u);
+}
+
 void DroneLogic::FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal) {
   Decision& d = decision_;
   d.routed = false;
   d.route_status = planner::RouteStatus::kOk;
-  if (router_ == nullptr || goal->kind == planner::GoalKind::kHold ||
-      voxels_->IsSegmentFree(self, goal->aim)) {
+  if (router_ == nullptr || goal->kind == planner::GoalKind::kHold || !Blocked(self, goal->aim)) {
     route_.clear();
     route_target_.setConstant(std::numeric_limits<double>::quiet_NaN());
     return;
@@ -91,8 +104,9 @@ const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
       team_.push_back(p);
     }
   }
-  std::sort(team_.begin(), team_.end(),
-            [](const planner::AgentPosition& a, const planner::AgentPosition& b) { return a.id < b.id; });
+  std::sort(
+      team_.begin(), team_.end(),
+      [](const planner::AgentPosition& a, const planner::AgentPosition& b) { return a.id < b.id; });
 
   planner::PursuerView view;
   view.self_id = config_.id;

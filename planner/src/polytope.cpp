@@ -42,14 +42,14 @@ Eigen::Vector3d ClosestOnSegment(const Eigen::Vector3d& p, const Eigen::Vector3d
 
 }  // namespace
 
-void Polytope::MakeEmpty() {
+void Polytope::Clear() {
   vertices_.clear();
   faces_.clear();
   loops_.clear();
 }
 
 void Polytope::SetBox(const Box& box, FaceKind kind) {
-  MakeEmpty();
+  Clear();
   if (!box.Valid()) return;
   for (int i = 0; i < 8; ++i) {
     vertices_.emplace_back((i & 1) ? box.max.x() : box.min.x(), (i & 2) ? box.max.y() : box.min.y(),
@@ -87,7 +87,7 @@ bool Polytope::Clip(const Halfspace& h_in) {
   for (int attempt = 0; attempt < kClipAttempts; ++attempt, tol_m *= kRetryToleranceGrowth) {
     if (max_d <= tol_m) return true;  // every vertex inside or on: nothing to cut
     if (min_d >= -tol_m) {            // nothing strictly inside: at most a flat sliver is left
-      MakeEmpty();
+      Clear();
       return false;
     }
     for (int on_side : {0, 1, -1}) {

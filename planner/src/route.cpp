@@ -8,10 +8,14 @@
 namespace sprr::planner {
 const char* ToString(RouteStatus status) {
   switch (status) {
-    case RouteStatus::kOk: return "ok";
-    case RouteStatus::kNoRoute: return "no route";
-    case RouteStatus::kBudgetExhausted: return "budget exhausted";
-    case RouteStatus::kInvalidInput: return "invalid input";
+    case RouteStatus::kOk:
+      return "ok";
+    case RouteStatus::kNoRoute:
+      return "no route";
+    case RouteStatus::kBudgetExhausted:
+      return "budget exhausted";
+    case RouteStatus::kInvalidInput:
+      return "invalid input";
   }
   return "unknown";
 }
@@ -19,9 +23,14 @@ const char* ToString(RouteStatus status) {
 GridRouter::GridRouter(const perception::VoxelMap* map, const RouteConfig& config)
     : map_(map), config_(config) {
   if (map_ == nullptr) throw std::invalid_argument("GridRouter: map is null");
-  if (config_.stride_voxels < 1) throw std::invalid_argument("GridRouter: stride_voxels must be >= 1");
-  if (config_.max_expansions < 1) throw std::invalid_argument("GridRouter: max_expansions must be >= 1");
-  if (!(config_.lookahead_m > 0.0)) throw std::invalid_argument("GridRouter: lookahead_m must be > 0");
+  if (config_.stride_voxels < 1)
+    throw std::invalid_argument("GridRouter: stride_voxels must be >= 1");
+  if (config_.max_expansions < 1)
+    throw std::invalid_argument("GridRouter: max_expansions must be >= 1");
+  if (!(config_.lookahead_m > 0.0))
+    throw std::invalid_argument("GridRouter: lookahead_m must be > 0");
+  if (!(config_.heuristic_weight >= 1.0))
+    throw std::invalid_argument("GridRouter: heuristic_weight must be >= 1");
   cell_m_ = map_->resolution_m() * config_.stride_voxels;
   const Eigen::Vector3d size = map_->bounds().Size();
   for (int axis = 0; axis < 3; ++axis)
@@ -50,7 +59,8 @@ bool GridRouter::Free(int i, int j, int k) const {
 
 int GridRouter::Snap(const Eigen::Vector3d& p) const {
   const Eigen::Vector3d rel = (p - map_->bounds().min) / cell_m_;
-  const Eigen::Vector3i c(static_cast<int>(std::floor(rel.x())), static_cast<int>(std::floor(rel.y())),
+  const Eigen::Vector3i c(static_cast<int>(std::floor(rel.x())),
+                          static_cast<int>(std::floor(rel.y())),
                           static_cast<int>(std::floor(rel.z())));
   int best = -1;
   double best_d2 = std::numeric_limits<double>::infinity();
@@ -79,8 +89,9 @@ RouteStatus GridRouter::Plan(const Eigen::Vector3d& from, const Eigen::Vector3d&
     return Eigen::Vector3i(i, j, cell / (dims_.x() * dims_.y()));
   };
   const Eigen::Vector3i goal_ijk = unpack(goal);
+  const auto weight = static_cast<float>(config_.heuristic_weight);
   const auto heuristic = [&](const Eigen::Vector3i& c) {
-    return static_cast<float>((c - goal_ijk).cast<double>().norm());
+    return weight * static_cast<float>((c - goal_ijk).cast<double>().norm());
   };
 
   if (++search_ == 0) {  // the stamp wrapped: forget every old search
@@ -101,7 +112,8 @@ RouteStatus GridRouter::Plan(const Eigen::Vector3d& from, const Eigen::Vector3d&
   RouteStatus status = RouteStatus::kNoRoute;
   int expansions = 0;
   while (!heap_.empty()) {
-    std::pop_heap(heap_.begin(), heap_.end(), [](const Open& a, const Open& b) { return a.f > b.f; });
+    std::pop_heap(heap_.begin(), heap_.end(),
+                  [](const Open& a, const Open& b) { return a.f > b.f; });
     const Open top = heap_.back();
     heap_.pop_back();
     const auto s = static_cast<std::size_t>(top.cell);
@@ -132,7 +144,8 @@ RouteStatus GridRouter::Plan(const Eigen::Vector3d& from, const Eigen::Vector3d&
           if (stamp_[ns] == search_ && (closed_[ns] || g >= g_[ns])) continue;
           touch(cell, g, top.cell);
           heap_.push_back({g + heuristic(n), cell});
-          std::push_heap(heap_.begin(), heap_.end(), [](const Open& a, const Open& b) { return a.f > b.f; });
+          std::push_heap(heap_.begin(), heap_.end(),
+                         [](const Open& a, const Open& b) { return a.f > b.f; });
         }
   }
   if (status != RouteStatus::kOk) return status;
@@ -164,13 +177,15 @@ bool GridRouter::Carrot(const Eigen::Vector3d& from, const std::vector<Eigen::Ve
     const double d2 = (route[k] - from).squaredNorm();
     if (d2 < best) best = d2, nearest = k;
   }
+  // Sight lines start at that vertex, a free lattice cell: the drone itself may sit in a
+  // voxel the conservative inflation marks occupied.
   bool seen = false;
   *carrot = route[std::min(nearest + 1, route.size() - 1)];
   double along = 0.0;
-  for (std::size_t k = nearest; k < route.size(); ++k) {
-    if (k > nearest) along += (route[k] - route[k - 1]).norm();
+  for (std::size_t k = nearest + 1; k < route.size(); ++k) {
+    along += (route[k] - route[k - 1]).norm();
     if (along > config_.lookahead_m) break;
-    if (map_->IsSegmentFree(from, route[k])) {
+    if (map_->IsSegmentFree(route[nearest], route[k])) {
       *carrot = route[k];
       seen = true;
     }

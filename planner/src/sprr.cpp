@@ -16,14 +16,22 @@ constexpr double kBoundaryTolM = 1e-6;
 
 const char* ToString(SprrStatus status) {
   switch (status) {
-    case SprrStatus::kOk: return "ok";
-    case SprrStatus::kInvalidInput: return "invalid input";
-    case SprrStatus::kOutsideWorld: return "outside Q";
-    case SprrStatus::kCoincidentPeer: return "coincident peer";
-    case SprrStatus::kTooCloseToObstacle: return "too close to an obstacle";
-    case SprrStatus::kSelfOutside: return "drone outside its own region";
-    case SprrStatus::kEmpty: return "empty region";
-    case SprrStatus::kObstacleBudget: return "obstacle halfspace budget reached";
+    case SprrStatus::kOk:
+      return "ok";
+    case SprrStatus::kInvalidInput:
+      return "invalid input";
+    case SprrStatus::kOutsideWorld:
+      return "outside Q";
+    case SprrStatus::kCoincidentPeer:
+      return "coincident peer";
+    case SprrStatus::kTooCloseToObstacle:
+      return "too close to an obstacle";
+    case SprrStatus::kSelfOutside:
+      return "drone outside its own region";
+    case SprrStatus::kEmpty:
+      return "empty region";
+    case SprrStatus::kObstacleBudget:
+      return "obstacle halfspace budget reached";
   }
   return "unknown";
 }
@@ -62,8 +70,7 @@ SprrStatus SprrBuilder::Build(const AgentPosition& self, const std::vector<Agent
     out->halfspaces.clear();
     out->obstacles.halfspaces.clear();
     out->obstacles.support_points.clear();
-    // An unusable region must not be flown in: leave the polytope empty.
-    out->polytope.Clip(Halfspace{Eigen::Vector3d::UnitX(), -1e300, {}});
+    out->polytope.Clear();  // an unusable region must not be flown in
     return status;
   };
 

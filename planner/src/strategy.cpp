@@ -43,37 +43,51 @@ Eigen::Vector3d FibonacciDirection(int k, int n) {
 
 const char* ToString(PursuerMethod method) {
   switch (method) {
-    case PursuerMethod::kSprr: return "sprr";
-    case PursuerMethod::kBvcG: return "bvc-g";
-    case PursuerMethod::kBEcbvc: return "b-ecbvc";
+    case PursuerMethod::kSprr:
+      return "sprr";
+    case PursuerMethod::kBvcG:
+      return "bvc-g";
+    case PursuerMethod::kBEcbvc:
+      return "b-ecbvc";
   }
   return "unknown";
 }
 
 const char* ToString(EvaderPolicy policy) {
   switch (policy) {
-    case EvaderPolicy::kGreedy: return "gp";
-    case EvaderPolicy::kMoveToCentroid: return "mcp";
-    case EvaderPolicy::kPotentialField: return "pfp";
+    case EvaderPolicy::kGreedy:
+      return "gp";
+    case EvaderPolicy::kMoveToCentroid:
+      return "mcp";
+    case EvaderPolicy::kPotentialField:
+      return "pfp";
   }
   return "unknown";
 }
 
 bool Parse(const std::string& text, PursuerMethod* out) {
   const std::string t = Lower(text);
-  if (t == "sprr") *out = PursuerMethod::kSprr;
-  else if (t == "bvc-g" || t == "bvcg") *out = PursuerMethod::kBvcG;
-  else if (t == "b-ecbvc" || t == "becbvc") *out = PursuerMethod::kBEcbvc;
-  else return false;
+  if (t == "sprr")
+    *out = PursuerMethod::kSprr;
+  else if (t == "bvc-g" || t == "bvcg")
+    *out = PursuerMethod::kBvcG;
+  else if (t == "b-ecbvc" || t == "becbvc")
+    *out = PursuerMethod::kBEcbvc;
+  else
+    return false;
   return true;
 }
 
 bool Parse(const std::string& text, EvaderPolicy* out) {
   const std::string t = Lower(text);
-  if (t == "gp" || t == "greedy") *out = EvaderPolicy::kGreedy;
-  else if (t == "mcp" || t == "centroid") *out = EvaderPolicy::kMoveToCentroid;
-  else if (t == "pfp" || t == "potential") *out = EvaderPolicy::kPotentialField;
-  else return false;
+  if (t == "gp" || t == "greedy")
+    *out = EvaderPolicy::kGreedy;
+  else if (t == "mcp" || t == "centroid")
+    *out = EvaderPolicy::kMoveToCentroid;
+  else if (t == "pfp" || t == "potential")
+    *out = EvaderPolicy::kPotentialField;
+  else
+    return false;
   return true;
 }
 
@@ -159,7 +173,8 @@ Goal BEcbvcGoal(const PursuerView& view, const PursuitParams& params) {
     Eigen::Vector3d bearing = team[static_cast<std::size_t>(i)].position - view.evader;
     const double norm = bearing.norm();
     bearing = norm > 0.0 ? Eigen::Vector3d(bearing / norm) : Eigen::Vector3d::UnitX();
-    for (int k = 0; k < n; ++k) cosine[static_cast<std::size_t>(i * n + k)] = bearing.dot(FibonacciDirection(k, n));
+    for (int k = 0; k < n; ++k)
+      cosine[static_cast<std::size_t>(i * n + k)] = bearing.dot(FibonacciDirection(k, n));
   }
   std::array<bool, kMaxTeam> pursuer_done{}, slot_done{};
   for (int round = 0; round < n; ++round) {
@@ -186,9 +201,12 @@ Goal BEcbvcGoal(const PursuerView& view, const PursuitParams& params) {
 
 Goal PursuerGoal(PursuerMethod method, const PursuerView& view, const PursuitParams& params) {
   switch (method) {
-    case PursuerMethod::kSprr: return SprrPursuerGoal(view);
-    case PursuerMethod::kBvcG: return BvcGreedyGoal(view);
-    case PursuerMethod::kBEcbvc: return BEcbvcGoal(view, params);
+    case PursuerMethod::kSprr:
+      return SprrPursuerGoal(view);
+    case PursuerMethod::kBvcG:
+      return BvcGreedyGoal(view);
+    case PursuerMethod::kBEcbvc:
+      return BEcbvcGoal(view, params);
   }
   return Hold(view.self);
 }
@@ -223,10 +241,8 @@ Goal PotentialFieldEvaderGoal(const EvaderView& view, const EvasionParams& param
   for (int axis = 0; axis < 3; ++axis) {
     const double to_min = view.self[axis] - view.world.min[axis];
     const double to_max = view.world.max[axis] - view.self[axis];
-    if (to_min > 0.0 && to_min < params.pfp_range_m)
-      force[axis] += params.pfp_wall_gain / to_min;
-    if (to_max > 0.0 && to_max < params.pfp_range_m)
-      force[axis] -= params.pfp_wall_gain / to_max;
+    if (to_min > 0.0 && to_min < params.pfp_range_m) force[axis] += params.pfp_wall_gain / to_min;
+    if (to_max > 0.0 && to_max < params.pfp_range_m) force[axis] -= params.pfp_wall_gain / to_max;
   }
   if (view.own != nullptr) {
     for (const Eigen::Vector3d& o : view.own->obstacles.support_points) {
@@ -243,9 +259,12 @@ Goal PotentialFieldEvaderGoal(const EvaderView& view, const EvasionParams& param
 
 Goal EvaderGoal(EvaderPolicy policy, const EvaderView& view, const EvasionParams& params) {
   switch (policy) {
-    case EvaderPolicy::kGreedy: return GreedyEvaderGoal(view, params);
-    case EvaderPolicy::kMoveToCentroid: return CentroidEvaderGoal(view);
-    case EvaderPolicy::kPotentialField: return PotentialFieldEvaderGoal(view, params);
+    case EvaderPolicy::kGreedy:
+      return GreedyEvaderGoal(view, params);
+    case EvaderPolicy::kMoveToCentroid:
+      return CentroidEvaderGoal(view);
+    case EvaderPolicy::kPotentialField:
+      return PotentialFieldEvaderGoal(view, params);
   }
   return Hold(view.self);
 }

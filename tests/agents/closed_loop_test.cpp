@@ -14,7 +14,7 @@ constexpr int kStarts = 20;
 
 struct DefaultMap {
   perception::World world = perception::GenerateWorld({});
-  PlanningMap map{world.points, world.bounds, TrialConfig{}.r_plan_m()};
+  PlanningMap map{world.points, world.bounds};
 };
 
 const DefaultMap& Map() {
@@ -30,7 +30,8 @@ TEST_P(KinematicCapture, FourSprrPursuersCaptureFromTwentyStarts) {
   config.policy = GetParam();
   config.record_history = false;
   for (int s = 0; s < kStarts; ++s) {
-    const StartConfig start = SampleStart(Map().world, Map().map.tree, config.num_pursuers, 100 + s);
+    const StartConfig start =
+        SampleStart(Map().world, Map().map.tree, config.num_pursuers, 100 + s);
     // WHEN the kinematic closed loop runs
     const TrialResult r = RunKinematicTrial(Map().map, config, start);
     // THEN the evader is caught within the time limit, and safety held at every step

@@ -52,7 +52,7 @@ double TimeMs(F&& f) {
 /// The default scene: the default map, 4 pursuers and 1 evader at random free positions.
 struct Scene {
   sprr::perception::World world = sprr::perception::GenerateWorld({});
-  sprr::agents::PlanningMap planning{world.points, world.bounds, sprr::agents::TrialConfig{}.r_plan_m()};
+  sprr::agents::PlanningMap planning{world.points, world.bounds};
   const sprr::perception::KdTree& map = planning.tree;
   int num_pursuers = 4;
 
@@ -69,14 +69,15 @@ struct Scene {
     return all;
   }
 
-  std::vector<DroneLogic> Drones() const {
+  /// The drones of the scene; with routing, a pursuer whose way is blocked also plans a route.
+  std::vector<DroneLogic> Drones(bool routing) const {
     std::vector<DroneLogic> drones;
     for (int k = 0; k <= num_pursuers; ++k) {
       DroneConfig c;
       c.id = k;
       c.role = k < num_pursuers ? Role::kPursuer : Role::kEvader;
       c.sprr.r_safe_m = sprr::agents::TrialConfig{}.r_plan_m();
-      drones.emplace_back(c, &map, &planning.voxels);
+      drones.emplace_back(c, &map, routing ? &planning.route_voxels : nullptr);
     }
     return drones;
   }
@@ -91,7 +92,7 @@ std::vector<AgentPosition> PeersOf(const std::vector<AgentPosition>& all, std::s
 
 Stats BenchSprrStrategy(const Scene& scene, int configs) {
   Stats st;
-  auto drones = scene.Drones();
+  auto drones = scene.Drones(false);
   for (int c = 0; c < configs; ++c) {
     const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
     for (std::size_t k = 0; k < all.size(); ++k) {
@@ -104,7 +105,7 @@ Stats BenchSprrStrategy(const Scene& scene, int configs) {
 
 Stats BenchSwarm(const Scene& scene, int configs) {
   Stats st;
-  auto drones = scene.Drones();
+  auto drones = scene.Drones(false);
   std::vector<std::vector<AgentPosition>> peers(drones.size());
   for (int c = 0; c < configs; ++c) {
     const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
@@ -116,6 +117,24 @@ Stats BenchSwarm(const Scene& scene, int configs) {
   return st;
 }
 
+// A pursuer's route to a blocked aim, planned from scratch (in flight it is cached and
+// planned again only when the aim moves): the samples are the drones that routed.
+Stats BenchRoute(const Scene& scene, int configs) {
+  Stats st;
+  int decisions = 0;
+  for (int c = 0; c < configs; ++c) {
+    auto fresh = scene.Drones(true);  // no cached routes
+    const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
+    for (std::size_t k = 0; k + 1 < all.size(); ++k) {
+      const auto& d = fresh[k].Decide(all[k].position, PeersOf(all, k));
+      ++decisions;
+      if (d.routed) st.ms.push_back(d.timing.route_ms);
+    }
+  }
+  st.extra["routed_fraction"] = static_cast<double>(st.ms.size()) / decisions;
+  return st;
+}
+
 // The split of one region: the obstacle loop (KD-tree search + halfspaces) against clipping.
 Stats BenchObstacles(const Scene& scene, int configs) {
   Stats st;
@@ -124,7 +143,8 @@ Stats BenchObstacles(const Scene& scene, int configs) {
   double planes = 0.0;
   for (int c = 0; c < configs; ++c) {
     for (const auto& a : scene.Config(1000 + static_cast<std::uint64_t>(c))) {
-      st.ms.push_back(TimeMs([&] { ComputeObstacleHalfspaces(scene.map, a.position, p, &result); }));
+      st.ms.push_back(
+          TimeMs([&] { ComputeObstacleHalfspaces(scene.map, a.position, p, &result); }));
       planes += static_cast<double>(result.halfspaces.size());
     }
   }
@@ -164,7 +184,8 @@ int main(int argc, char** argv) {
   int configs = 400;
   app.add_flag("--json", json, "print one JSON object per stage and line");
   app.add_option("--stage", stages, "run only these stages (default: all)");
-  app.add_option("--configs", configs, "random configurations per stage")->check(CLI::PositiveNumber);
+  app.add_option("--configs", configs, "random configurations per stage")
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
 
   const Scene scene;
@@ -173,6 +194,7 @@ int main(int argc, char** argv) {
       {"sprr_strategy", BenchSprrStrategy},
       {"swarm_sprr_strategy", BenchSwarm},
       {"sprr_obstacle_halfspaces", BenchObstacles},
+      {"route", BenchRoute},
       {"sprr_polytope", BenchPolytope},
   };
   for (const auto& [name, bench] : all) {

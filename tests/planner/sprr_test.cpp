@@ -41,7 +41,8 @@ TEST(SprrTest, PlainVoronoiCellsTileQWithoutObstacles) {
       total += region.polytope.Volume();
     }
     // THEN the cells tile Q
-    EXPECT_NEAR(total, kQ.Volume(), 1e-9 * kQ.Volume()) << "trial " << trial << ", " << n << " pursuers";
+    EXPECT_NEAR(total, kQ.Volume(), 1e-9 * kQ.Volume())
+        << "trial " << trial << ", " << n << " pursuers";
   }
 }
 
@@ -78,8 +79,8 @@ double EvaderVolume(const SprrBuilder& builder, std::vector<AgentPosition> all, 
   return scratch->polytope.empty() ? 0.0 : scratch->polytope.Volume();
 }
 
-void CheckVolumeGradient(const perception::KdTree& map, const SprrParams& params, std::uint64_t seed,
-                         const Box& spawn) {
+void CheckVolumeGradient(const perception::KdTree& map, const SprrParams& params,
+                         std::uint64_t seed, const Box& spawn) {
   const SprrBuilder builder(&map, params);
   std::mt19937_64 rng(seed);
   int checked = 0;
@@ -96,15 +97,16 @@ void CheckVolumeGradient(const perception::KdTree& map, const SprrParams& params
       for (int axis = 0; axis < 3; ++axis) {
         const Eigen::Vector3d step = h * Eigen::Vector3d::Unit(axis);
         fd[axis] = (EvaderVolume(builder, all, i, all[i].position + step, &scratch) -
-                    EvaderVolume(builder, all, i, all[i].position - step, &scratch)) / (2 * h);
+                    EvaderVolume(builder, all, i, all[i].position - step, &scratch)) /
+                   (2 * h);
       }
       if (!face.exists) {
         EXPECT_LT(fd.norm(), 1e-6) << "no shared face but the volume moves, trial " << trial;
         continue;
       }
       EXPECT_LT((fd - analytic).norm(), 1e-3 * analytic.norm())
-          << "trial " << trial << " pursuer " << i << "\n fd " << fd.transpose()
-          << "\n analytic " << analytic.transpose();
+          << "trial " << trial << " pursuer " << i << "\n fd " << fd.transpose() << "\n analytic "
+          << analytic.transpose();
       ++checked;
     }
   }
@@ -121,12 +123,13 @@ TEST(SprrTest, VolumeGradientMatchesFiniteDifferenceOnDefaultMap) {
   // Obstacle halfspaces and the sensing box depend on x_e only, so eq. 12 still holds.
   const auto world = perception::GenerateWorld({});
   const perception::KdTree map(world.points);
-  CheckVolumeGradient(map, SprrParams{}, 12, Box{Eigen::Vector3d(6, 6, 0.5), Eigen::Vector3d(19, 19, 4.5)});
+  CheckVolumeGradient(map, SprrParams{}, 12,
+                      Box{Eigen::Vector3d(6, 6, 0.5), Eigen::Vector3d(19, 19, 4.5)});
 }
 
 // Every vertex of the region, and points spread inside it, keep r_s from every map point.
-void CheckObstacleClearance(const perception::PointCloud& cloud, const Box& spawn, std::uint64_t seed,
-                            int drones) {
+void CheckObstacleClearance(const perception::PointCloud& cloud, const Box& spawn,
+                            std::uint64_t seed, int drones) {
   const perception::KdTree map(cloud);
   SprrParams params;
   const SprrBuilder builder(&map, params);
@@ -151,7 +154,8 @@ void CheckObstacleClearance(const perception::PointCloud& cloud, const Box& spaw
         const double w = u(rng);
         y = (1 - w) * y + w * verts[static_cast<std::size_t>(rng() % verts.size())];
       }
-      ASSERT_GE(map.NearestDistance(y), params.r_safe_m - 1e-9) << "interior point " << y.transpose();
+      ASSERT_GE(map.NearestDistance(y), params.r_safe_m - 1e-9)
+          << "interior point " << y.transpose();
     }
     ++checked;
   }
@@ -175,7 +179,8 @@ TEST(SprrTest, RejectsBadInput) {
   const perception::KdTree map(world.points);
   const SprrBuilder builder(&map, SprrParams{});
   Region region;
-  const Eigen::Vector3d free_spot(0.5, 0.5, 2.5);  // a corner of Q, obstacles keep away from the sides
+  const Eigen::Vector3d free_spot(0.5, 0.5,
+                                  2.5);  // a corner of Q, obstacles keep away from the sides
   const double nan = std::numeric_limits<double>::quiet_NaN();
 
   // GIVEN a NaN position of the drone itself or of a peer THEN the region is empty
@@ -183,15 +188,17 @@ TEST(SprrTest, RejectsBadInput) {
             SprrStatus::kInvalidInput);
   EXPECT_TRUE(region.polytope.empty());
   EXPECT_FALSE(region.usable());
-  EXPECT_EQ(builder.Build({0, Role::kPursuer, free_spot}, {{1, Role::kEvader, Eigen::Vector3d(1, nan, 1)}}, &region),
+  EXPECT_EQ(builder.Build({0, Role::kPursuer, free_spot},
+                          {{1, Role::kEvader, Eigen::Vector3d(1, nan, 1)}}, &region),
             SprrStatus::kInvalidInput);
   // GIVEN a drone outside Q
   EXPECT_EQ(builder.Build({0, Role::kPursuer, Eigen::Vector3d(-1, 3, 2)}, {}, &region),
             SprrStatus::kOutsideWorld);
   EXPECT_TRUE(region.polytope.empty());
   // GIVEN two coincident drones
-  EXPECT_EQ(builder.Build({0, Role::kPursuer, free_spot}, {{1, Role::kPursuer, free_spot}}, &region),
-            SprrStatus::kCoincidentPeer);
+  EXPECT_EQ(
+      builder.Build({0, Role::kPursuer, free_spot}, {{1, Role::kPursuer, free_spot}}, &region),
+      SprrStatus::kCoincidentPeer);
   EXPECT_FALSE(region.usable());
   // GIVEN two pursuers closer than 2 r_s, THEN the buffered cell cannot hold its owner
   EXPECT_EQ(builder.Build({0, Role::kPursuer, free_spot},

@@ -25,7 +25,7 @@ struct Scene {
   SprrBuilder builder{&kEmptyMap, WideSensing()};
   std::vector<AgentPosition> all;  // pursuers 0..n-1, evader n
   std::vector<Region> regions;
-  Region evader_region;            // as the pursuers compute it
+  Region evader_region;  // as the pursuers compute it
 
   explicit Scene(std::vector<AgentPosition> agents) : all(std::move(agents)), regions(all.size()) {
     for (std::size_t k = 0; k < all.size(); ++k) builder.Build(all[k], Others(all, k), &regions[k]);
@@ -61,7 +61,8 @@ TEST(StrategyTest, SprrPursuerHeadsForSharedFaceCentroid) {
 
 TEST(StrategyTest, SprrPursuerWithoutSharedFaceChasesEvader) {
   // GIVEN pursuer 0 hidden behind pursuer 1 from the evader's point of view
-  Scene s({{0, Role::kPursuer, {2, 12.5, 2.5}}, {1, Role::kPursuer, {8, 12.5, 2.5}},
+  Scene s({{0, Role::kPursuer, {2, 12.5, 2.5}},
+           {1, Role::kPursuer, {8, 12.5, 2.5}},
            {2, Role::kEvader, {10, 12.5, 2.5}}});
   ASSERT_FALSE(FindSharedFace(s.evader_region, 0).exists);
   const Goal g = SprrPursuerGoal(s.View(0, nullptr));
@@ -78,21 +79,28 @@ TEST(StrategyTest, BvcGreedyGoesToOwnCellPointClosestToEvader) {
 }
 
 TEST(StrategyTest, ConvexHullContainment) {
-  const std::vector<AgentPosition> tetra = {{0, Role::kPursuer, {0, 0, 0}}, {1, Role::kPursuer, {4, 0, 0}},
-                                            {2, Role::kPursuer, {0, 4, 0}}, {3, Role::kPursuer, {0, 0, 4}}};
+  const std::vector<AgentPosition> tetra = {{0, Role::kPursuer, {0, 0, 0}},
+                                            {1, Role::kPursuer, {4, 0, 0}},
+                                            {2, Role::kPursuer, {0, 4, 0}},
+                                            {3, Role::kPursuer, {0, 0, 4}}};
   EXPECT_TRUE(InsideConvexHull(tetra, {0.5, 0.5, 0.5}));
   EXPECT_FALSE(InsideConvexHull(tetra, {3, 3, 3}));
   EXPECT_FALSE(InsideConvexHull(tetra, {0, 1, 1}));  // on a facet is not strictly inside
-  const std::vector<AgentPosition> flat = {{0, Role::kPursuer, {0, 0, 0}}, {1, Role::kPursuer, {4, 0, 0}},
-                                           {2, Role::kPursuer, {0, 4, 0}}, {3, Role::kPursuer, {4, 4, 0}}};
+  const std::vector<AgentPosition> flat = {{0, Role::kPursuer, {0, 0, 0}},
+                                           {1, Role::kPursuer, {4, 0, 0}},
+                                           {2, Role::kPursuer, {0, 4, 0}},
+                                           {3, Role::kPursuer, {4, 4, 0}}};
   EXPECT_FALSE(InsideConvexHull(flat, {1, 1, 0}));
   EXPECT_FALSE(InsideConvexHull({tetra.begin(), tetra.begin() + 3}, {0.5, 0.5, 0.5}));
 }
 
 TEST(StrategyTest, BEcbvcEncirclesWithDistinctSlotsThenCaptures) {
   // GIVEN four pursuers on one side of the evader (it is outside their hull)
-  Scene s({{0, Role::kPursuer, {4, 10, 1}}, {1, Role::kPursuer, {4, 15, 1}}, {2, Role::kPursuer, {4, 10, 4}},
-           {3, Role::kPursuer, {4, 15, 4}}, {4, Role::kEvader, {12, 12.5, 2.5}}});
+  Scene s({{0, Role::kPursuer, {4, 10, 1}},
+           {1, Role::kPursuer, {4, 15, 1}},
+           {2, Role::kPursuer, {4, 10, 4}},
+           {3, Role::kPursuer, {4, 15, 4}},
+           {4, Role::kEvader, {12, 12.5, 2.5}}});
   const auto team = s.Team();
   PursuitParams params;
   std::vector<Eigen::Vector3d> goals;
@@ -105,8 +113,11 @@ TEST(StrategyTest, BEcbvcEncirclesWithDistinctSlotsThenCaptures) {
     goals.push_back(g.point);
   }
   // GIVEN the evader inside the pursuers' hull THEN they all close in on it
-  Scene inside({{0, Role::kPursuer, {8, 8, 1}}, {1, Role::kPursuer, {16, 8, 1}}, {2, Role::kPursuer, {12, 16, 1}},
-                {3, Role::kPursuer, {12, 11, 4.5}}, {4, Role::kEvader, {12, 11, 2}}});
+  Scene inside({{0, Role::kPursuer, {8, 8, 1}},
+                {1, Role::kPursuer, {16, 8, 1}},
+                {2, Role::kPursuer, {12, 16, 1}},
+                {3, Role::kPursuer, {12, 11, 4.5}},
+                {4, Role::kEvader, {12, 11, 2}}});
   const auto team2 = inside.Team();
   for (std::size_t i = 0; i < team2.size(); ++i) {
     const Goal g = BEcbvcGoal(inside.View(i, &team2), params);
@@ -117,7 +128,8 @@ TEST(StrategyTest, BEcbvcEncirclesWithDistinctSlotsThenCaptures) {
 }
 
 TEST(StrategyTest, EvaderPolicies) {
-  Scene s({{0, Role::kPursuer, {10, 12.5, 2.5}}, {1, Role::kPursuer, {20, 20, 2.5}},
+  Scene s({{0, Role::kPursuer, {10, 12.5, 2.5}},
+           {1, Role::kPursuer, {20, 20, 2.5}},
            {2, Role::kEvader, {12, 12.5, 2.5}}});
   const auto pursuers = s.Team();
   EvaderView view;

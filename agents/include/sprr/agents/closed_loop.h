@@ -22,9 +22,9 @@ struct TrialConfig {
   Box world = Box::DefaultWorld();
   double dt_s = 0.1;
   double t_limit_s = 120.0;
-  double r_capture_m = 0.4;        ///< r_c
-  double r_safe_m = 0.3;           ///< r_s, what safety is measured against
-  double planning_margin_m = 0.01; ///< regions are built with r_s + this
+  double r_capture_m = 0.4;         ///< r_c
+  double r_safe_m = 0.3;            ///< r_s, what safety is measured against
+  double planning_margin_m = 0.01;  ///< regions are built with r_s + this
   double v_max_mps = 1.0;
   double sensing_range_m = 6.0;
   bool record_history = true;
@@ -40,9 +40,9 @@ struct StartConfig {
 };
 
 struct StartSampling {
-  double min_clearance_m = 1.0;       ///< from every obstacle point and from the walls of Q
-  double min_pursuer_gap_m = 2.0;     ///< between pursuers
-  double min_evader_gap_m = 4.0;      ///< between the evader and every pursuer
+  double min_clearance_m = 1.0;    ///< from every obstacle point and from the walls of Q
+  double min_pursuer_gap_m = 2.0;  ///< between pursuers
+  double min_evader_gap_m = 4.0;   ///< between the evader and every pursuer
   int max_attempts = 100000;
 };
 
@@ -53,7 +53,7 @@ StartConfig SampleStart(const perception::World& world, const perception::KdTree
 
 struct TrialSample {
   double t_s = 0.0;
-  double capture_distance_m = 0.0;       ///< min over pursuers of the distance to the evader
+  double capture_distance_m = 0.0;        ///< min over pursuers of the distance to the evader
   double min_obstacle_clearance_m = 0.0;  ///< min over drones of the distance to the map
   double min_pursuer_separation_m = 0.0;  ///< min over pursuer pairs
   double evader_volume_m3 = 0.0;          ///< the evader's SPRR volume
@@ -65,21 +65,22 @@ struct TrialResult {
   double min_pursuer_separation_m = 0.0;
   double min_obstacle_clearance_m = 0.0;
   int steps = 0;
-  int unusable_regions = 0;  ///< drone-steps spent holding because a region was unusable
-  std::vector<TrialSample> history;                  ///< one per step, if recorded
-  std::vector<std::vector<Eigen::Vector3d>> paths;   ///< per drone (pursuers, then evader)
+  int unusable_regions = 0;          ///< drone-steps spent holding because a region was unusable
+  std::vector<TrialSample> history;  ///< one per step, if recorded
+  std::vector<std::vector<Eigen::Vector3d>> paths;  ///< per drone (pursuers, then evader)
 };
 
-/// The map as the drones use it: the KD-tree of the points and the voxel grid inflated by the
-/// planning radius. Build once per map and share between trials.
+/// The map as the drones use it: the KD-tree of the points and the occupancy grid the pursuers
+/// route over. Build once per map and share between trials.
 struct PlanningMap {
-  PlanningMap(const perception::PointCloud& points, const Box& world, double r_plan_m);
+  explicit PlanningMap(const perception::PointCloud& points, const Box& world);
   perception::KdTree tree;
-  perception::VoxelMap voxels;
+  /// Inflated by nothing beyond its rule's half voxel diagonal: routes are for topology, and a
+  /// drone r_s from an obstacle must still find itself in free space (route.h).
+  perception::VoxelMap route_voxels;
 };
 
-/// Plays one trial. Throws std::invalid_argument on an invalid config or start, or a map built
-/// for another planning radius.
+/// Plays one trial. Throws std::invalid_argument on an invalid config or start.
 TrialResult RunKinematicTrial(const PlanningMap& map, const TrialConfig& config,
                               const StartConfig& start);
 

@@ -5,10 +5,9 @@
 // simulations run this same class.
 
 #include <Eigen/Core>
-#include <vector>
-
 #include <limits>
 #include <memory>
+#include <vector>
 
 #include "sprr/perception/kdtree.h"
 #include "sprr/perception/voxel_map.h"
@@ -21,7 +20,7 @@ namespace sprr::agents {
 struct DroneConfig {
   int id = 0;
   planner::Role role = planner::Role::kPursuer;
-  planner::PursuerMethod method = planner::PursuerMethod::kSprr;       ///< pursuers
+  planner::PursuerMethod method = planner::PursuerMethod::kSprr;          ///< pursuers
   planner::EvaderPolicy policy = planner::EvaderPolicy::kMoveToCentroid;  ///< the evader
   /// Regions are built with sprr.r_safe_m, the planning radius: r_s plus a margin for what
   /// the motion layer cannot guarantee exactly.
@@ -52,9 +51,10 @@ struct Decision {
 
 class DroneLogic {
  public:
-  /// map and voxels must outlive the logic. voxels (the map inflated by r_s) lets a pursuer
-  /// route around obstacles to an aim it cannot reach in a straight line; without it a pursuer
-  /// heads straight for its aim. Throws std::invalid_argument on an invalid config.
+  /// map and voxels must outlive the logic. voxels, an occupancy grid of the map for routing
+  /// (see route.h), lets a pursuer route around obstacles to an aim it cannot reach in a
+  /// straight line; without it a pursuer heads straight for its aim. Throws std::invalid_argument
+  /// on an invalid config.
   DroneLogic(const DroneConfig& config, const perception::KdTree* map,
              const perception::VoxelMap* voxels = nullptr);
 
@@ -62,7 +62,8 @@ class DroneLogic {
 
   /// peers: every other drone's latest position (the evader among them for a pursuer).
   /// Never throws; a drone that cannot build a usable region gets a kHold goal.
-  const Decision& Decide(const Eigen::Vector3d& self, const std::vector<planner::AgentPosition>& peers);
+  const Decision& Decide(const Eigen::Vector3d& self,
+                         const std::vector<planner::AgentPosition>& peers);
 
   /// The regions of the last Decide(), valid until the next one.
   const planner::Region& own_region() const { return own_; }
@@ -79,8 +80,10 @@ class DroneLogic {
   const perception::VoxelMap* voxels_;
   std::unique_ptr<planner::GridRouter> router_;  // pursuers with a voxel map only
   std::vector<Eigen::Vector3d> route_;
-  Eigen::Vector3d route_target_ = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Eigen::Vector3d route_target_ =
+      Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
 
+  bool Blocked(const Eigen::Vector3d& self, const Eigen::Vector3d& aim) const;
   void FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal);
   // Working lists, kept to avoid allocating per cycle.
   std::vector<planner::AgentPosition> team_;

@@ -48,7 +48,9 @@ struct Box {
   Eigen::Vector3d Size() const { return max - min; }
   double Volume() const { return Size().prod(); }
   Eigen::Vector3d Center() const { return 0.5 * (min + max); }
-  bool Valid() const { return (max.array() > min.array()).all() && min.allFinite() && max.allFinite(); }
+  bool Valid() const {
+    return (max.array() > min.array()).all() && min.allFinite() && max.allFinite();
+  }
   bool Contains(const Eigen::Vector3d& p, double tol_m = 0.0) const {
     return (p.array() >= min.array() - tol_m).all() && (p.array() <= max.array() + tol_m).all();
   }
@@ -72,7 +74,9 @@ struct Box {
     return h;
   }
   /// The paper's default world Q: 25 m x 25 m x 5 m with the origin at a corner.
-  static Box DefaultWorld() { return Box{Eigen::Vector3d::Zero(), Eigen::Vector3d(25.0, 25.0, 5.0)}; }
+  static Box DefaultWorld() {
+    return Box{Eigen::Vector3d::Zero(), Eigen::Vector3d(25.0, 25.0, 5.0)};
+  }
 };
 
 }  // namespace sprr

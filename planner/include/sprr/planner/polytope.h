@@ -61,6 +61,8 @@ class Polytope {
   /// result is always a valid closed polytope.
   bool Clip(const Halfspace& h);
 
+  /// Makes the polytope empty, keeping its storage.
+  void Clear();
   bool empty() const { return faces_.empty(); }
   const std::vector<Eigen::Vector3d>& vertices() const { return vertices_; }
   int num_faces() const { return static_cast<int>(faces_.size()); }
@@ -110,7 +112,6 @@ class Polytope {
   // Drops the vertices of the clipped scratch polytope that lie on only two faces, and faces
   // left with fewer than 3 vertices; false if that does not settle.
   bool RemoveEdgeMidpoints();
-  void MakeEmpty();
 
   std::vector<Eigen::Vector3d> vertices_;
   std::vector<Face> faces_;

@@ -66,9 +66,7 @@ struct Region {
   perception::ObstacleResult obstacles;  ///< the obstacle halfspaces and their support points
 
   /// Whether the region can be used to move in (it is non-empty and holds its owner).
-  bool usable() const {
-    return status == SprrStatus::kOk || status == SprrStatus::kObstacleBudget;
-  }
+  bool usable() const { return status == SprrStatus::kOk || status == SprrStatus::kObstacleBudget; }
 };
 
 /// Builds SPRRs over one map. Cheap to copy; holds only a pointer to the map.

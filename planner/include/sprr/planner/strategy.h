@@ -25,12 +25,12 @@ bool Parse(const std::string& text, EvaderPolicy* out);
 
 /// Why a goal was chosen; for logs, tests and plots.
 enum class GoalKind : std::uint8_t {
-  kSharedFace,      ///< SPRR: centroid of the face shared with the evader's region (eq. 13)
-  kChaseEvader,     ///< no shared face: head for the evader itself
-  kClosestToEvader, ///< BVC-G: point of the own region closest to the evader
-  kEncircleSlot,    ///< B-ECBVC: slot on the sphere around the evader, projected
-  kEvasion,         ///< an evader policy's goal
-  kHold,            ///< nothing to do (no usable input): stay where you are
+  kSharedFace,       ///< SPRR: centroid of the face shared with the evader's region (eq. 13)
+  kChaseEvader,      ///< no shared face: head for the evader itself
+  kClosestToEvader,  ///< BVC-G: point of the own region closest to the evader
+  kEncircleSlot,     ///< B-ECBVC: slot on the sphere around the evader, projected
+  kEvasion,          ///< an evader policy's goal
+  kHold,             ///< nothing to do (no usable input): stay where you are
 };
 
 struct Goal {
@@ -46,7 +46,7 @@ struct Goal {
 /// The face of the evader's region on its bisector with pursuer `pursuer_id`.
 struct SharedFace {
   bool exists = false;
-  double area_m2 = 0.0;                              ///< A_i
+  double area_m2 = 0.0;                                ///< A_i
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< C_si
 };
 
@@ -95,17 +95,17 @@ bool InsideConvexHull(const std::vector<AgentPosition>& points, const Eigen::Vec
 
 struct EvasionParams {
   double v_max_mps = 1.0;
-  double lookahead_s = 1.0;         ///< GP and PFP turn a direction into a goal this far ahead
-  double pfp_pursuer_gain = 1.0;    ///< k_e
-  double pfp_obstacle_gain = 0.3;   ///< k_o
-  double pfp_wall_gain = 0.3;       ///< k_w
-  double pfp_range_m = 2.0;         ///< walls and obstacle points farther than this are ignored
+  double lookahead_s = 1.0;        ///< GP and PFP turn a direction into a goal this far ahead
+  double pfp_pursuer_gain = 1.0;   ///< k_e
+  double pfp_obstacle_gain = 0.3;  ///< k_o
+  double pfp_wall_gain = 0.3;      ///< k_w
+  double pfp_range_m = 2.0;        ///< walls and obstacle points farther than this are ignored
 };
 
 /// Everything the evader's policy looks at.
 struct EvaderView {
   Eigen::Vector3d self = Eigen::Vector3d::Zero();
-  const Region* own = nullptr;                       ///< the evader's SPRR
+  const Region* own = nullptr;  ///< the evader's SPRR
   const std::vector<AgentPosition>* pursuers = nullptr;
   Box world = Box::DefaultWorld();
 };
