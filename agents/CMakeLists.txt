@@ -6,4 +6,5 @@ add_library(sprr_agent_core
 )
 add_library(sprr::agent_core ALIAS sprr_agent_core)
 target_include_directories(sprr_agent_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(sprr_agent_core PUBLIC sprr::planner sprr::perception PRIVATE sprr_warnings)
+target_link_libraries(sprr_agent_core PUBLIC sprr::planner sprr::perception sprr::dynamics
+                                       PRIVATE sprr_warnings)

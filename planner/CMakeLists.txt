@@ -10,6 +10,7 @@ add_library(sprr_planner
   src/minco.cpp
   src/trajectory.cpp
   src/route.cpp
+  src/local_planner.cpp
 )
 add_library(sprr::planner ALIAS sprr_planner)
 target_include_directories(sprr_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -2,7 +2,10 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # One test binary per unit: tests/<module>/<unit>_test.cpp becomes <module>_<unit>_test,
-# labelled with its module so that `ctest -L planner` runs one module alone.
+# labelled with its module so that `ctest -L planner` runs one module alone. Units listed in
+# SPRR_SLOW_UNITS (long closed-loop runs) are labelled <module>_slow instead: `ctest -L slow`
+# runs them alone, `ctest -LE slow` skips them.
+set(SPRR_SLOW_UNITS capture_test)
 function(sprr_module_tests module)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
   foreach(source IN LISTS sources)
@@ -11,7 +14,13 @@ function(sprr_module_tests module)
     add_executable(${target} ${source})
     target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main sprr_warnings)
     target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${module}")
+    # One label per test (gtest_discover_tests cannot pass a list); ctest -L takes a regular
+    # expression, so "agents_slow" answers both -L agents and -L slow.
+    set(label ${module})
+    if(unit IN_LIST SPRR_SLOW_UNITS)
+      set(label ${module}_slow)
+    endif()
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label} TIMEOUT 1500)
   endforeach()
 endfunction()
 

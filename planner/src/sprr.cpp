@@ -43,6 +43,8 @@ SprrBuilder::SprrBuilder(const perception::KdTree* map, const SprrParams& params
   if (!(params_.r_safe_m > 0.0)) throw std::invalid_argument("SprrBuilder: r_safe_m must be > 0");
   if (!(params_.sensing_range_m > params_.r_safe_m))
     throw std::invalid_argument("SprrBuilder: sensing_range_m must exceed r_safe_m");
+  if (!(params_.outside_tolerance_m >= 0.0))
+    throw std::invalid_argument("SprrBuilder: outside_tolerance_m must be >= 0");
   if (params_.max_obstacle_halfspaces < 1)
     throw std::invalid_argument("SprrBuilder: max_obstacle_halfspaces must be >= 1");
 }
@@ -115,7 +117,7 @@ SprrStatus SprrBuilder::Build(const AgentPosition& self, const std::vector<Agent
     out->status = SprrStatus::kTooCloseToObstacle;
   } else if (out->polytope.empty()) {
     out->status = SprrStatus::kEmpty;
-  } else if (!out->polytope.Contains(self.position, kBoundaryTolM)) {
+  } else if (!out->polytope.Contains(self.position, kBoundaryTolM + params_.outside_tolerance_m)) {
     out->status = SprrStatus::kSelfOutside;
   } else if (obstacle_status == perception::ObstacleStatus::kBudgetReached) {
     out->status = SprrStatus::kObstacleBudget;

@@ -7,10 +7,7 @@
 namespace sprr::agents {
 namespace {
 
-using planner::EvaderPolicy;
 using planner::PursuerMethod;
-
-constexpr int kStarts = 20;
 
 struct DefaultMap {
   perception::World world = perception::GenerateWorld({});
@@ -22,39 +19,12 @@ const DefaultMap& Map() {
   return m;
 }
 
-class KinematicCapture : public ::testing::TestWithParam<EvaderPolicy> {};
-
-TEST_P(KinematicCapture, FourSprrPursuersCaptureFromTwentyStarts) {
-  // GIVEN the default map, 4 SPRR pursuers and an evader with the policy under test
-  TrialConfig config;
-  config.policy = GetParam();
-  config.record_history = false;
-  for (int s = 0; s < kStarts; ++s) {
-    const StartConfig start =
-        SampleStart(Map().world, Map().map.tree, config.num_pursuers, 100 + s);
-    // WHEN the kinematic closed loop runs
-    const TrialResult r = RunKinematicTrial(Map().map, config, start);
-    // THEN the evader is caught within the time limit, and safety held at every step
-    EXPECT_TRUE(r.captured) << ToString(config.policy) << " start " << s << " not captured in "
-                            << config.t_limit_s << " s";
-    EXPECT_GT(r.min_pursuer_separation_m, 2 * config.r_safe_m) << "start " << s;
-    EXPECT_GE(r.min_obstacle_clearance_m, config.r_safe_m) << "start " << s;
-    EXPECT_EQ(r.unusable_regions, 0) << "start " << s;
-  }
-}
-
-INSTANTIATE_TEST_SUITE_P(Policies, KinematicCapture,
-                         ::testing::Values(EvaderPolicy::kGreedy, EvaderPolicy::kMoveToCentroid,
-                                           EvaderPolicy::kPotentialField),
-                         [](const ::testing::TestParamInfo<EvaderPolicy>& param_info) {
-                           return std::string(planner::ToString(param_info.param));
-                         });
-
 TEST(ClosedLoopTest, HistoryRecordsEveryStepAndStepsRespectSpeed) {
   TrialConfig config;
   const StartConfig start = SampleStart(Map().world, Map().map.tree, config.num_pursuers, 7);
-  const TrialResult r = RunKinematicTrial(Map().map, config, start);
+  const TrialResult r = RunTrial(Map().map, config, start);
   ASSERT_EQ(r.history.size(), static_cast<std::size_t>(r.steps) + 1);
+  EXPECT_TRUE(r.captured);
   for (const auto& path : r.paths) {
     ASSERT_EQ(path.size(), r.history.size());
     for (std::size_t k = 1; k < path.size(); ++k)
@@ -73,7 +43,7 @@ TEST(ClosedLoopTest, BaselinesRunSafely) {
     config.t_limit_s = 30.0;
     config.record_history = false;
     const StartConfig start = SampleStart(Map().world, Map().map.tree, config.num_pursuers, 3);
-    const TrialResult r = RunKinematicTrial(Map().map, config, start);
+    const TrialResult r = RunTrial(Map().map, config, start);
     EXPECT_GT(r.min_pursuer_separation_m, 2 * config.r_safe_m) << ToString(m);
     EXPECT_GE(r.min_obstacle_clearance_m, config.r_safe_m) << ToString(m);
   }
@@ -91,11 +61,31 @@ TEST(ClosedLoopTest, StartsAreSeededAndFree) {
   }
 }
 
-TEST(ClosedLoopTest, RejectsMismatchedStart) {
+TEST(ClosedLoopTest, TrajectoryFidelityFollowsCheckedTrajectories) {
+  // GIVEN one trial at trajectory fidelity
+  TrialConfig config = TrialConfig::ForFidelity(dynamics::Fidelity::kTrajectory);
+  config.t_limit_s = 20.0;
+  const StartConfig start = SampleStart(Map().world, Map().map.tree, config.num_pursuers, 7);
+  const TrialResult r = RunTrial(Map().map, config, start);
+  // THEN the drones move within v_max between samples, every replan produced a plan, and the
+  // history holds one sample per replan period
+  for (const auto& path : r.paths)
+    for (std::size_t k = 1; k < path.size(); ++k)
+      EXPECT_LE((path[k] - path[k - 1]).norm(), 1.02 * config.v_max_mps * config.replan_period_s + 1e-9);
+  EXPECT_FALSE(r.plan_ms.empty());
+  EXPECT_EQ(r.vehicle_faults, 0);
+  EXPECT_GT(r.min_pursuer_separation_m, 2 * config.r_safe_m);
+  EXPECT_GE(r.min_obstacle_clearance_m, config.r_safe_m);
+}
+
+TEST(ClosedLoopTest, RejectsMismatchedStartAndBadSteps) {
   TrialConfig config;
   StartConfig start;
   start.pursuers.resize(2);
-  EXPECT_THROW(RunKinematicTrial(Map().map, config, start), std::invalid_argument);
+  EXPECT_THROW(RunTrial(Map().map, config, start), std::invalid_argument);
+  const StartConfig good = SampleStart(Map().world, Map().map.tree, config.num_pursuers, 1);
+  config.sim_dt_s = 1.0;  // longer than a replan period
+  EXPECT_THROW(RunTrial(Map().map, config, good), std::invalid_argument);
 }
 
 }  // namespace

@@ -3,22 +3,33 @@
 //
 //   build/bin/sprr_bench --json            all stages, one JSON object per line
 //   build/bin/sprr_bench --stage minco     one stage
+//   build/bin/sprr_bench --configs 100     fewer random configurations (dynamics: one 60 s
+//                                          flight per 80 configurations, at least one)
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <functional>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
 #include "sprr/agents/closed_loop.h"
 #include "sprr/agents/drone_logic.h"
+#include "sprr/dynamics/figure_eight.h"
+#include "sprr/dynamics/vehicle.h"
 #include "sprr/perception/kdtree.h"
 #include "sprr/perception/obstacle_halfspaces.h"
+#include "sprr/perception/voxel_map.h"
 #include "sprr/perception/world.h"
+#include "sprr/planner/hybrid_astar.h"
+#include "sprr/planner/local_planner.h"
+#include "sprr/planner/minco.h"
 
 namespace {
 
@@ -49,11 +60,16 @@ double TimeMs(F&& f) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
+/// r_s of the front end's grid in the hybrid_astar stage (DESIGN.md section 1).
+constexpr double kSafeRadiusM = 0.3;
+
 /// The default scene: the default map, 4 pursuers and 1 evader at random free positions.
 struct Scene {
   sprr::perception::World world = sprr::perception::GenerateWorld({});
   sprr::agents::PlanningMap planning{world.points, world.bounds};
   const sprr::perception::KdTree& map = planning.tree;
+  /// The occupancy grid inflated by r_s over Q, for the stand-alone front-end search.
+  sprr::perception::VoxelMap voxels_rs{world.points, world.bounds, kSafeRadiusM};
   int num_pursuers = 4;
 
   std::vector<AgentPosition> Config(std::uint64_t seed) const {
@@ -175,6 +191,237 @@ Stats BenchPolytope(const Scene& scene, int configs) {
   return st;
 }
 
+/// A uniformly random vector of norm at most max_norm (uniform direction, uniform norm).
+Eigen::Vector3d RandomVector(std::mt19937_64& rng, double max_norm) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::uniform_real_distribution<double> u(0.0, max_norm);
+  Eigen::Vector3d d(n(rng), n(rng), n(rng));
+  const double len = d.norm();
+  return len > 0.0 ? Eigen::Vector3d(d * (u(rng) / len)) : Eigen::Vector3d::Zero();
+}
+
+/// A unit vector of uniformly random direction.
+Eigen::Vector3d RandomDirection(std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (;;) {
+    const Eigen::Vector3d d(n(rng), n(rng), n(rng));
+    if (d.norm() > 1e-6) return d.normalized();
+  }
+}
+
+// A local front-end search of about 5 m: start with >= 0.5 m clearance and a small random
+// velocity, goal free in the r_s grid, 4.5-5.5 m away. Only Search is timed.
+Stats BenchHybridAStar(const Scene& scene, int configs) {
+  constexpr double kStartClearanceM = 0.5;
+  constexpr double kStartSpeedMaxMps = 0.3;
+  constexpr double kGoalDistanceMinM = 4.5;
+  constexpr double kGoalDistanceMaxM = 5.5;
+  Stats st;
+  sprr::planner::HybridAStar search(sprr::planner::HybridAStarConfig{});
+  sprr::planner::HybridAStarResult result;
+  const sprr::Box inner = scene.world.bounds.Inflated(-kStartClearanceM);
+  std::uniform_real_distribution<double> ux(inner.min.x(), inner.max.x());
+  std::uniform_real_distribution<double> uy(inner.min.y(), inner.max.y());
+  std::uniform_real_distribution<double> uz(inner.min.z(), inner.max.z());
+  std::uniform_real_distribution<double> ud(kGoalDistanceMinM, kGoalDistanceMaxM);
+  std::vector<double> expanded;
+  int successes = 0;
+  for (int c = 0; c < configs; ++c) {
+    std::mt19937_64 rng(2000 + static_cast<std::uint64_t>(c));
+    Eigen::Vector3d start;
+    do {
+      start = {ux(rng), uy(rng), uz(rng)};
+    } while (scene.map.NearestDistance(start) < kStartClearanceM ||
+             scene.world.InsideObstacle(start) || !scene.voxels_rs.IsFree(start));
+    Eigen::Vector3d goal;
+    do {
+      goal = start + ud(rng) * RandomDirection(rng);
+    } while (!scene.voxels_rs.IsFree(goal) || scene.world.InsideObstacle(goal));
+    const Eigen::Vector3d v0 = RandomVector(rng, kStartSpeedMaxMps);
+    st.ms.push_back(TimeMs([&] { search.Search(scene.voxels_rs, start, v0, goal, &result); }));
+    if (result.status == sprr::planner::HybridAStarStatus::kSuccess) ++successes;
+    expanded.push_back(result.nodes_expanded);
+  }
+  st.extra["success_fraction"] = static_cast<double>(successes) / configs;
+  st.extra["nodes_expanded_p50"] = Percentile(expanded, 0.50);
+  st.extra["nodes_expanded_p99"] = Percentile(expanded, 0.99);
+  return st;
+}
+
+// A MINCO local plan inside a real SPRR (r_s = 0.3, default params), from the drone's
+// position with a random velocity and acceleration to the region's closest point to a target
+// 3-5 m away, from the straight-line guess. Only Solve is timed.
+Stats BenchMinco(const Scene& scene, int configs) {
+  constexpr double kStartSpeedMaxMps = 0.8;
+  constexpr double kStartAccelMaxMps2 = 1.0;
+  constexpr double kTargetDistanceMinM = 3.0;
+  constexpr double kTargetDistanceMaxM = 5.0;
+  constexpr int kNumPieces = 6;
+  Stats st;
+  sprr::planner::SprrBuilder builder(&scene.map, {});
+  sprr::planner::Region region;
+  sprr::planner::TrajectoryOptimizerConfig oc;
+  oc.num_pieces = kNumPieces;
+  sprr::planner::TrajectoryOptimizer optimizer(oc);
+  sprr::planner::TrajectoryRequest request;
+  std::uniform_real_distribution<double> ud(kTargetDistanceMinM, kTargetDistanceMaxM);
+  std::vector<double> iterations;
+  std::vector<double> eval_fraction;
+  double max_violation = 0.0;
+  int converged = 0;
+  for (int c = 0; c < configs; ++c) {
+    const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
+    std::mt19937_64 rng(3000 + static_cast<std::uint64_t>(c));
+    const std::size_t k = static_cast<std::size_t>(c) % all.size();
+    builder.Build(all[k], PeersOf(all, k), &region);
+    if (!region.usable()) continue;
+    request.start_p = all[k].position;
+    request.start_v = RandomVector(rng, kStartSpeedMaxMps);
+    request.start_a = RandomVector(rng, kStartAccelMaxMps2);
+    request.goal_p = region.polytope.ClosestPoint(all[k].position + ud(rng) * RandomDirection(rng));
+    request.halfspaces = region.halfspaces;
+    sprr::planner::OptimizerResult result;
+    st.ms.push_back(TimeMs([&] { result = optimizer.Solve(request); }));
+    iterations.push_back(result.iterations);
+    if (result.solve_time_s > 0.0)
+      eval_fraction.push_back(result.evaluation_time_s / result.solve_time_s);
+    if (result.status == sprr::planner::OptimizerStatus::kConverged) ++converged;
+    if (result.status != sprr::planner::OptimizerStatus::kBadInput)
+      max_violation = std::max(max_violation, result.check.max_violation_m);
+  }
+  const double n = std::max<double>(1.0, static_cast<double>(st.ms.size()));
+  st.extra["num_pieces"] = kNumPieces;
+  st.extra["iterations"] = Percentile(iterations, 0.50);
+  st.extra["iterations_p99"] = Percentile(iterations, 0.99);
+  st.extra["max_violation_m"] = max_violation;
+  st.extra["converged_fraction"] = converged / n;
+  st.extra["evaluation_time_fraction_p50"] = Percentile(eval_fraction, 0.50);
+  return st;
+}
+
+// One drone's whole replan as the trajectory-fidelity closed loop does it (RunTracked): Decide
+// (SPRR, strategy, route) then LocalPlanner::Plan (Hybrid-A* + MINCO) from the drone's
+// position with a random velocity and acceleration. Drones and planners persist across
+// configurations, so routes are cached as in flight, but each configuration is new, so a
+// blocked pursuer mostly plans its route anew (the worst case of a cycle).
+Stats BenchReplanCycle(const Scene& scene, int configs) {
+  constexpr double kStartSpeedMaxMps = 0.8;
+  constexpr double kStartAccelMaxMps2 = 1.0;
+  const auto tc = sprr::agents::TrialConfig::ForFidelity(sprr::dynamics::Fidelity::kTrajectory);
+  const std::size_t count = static_cast<std::size_t>(scene.num_pursuers) + 1;
+  std::vector<DroneLogic> drones;
+  std::vector<std::unique_ptr<sprr::planner::LocalPlanner>> planners;
+  sprr::planner::LocalPlannerConfig local = tc.local;
+  local.back_end.v_max_mps = tc.v_max_mps;
+  local.front_end.v_max_mps = tc.v_max_mps;
+  for (std::size_t k = 0; k < count; ++k) {
+    DroneConfig dc;
+    dc.id = static_cast<int>(k);
+    dc.role = static_cast<int>(k) < scene.num_pursuers ? Role::kPursuer : Role::kEvader;
+    dc.method = tc.method;
+    dc.policy = tc.policy;
+    dc.sprr.world = tc.world;
+    dc.sprr.r_safe_m = tc.r_plan_m();
+    dc.sprr.sensing_range_m = tc.sensing_range_m;
+    dc.evasion.v_max_mps = tc.v_max_mps;
+    drones.emplace_back(dc, &scene.map, &scene.planning.route_voxels);
+    planners.push_back(
+        std::make_unique<sprr::planner::LocalPlanner>(&scene.planning.route_voxels, local));
+  }
+  Stats st;
+  std::vector<double> decide_ms;
+  std::vector<double> front_ms;
+  std::vector<double> back_ms;
+  int ok = 0;
+  int braking = 0;
+  int unusable = 0;
+  std::vector<AgentPosition> peers;
+  for (int c = 0; c < configs; ++c) {
+    const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
+    std::mt19937_64 rng(4000 + static_cast<std::uint64_t>(c));
+    for (std::size_t k = 0; k < count; ++k) {
+      peers = PeersOf(all, k);
+      const Eigen::Vector3d v = RandomVector(rng, kStartSpeedMaxMps);
+      const Eigen::Vector3d a = RandomVector(rng, kStartAccelMaxMps2);
+      double decide = 0.0;
+      const sprr::planner::LocalPlan* plan = nullptr;
+      st.ms.push_back(TimeMs([&] {
+        const auto t0 = Clock::now();
+        const auto& d = drones[k].Decide(all[k].position, peers);
+        decide = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        if (drones[k].own_region().usable())
+          plan = &planners[k]->Plan(all[k].position, v, a, d.goal.point, drones[k].own_region());
+      }));
+      decide_ms.push_back(decide);
+      if (plan == nullptr) {
+        ++unusable;
+        continue;
+      }
+      front_ms.push_back(plan->front_end_ms);
+      back_ms.push_back(plan->back_end_ms);
+      if (plan->status == sprr::planner::LocalPlanStatus::kOk) ++ok;
+      if (plan->status == sprr::planner::LocalPlanStatus::kBraking) ++braking;
+    }
+  }
+  const double n = std::max<double>(1.0, static_cast<double>(st.ms.size()));
+  st.extra["decide_ms_p50"] = Percentile(decide_ms, 0.50);
+  st.extra["decide_ms_p99"] = Percentile(decide_ms, 0.99);
+  st.extra["front_end_ms_p50"] = Percentile(front_ms, 0.50);
+  st.extra["front_end_ms_p99"] = Percentile(front_ms, 0.99);
+  st.extra["back_end_ms_p50"] = Percentile(back_ms, 0.50);
+  st.extra["back_end_ms_p99"] = Percentile(back_ms, 0.99);
+  st.extra["ok_fraction"] = ok / n;
+  st.extra["braking_fraction"] = braking / n;
+  st.extra["failed_fraction"] = (n - ok - braking - unusable) / n;
+  st.extra["unusable_fraction"] = unusable / n;
+  return st;
+}
+
+// One drone flying 60 s of the figure-eight (top speed 1 m/s) with FullVehicle, one Step per
+// 500 Hz controller tick with a fresh reference. One sample is the wall time of a whole
+// flight; the number of flights is configs / kConfigsPerFlight (at least one).
+Stats BenchDynamics(const Scene&, int configs) {
+  constexpr double kFlightS = 60.0;
+  constexpr double kTickS = 0.002;
+  constexpr int kConfigsPerFlight = 80;  // the default 400 configs give 5 flights
+  constexpr double kHalfWidthM = 2.0;
+  constexpr double kTopSpeedMps = 1.0;
+  const int flights = std::max(1, configs / kConfigsPerFlight);
+  const auto curve = sprr::dynamics::FigureEight::WithTopSpeed(kHalfWidthM, kTopSpeedMps);
+  const int ticks = static_cast<int>(std::lround(kFlightS / kTickS));
+  Stats st;
+  std::vector<double> factors;
+  double rms = 0.0;
+  int faults = 0;
+  for (int f = 0; f < flights; ++f) {
+    sprr::dynamics::VehicleConfig vc;
+    sprr::dynamics::FullVehicle vehicle(vc);
+    // Start on the curve in its flat state: a perfect tracker stepped by a vanishing dt
+    // lands on the reference with its attitude, body rates and rotor speeds.
+    sprr::dynamics::TrajectoryVehicle perfect(vc.airframe);
+    sprr::dynamics::QuadrotorState s;
+    s.p_world = curve.At(0.0).p_world;
+    perfect.Reset(s, 0.0);
+    perfect.Step(curve.At(0.0), 1e-12);
+    vehicle.Reset(perfect.state(), 0.0);
+    double sum_sq = 0.0;
+    const double ms = TimeMs([&] {
+      for (int i = 0; i < ticks; ++i) {
+        if (vehicle.Step(curve.At(i * kTickS), kTickS) != sprr::dynamics::Status::kOk) ++faults;
+        sum_sq += (vehicle.state().p_world - curve.At((i + 1) * kTickS).p_world).squaredNorm();
+      }
+    });
+    st.ms.push_back(ms);
+    factors.push_back(kFlightS / (ms * 1e-3));
+    rms = std::sqrt(sum_sq / ticks);
+  }
+  st.extra["realtime_factor"] = Percentile(factors, 0.50);
+  st.extra["tracking_rms_m"] = rms;
+  st.extra["simulated_s"] = kFlightS;
+  st.extra["vehicle_faults"] = faults;
+  return st;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -196,7 +443,18 @@ int main(int argc, char** argv) {
       {"sprr_obstacle_halfspaces", BenchObstacles},
       {"route", BenchRoute},
       {"sprr_polytope", BenchPolytope},
+      {"hybrid_astar", BenchHybridAStar},
+      {"minco", BenchMinco},
+      {"replan_cycle", BenchReplanCycle},
+      {"dynamics", BenchDynamics},
   };
+  for (const auto& wanted : stages) {
+    const auto known = [&](const auto& stage) { return stage.first == wanted; };
+    if (std::none_of(all.begin(), all.end(), known)) {
+      std::cerr << "sprr_bench: unknown stage '" << wanted << "'\n";
+      return 2;
+    }
+  }
   for (const auto& [name, bench] : all) {
     if (!stages.empty() && std::find(stages.begin(), stages.end(), name) == stages.end()) continue;
     bench(scene, std::max(1, configs / 10));  // warm caches and buffers

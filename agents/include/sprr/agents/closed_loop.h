@@ -1,35 +1,57 @@
 #pragma once
-// In-process closed loop at kinematic fidelity (paper eq. 1): every drone is a single
-// integrator at v_max, stepped in lockstep at a fixed dt. Each step every drone decides from the
-// same snapshot of positions, then moves toward its goal by at most v_max dt and is projected
-// onto its own region. A region is convex and holds both ends of the step, so the whole
-// straight segment between them is safe, not only its end points.
+// In-process closed loop, lockstep and deterministic, at one of three fidelities:
+//   kinematic   every drone is a single integrator at v_max (paper eq. 1). Each step every
+//               drone decides from the same snapshot of positions, then moves toward its goal
+//               by at most v_max dt and is projected onto its own region. A region is convex
+//               and holds both ends of the step, so the whole segment between them is safe.
+//   trajectory  every replan_period_s each drone decides from the same snapshot, plans a
+//               Hybrid-A* + MINCO trajectory inside its region (local_planner.h) from its
+//               current state, and follows it exactly until the next replan.
+//   full        as trajectory, but the drone is the rigid-body model under the tracking
+//               controller, and it replans from its measured position and velocity.
+// Safety and capture are measured every sim_dt_s along the continuous motion.
 
 #include <Eigen/Core>
 #include <cstdint>
 #include <vector>
 
 #include "sprr/agents/drone_logic.h"
+#include "sprr/dynamics/vehicle.h"
+#include "sprr/planner/local_planner.h"
 #include "sprr/perception/kdtree.h"
 #include "sprr/perception/world.h"
 
 namespace sprr::agents {
 
 struct TrialConfig {
+  dynamics::Fidelity fidelity = dynamics::Fidelity::kKinematic;
   int num_pursuers = 4;
   planner::PursuerMethod method = planner::PursuerMethod::kSprr;
   planner::EvaderPolicy policy = planner::EvaderPolicy::kMoveToCentroid;
   Box world = Box::DefaultWorld();
-  double dt_s = 0.1;
+  double dt_s = 0.1;             ///< kinematic step
+  double replan_period_s = 0.1;  ///< trajectory and full: 10 Hz replanning
+  double sim_dt_s = 0.01;        ///< trajectory and full: motion and measurement step
+  /// full: a replan starts from the reference being flown while the measured position is
+  /// within this of it, from the measured state otherwise.
+  double replan_from_measured_m = 0.1;
   double t_limit_s = 120.0;
   double r_capture_m = 0.4;         ///< r_c
   double r_safe_m = 0.3;            ///< r_s, what safety is measured against
-  double planning_margin_m = 0.01;  ///< regions are built with r_s + this
+  /// Regions are built with r_s + this. It covers what the motion layer cannot promise
+  /// exactly: rounding of kinematic steps, the residual violation a checked MINCO trajectory
+  /// may keep, and tracking error at full fidelity. ForFidelity() sets it.
+  double planning_margin_m = 0.01;
   double v_max_mps = 1.0;
   double sensing_range_m = 6.0;
   bool record_history = true;
+  planner::LocalPlannerConfig local;
+  dynamics::VehicleConfig vehicle;
 
-  /// The radius regions and the voxel map are built with.
+  /// Defaults for a fidelity: its planning margin and step sizes.
+  static TrialConfig ForFidelity(dynamics::Fidelity fidelity);
+
+  /// The radius regions are built with.
   double r_plan_m() const { return r_safe_m + planning_margin_m; }
 };
 
@@ -65,7 +87,11 @@ struct TrialResult {
   double min_pursuer_separation_m = 0.0;
   double min_obstacle_clearance_m = 0.0;
   int steps = 0;
-  int unusable_regions = 0;          ///< drone-steps spent holding because a region was unusable
+  int unusable_regions = 0;  ///< drone-decisions without a usable region (the drone holds)
+  int failed_plans = 0;      ///< replans with no checked trajectory (the old one is kept)
+  int braking_plans = 0;     ///< replans that could only brake
+  int vehicle_faults = 0;    ///< vehicle steps that reported a non-ok status
+  std::vector<double> plan_ms;  ///< per replan and drone: decision plus local plan
   std::vector<TrialSample> history;  ///< one per step, if recorded
   std::vector<std::vector<Eigen::Vector3d>> paths;  ///< per drone (pursuers, then evader)
 };
@@ -81,7 +107,6 @@ struct PlanningMap {
 };
 
 /// Plays one trial. Throws std::invalid_argument on an invalid config or start.
-TrialResult RunKinematicTrial(const PlanningMap& map, const TrialConfig& config,
-                              const StartConfig& start);
+TrialResult RunTrial(const PlanningMap& map, const TrialConfig& config, const StartConfig& start);
 
 }  // namespace sprr::agents

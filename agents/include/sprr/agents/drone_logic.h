@@ -65,6 +65,8 @@ class DroneLogic {
   const Decision& Decide(const Eigen::Vector3d& self,
                          const std::vector<planner::AgentPosition>& peers);
 
+  /// The last Decide()'s result.
+  const Decision& decision() const { return decision_; }
   /// The regions of the last Decide(), valid until the next one.
   const planner::Region& own_region() const { return own_; }
   const planner::Region& evader_region() const { return evader_; }

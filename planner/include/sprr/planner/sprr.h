@@ -41,6 +41,9 @@ struct SprrParams {
   /// Buffer pursuer-pursuer bisectors by r_s. Off gives the plain Voronoi partition of eq. 4-5
   /// (the cells then tile Q), for tests and plots; never off for flight.
   bool buffer_pursuers = true;
+  /// A drone at most this far outside its region (tracking error) still gets a usable region
+  /// and is steered back in; farther out the status is kSelfOutside.
+  double outside_tolerance_m = 0.0;
 };
 
 enum class SprrStatus : std::uint8_t {
