@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
-#include <memory>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -86,6 +86,7 @@ std::vector<DroneLogic> MakeDrones(const PlanningMap& map, const TrialConfig& co
     if (config.fidelity != dynamics::Fidelity::kKinematic)
       dc.sprr.outside_tolerance_m = 0.5 * config.planning_margin_m;
     dc.evasion.v_max_mps = config.v_max_mps;
+    dc.goal_lookahead_m = config.goal_lookahead_m;
     drones.emplace_back(dc, &map.tree, &map.route_voxels);
   }
   return drones;
@@ -192,7 +193,6 @@ TrialResult RunTracked(const PlanningMap& map, const TrialConfig& config,
   for (int step = 0; step < max_steps; ++step) {
     const double t = step * config.sim_dt_s;
     if (step % steps_per_replan == 0) {
-      const auto t0 = Clock::now();
       evader_volume = DecideAll(&drones, pos, &peers);
       for (std::size_t k = 0; k < count; ++k) {
         const planner::Region& region = drones[k].own_region();
@@ -203,12 +203,17 @@ TrialResult RunTracked(const PlanningMap& map, const TrialConfig& config,
         // Replan from the reference being flown, so that the controller keeps a smooth (C2)
         // reference; from the measured state when tracking has drifted from it.
         const dynamics::Reference ref = reference(k, t);
-        const bool on_track = !flying[k].empty() &&
-                              (ref.p_world - pos[k]).norm() <= config.replan_from_measured_m;
+        const bool on_track =
+            !flying[k].empty() && (ref.p_world - pos[k]).norm() <= config.replan_from_measured_m;
         const Eigen::Vector3d start_p = on_track ? ref.p_world : pos[k];
         const Eigen::Vector3d start_v = on_track ? ref.v_world : vehicles[k]->state().v_world;
-        const planner::LocalPlan& plan = planners[k]->Plan(
-            start_p, start_v, ref.a_world, drones[k].decision().goal.point, region);
+        const auto t0 = Clock::now();
+        const planner::LocalPlan& plan = planners[k]->Plan(start_p, start_v, ref.a_world,
+                                                           drones[k].decision().goal.point, region);
+        const DecisionTiming& dt = drones[k].decision().timing;
+        result.plan_ms.push_back(
+            dt.own_region_ms + dt.evader_region_ms + dt.strategy_ms + dt.route_ms +
+            std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
         if (plan.status == planner::LocalPlanStatus::kFailed) {
           ++result.failed_plans;
           continue;
@@ -217,9 +222,6 @@ TrialResult RunTracked(const PlanningMap& map, const TrialConfig& config,
         flying[k] = plan.trajectory;
         flying_since[k] = t;
       }
-      result.plan_ms.push_back(
-          std::chrono::duration<double, std::milli>(Clock::now() - t0).count() /
-          static_cast<double>(count));
     }
     for (std::size_t k = 0; k < count; ++k) {
       if (vehicles[k]->Step(reference(k, t), config.sim_dt_s) != dynamics::Status::kOk)
@@ -281,10 +283,12 @@ TrialConfig TrialConfig::ForFidelity(dynamics::Fidelity fidelity) {
       break;
     case dynamics::Fidelity::kTrajectory:
       c.planning_margin_m = 0.03;  // > the 1 cm residual a checked trajectory may have
+      c.goal_lookahead_m = 2.0;    // two seconds at v_max along eq. 13
       break;
     case dynamics::Fidelity::kFull:
       c.planning_margin_m = 0.06;  // plus tracking error, a few centimetres at 1 m/s
-      c.sim_dt_s = 0.002;          // one controller tick per step, fresh reference each tick
+      c.goal_lookahead_m = 2.0;
+      c.sim_dt_s = 0.002;  // one controller tick per step, fresh reference each tick
       break;
   }
   return c;
@@ -302,7 +306,8 @@ TrialResult RunTrial(const PlanningMap& planning_map, const TrialConfig& config,
     throw std::invalid_argument(
         "RunTrial: dt_s, t_limit_s, v_max_mps, replan_period_s and sim_dt_s must be > 0, and "
         "sim_dt_s <= replan_period_s");
-  if (config.fidelity == dynamics::Fidelity::kKinematic) return RunKinematic(planning_map, config, start);
+  if (config.fidelity == dynamics::Fidelity::kKinematic)
+    return RunKinematic(planning_map, config, start);
   return RunTracked(planning_map, config, start);
 }
 

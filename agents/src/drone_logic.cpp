@@ -131,6 +131,13 @@ const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
   d.goal = planner::PursuerGoal(config_.method, view, config_.pursuit);
   d.timing.strategy_ms = MsSince(t0);
   FollowRoute(self, &d.goal);
+  if (config_.goal_lookahead_m > 0.0 && d.goal.kind == planner::GoalKind::kSharedFace &&
+      !d.routed) {
+    const Eigen::Vector3d delta = d.goal.point - self;
+    const double dist = delta.norm();
+    if (dist > 0.0 && dist < config_.goal_lookahead_m)
+      d.goal.point = self + delta * (config_.goal_lookahead_m / dist);
+  }
   return d;
 }
 

@@ -110,6 +110,11 @@ void ControllerGains::Validate() const {
   if (!(tipped_over_tilt_rad > 0.0 && tipped_over_tilt_rad <= kPi)) {
     throw std::runtime_error("ControllerGains: tipped_over_tilt_rad must be in (0, pi]");
   }
+  if (!(max_feedforward_tilt_rate_radps >= 0.0) ||
+      !std::isfinite(max_feedforward_tilt_rate_radps)) {
+    throw std::runtime_error(
+        "ControllerGains: max_feedforward_tilt_rate_radps must be finite and >= 0");
+  }
 }
 
 Mixer::Mixer(const QuadrotorParams& params) : params_(params) {
@@ -237,7 +242,12 @@ Status GeometricController::Track(const QuadrotorState& state, const Reference& 
 
   out->desired = AttitudeFromForce(force, m * ref.j_world, ref.yaw_rad, ref.yaw_rate_radps);
   const Eigen::Matrix3d& R_d = out->desired.R_world_body;
-  const Eigen::Vector3d& omega_d = out->desired.omega_body_radps;
+  // The roll/pitch feedforward of the jerk is capped: a replanned reference can carry a jerk the
+  // rotors cannot follow, and chasing it saturates the mixer (which then shifts the collective).
+  Eigen::Vector3d& omega_d = out->desired.omega_body_radps;
+  const double tilt_rate_radps = omega_d.head<2>().norm();
+  if (tilt_rate_radps > gains_.max_feedforward_tilt_rate_radps)
+    omega_d.head<2>() *= gains_.max_feedforward_tilt_rate_radps / tilt_rate_radps;
   const Eigen::Vector3d& omega = state.omega_body_radps;
 
   const Eigen::Vector3d e_R = 0.5 * Vee(R_d.transpose() * R - R.transpose() * R_d);

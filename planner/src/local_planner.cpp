@@ -21,9 +21,12 @@ double MsSince(Clock::time_point start) {
 
 const char* ToString(LocalPlanStatus status) {
   switch (status) {
-    case LocalPlanStatus::kOk: return "ok";
-    case LocalPlanStatus::kBraking: return "braking";
-    case LocalPlanStatus::kFailed: return "failed";
+    case LocalPlanStatus::kOk:
+      return "ok";
+    case LocalPlanStatus::kBraking:
+      return "braking";
+    case LocalPlanStatus::kFailed:
+      return "failed";
   }
   return "unknown";
 }

@@ -1,13 +1,14 @@
 // The capture guarantees of the SPRR core, in closed loop on the default map: 4 SPRR pursuers
-// catch each evader policy from 20 seeded starts within the time limit, and safety holds
-// throughout. Labelled `slow` (about a minute at kinematic and a few at trajectory fidelity).
+// catch each evader policy from 20 seeded starts within the time limit (at kinematic and
+// trajectory fidelity), and an MCP evader from 10 starts flying the rigid-body model (full
+// fidelity), and safety holds all along the motion. Labelled slow: a few minutes in all.
 #include <gtest/gtest.h>
 
 #include <string>
 #include <tuple>
 
 #include "sprr/agents/closed_loop.h"
-#include "sprr/perception/world.h"
+#include "support/default_map.h"
 
 namespace sprr::agents {
 namespace {
@@ -16,15 +17,24 @@ using dynamics::Fidelity;
 using planner::EvaderPolicy;
 
 constexpr int kStarts = 20;
+constexpr int kFullFidelityStarts = 10;
 
-struct DefaultMap {
-  perception::World world = perception::GenerateWorld({});
-  PlanningMap map{world.points, world.bounds};
-};
+using test::Map;
 
-const DefaultMap& Map() {
-  static const DefaultMap m;
-  return m;
+// Runs the starts 100, 101, ... and checks capture and safety for each.
+void ExpectCaptures(const TrialConfig& config, int starts) {
+  for (int s = 0; s < starts; ++s) {
+    const StartConfig start =
+        SampleStart(Map().world, Map().map.tree, config.num_pursuers, 100 + s);
+    // WHEN the closed loop runs
+    const TrialResult r = RunTrial(Map().map, config, start);
+    // THEN the evader is caught within the time limit, and safety held all along the motion
+    EXPECT_TRUE(r.captured) << dynamics::ToString(config.fidelity) << " " << ToString(config.policy)
+                            << " start " << s << " not captured in " << config.t_limit_s << " s";
+    EXPECT_GT(r.min_pursuer_separation_m, 2 * config.r_safe_m) << "start " << s;
+    EXPECT_GE(r.min_obstacle_clearance_m, config.r_safe_m) << "start " << s;
+    EXPECT_EQ(r.vehicle_faults, 0) << "start " << s;
+  }
 }
 
 class Capture : public ::testing::TestWithParam<std::tuple<Fidelity, EvaderPolicy>> {};
@@ -35,17 +45,15 @@ TEST_P(Capture, FourSprrPursuersCaptureFromTwentyStarts) {
   TrialConfig config = TrialConfig::ForFidelity(fidelity);
   config.policy = policy;
   config.record_history = false;
-  for (int s = 0; s < kStarts; ++s) {
-    const StartConfig start = SampleStart(Map().world, Map().map.tree, config.num_pursuers, 100 + s);
-    // WHEN the closed loop runs
-    const TrialResult r = RunTrial(Map().map, config, start);
-    // THEN the evader is caught within the time limit, and safety held all along the motion
-    EXPECT_TRUE(r.captured) << ToString(policy) << " start " << s << " not captured in "
-                            << config.t_limit_s << " s";
-    EXPECT_GT(r.min_pursuer_separation_m, 2 * config.r_safe_m) << "start " << s;
-    EXPECT_GE(r.min_obstacle_clearance_m, config.r_safe_m) << "start " << s;
-    EXPECT_EQ(r.vehicle_faults, 0) << "start " << s;
-  }
+  ExpectCaptures(config, kStarts);
+}
+
+TEST(FullFidelityCapture, FourSprrPursuersCaptureMcpFlyingTheRigidBodyModel) {
+  // GIVEN every drone flying the SUNDIALS model under the tracking controller
+  TrialConfig config = TrialConfig::ForFidelity(Fidelity::kFull);
+  config.policy = EvaderPolicy::kMoveToCentroid;
+  config.record_history = false;
+  ExpectCaptures(config, kFullFidelityStarts);
 }
 
 INSTANTIATE_TEST_SUITE_P(

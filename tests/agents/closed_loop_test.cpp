@@ -2,22 +2,14 @@
 
 #include <gtest/gtest.h>
 
-#include "sprr/perception/world.h"
+#include "support/default_map.h"
 
 namespace sprr::agents {
 namespace {
 
 using planner::PursuerMethod;
 
-struct DefaultMap {
-  perception::World world = perception::GenerateWorld({});
-  PlanningMap map{world.points, world.bounds};
-};
-
-const DefaultMap& Map() {
-  static const DefaultMap m;
-  return m;
-}
+using test::Map;
 
 TEST(ClosedLoopTest, HistoryRecordsEveryStepAndStepsRespectSpeed) {
   TrialConfig config;
@@ -71,7 +63,8 @@ TEST(ClosedLoopTest, TrajectoryFidelityFollowsCheckedTrajectories) {
   // history holds one sample per replan period
   for (const auto& path : r.paths)
     for (std::size_t k = 1; k < path.size(); ++k)
-      EXPECT_LE((path[k] - path[k - 1]).norm(), 1.02 * config.v_max_mps * config.replan_period_s + 1e-9);
+      EXPECT_LE((path[k] - path[k - 1]).norm(),
+                1.02 * config.v_max_mps * config.replan_period_s + 1e-9);
   EXPECT_FALSE(r.plan_ms.empty());
   EXPECT_EQ(r.vehicle_faults, 0);
   EXPECT_GT(r.min_pursuer_separation_m, 2 * config.r_safe_m);

@@ -109,13 +109,23 @@ std::vector<AgentPosition> PeersOf(const std::vector<AgentPosition>& all, std::s
 Stats BenchSprrStrategy(const Scene& scene, int configs) {
   Stats st;
   auto drones = scene.Drones(false);
+  // Where a decision's time goes: its own region, the evader's region (pursuers), the strategy.
+  double own_ms = 0.0, evader_ms = 0.0, strategy_ms = 0.0;
   for (int c = 0; c < configs; ++c) {
     const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
     for (std::size_t k = 0; k < all.size(); ++k) {
       const auto peers = PeersOf(all, k);
       st.ms.push_back(TimeMs([&] { drones[k].Decide(all[k].position, peers); }));
+      const auto& timing = drones[k].decision().timing;
+      own_ms += timing.own_region_ms;
+      evader_ms += timing.evader_region_ms;
+      strategy_ms += timing.strategy_ms;
     }
   }
+  const auto n = static_cast<double>(st.ms.size());
+  st.extra["own_region_ms_mean"] = own_ms / n;
+  st.extra["evader_region_ms_mean"] = evader_ms / n;
+  st.extra["strategy_ms_mean"] = strategy_ms / n;
   return st;
 }
 
@@ -377,6 +387,24 @@ Stats BenchReplanCycle(const Scene& scene, int configs) {
   return st;
 }
 
+// The same cycle in flight: every drone's cycle at every replan of trajectory-fidelity trials
+// (MCP evader, 30 s each), so routes are cached and start states are what flight produces.
+Stats BenchReplanCycleInFlight(const Scene& scene, int configs) {
+  auto tc = sprr::agents::TrialConfig::ForFidelity(sprr::dynamics::Fidelity::kTrajectory);
+  tc.t_limit_s = 30.0;
+  tc.record_history = false;
+  Stats st;
+  const int trials = std::max(1, configs / 100);
+  for (int s = 0; s < trials; ++s) {
+    const auto start = sprr::agents::SampleStart(scene.world, scene.map, scene.num_pursuers,
+                                                 100 + static_cast<std::uint64_t>(s));
+    const auto r = sprr::agents::RunTrial(scene.planning, tc, start);
+    st.ms.insert(st.ms.end(), r.plan_ms.begin(), r.plan_ms.end());
+  }
+  st.extra["trials"] = trials;
+  return st;
+}
+
 // One drone flying 60 s of the figure-eight (top speed 1 m/s) with FullVehicle, one Step per
 // 500 Hz controller tick with a fresh reference. One sample is the wall time of a whole
 // flight; the number of flights is configs / kConfigsPerFlight (at least one).
@@ -446,6 +474,7 @@ int main(int argc, char** argv) {
       {"hybrid_astar", BenchHybridAStar},
       {"minco", BenchMinco},
       {"replan_cycle", BenchReplanCycle},
+      {"replan_cycle_in_flight", BenchReplanCycleInFlight},
       {"dynamics", BenchDynamics},
   };
   for (const auto& wanted : stages) {

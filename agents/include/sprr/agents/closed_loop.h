@@ -17,9 +17,9 @@
 
 #include "sprr/agents/drone_logic.h"
 #include "sprr/dynamics/vehicle.h"
-#include "sprr/planner/local_planner.h"
 #include "sprr/perception/kdtree.h"
 #include "sprr/perception/world.h"
+#include "sprr/planner/local_planner.h"
 
 namespace sprr::agents {
 
@@ -35,9 +35,11 @@ struct TrialConfig {
   /// full: a replan starts from the reference being flown while the measured position is
   /// within this of it, from the measured state otherwise.
   double replan_from_measured_m = 0.1;
+  /// trajectory and full: DroneConfig::goal_lookahead_m of the pursuers.
+  double goal_lookahead_m = 0.0;
   double t_limit_s = 120.0;
-  double r_capture_m = 0.4;         ///< r_c
-  double r_safe_m = 0.3;            ///< r_s, what safety is measured against
+  double r_capture_m = 0.4;  ///< r_c
+  double r_safe_m = 0.3;     ///< r_s, what safety is measured against
   /// Regions are built with r_s + this. It covers what the motion layer cannot promise
   /// exactly: rounding of kinematic steps, the residual violation a checked MINCO trajectory
   /// may keep, and tracking error at full fidelity. ForFidelity() sets it.
@@ -87,12 +89,12 @@ struct TrialResult {
   double min_pursuer_separation_m = 0.0;
   double min_obstacle_clearance_m = 0.0;
   int steps = 0;
-  int unusable_regions = 0;  ///< drone-decisions without a usable region (the drone holds)
-  int failed_plans = 0;      ///< replans with no checked trajectory (the old one is kept)
-  int braking_plans = 0;     ///< replans that could only brake
-  int vehicle_faults = 0;    ///< vehicle steps that reported a non-ok status
-  std::vector<double> plan_ms;  ///< per replan and drone: decision plus local plan
-  std::vector<TrialSample> history;  ///< one per step, if recorded
+  int unusable_regions = 0;     ///< drone-decisions without a usable region (the drone holds)
+  int failed_plans = 0;         ///< replans with no checked trajectory (the old one is kept)
+  int braking_plans = 0;        ///< replans that could only brake
+  int vehicle_faults = 0;       ///< vehicle steps that reported a non-ok status
+  std::vector<double> plan_ms;  ///< per drone and replan: its whole cycle (decision + local plan)
+  std::vector<TrialSample> history;                 ///< one per step, if recorded
   std::vector<std::vector<Eigen::Vector3d>> paths;  ///< per drone (pursuers, then evader)
 };
 

@@ -30,6 +30,11 @@ struct DroneConfig {
   planner::RouteConfig route;
   /// A cached route is planned anew once its target has moved this far.
   double route_replan_m = 0.5;
+  /// Eq. 13 is a direction to fly at v_max, not a place to stop. For a trajectory layer that
+  /// plans to rest at its goal, a pursuer's shared-face goal is moved this far along that
+  /// direction (when nearer), so that it does not brake short of the face; the planner then
+  /// clamps it into the region. 0 keeps the face centroid itself (kinematic fidelity).
+  double goal_lookahead_m = 0.0;
 };
 
 /// Wall-clock cost of the stages of one Decide() call, in milliseconds.

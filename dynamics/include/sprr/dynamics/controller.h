@@ -59,6 +59,10 @@ struct ControllerGains {
   /// The desired thrust direction is tilted at most this far from world z (the horizontal part
   /// of F is scaled down), which keeps b3 x b1_c well defined and the drone recoverable.
   double max_tilt_rad = 1.0471975511965976;  // 60 deg
+  /// Cap on the roll/pitch body rates fed forward from the reference's jerk. MINCO replans keep
+  /// p, v, a continuous but may start with a jerk whose feedforward the rotors cannot follow
+  /// (seen: tip-overs in closed loop); feedback still corrects what the cap leaves out.
+  double max_feedforward_tilt_rate_radps = 1.0;
   /// A measured tilt of body z from world z beyond this is "tipped over".
   double tipped_over_tilt_rad = 1.5707963267948966;  // 90 deg: body z below the horizon
 

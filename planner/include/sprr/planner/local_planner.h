@@ -32,9 +32,9 @@ struct LocalPlannerConfig {
 };
 
 enum class LocalPlanStatus : std::uint8_t {
-  kOk,        ///< a checked trajectory toward the goal
-  kBraking,   ///< no safe trajectory toward the goal: a checked one that stops in the region
-  kFailed,    ///< neither: keep what you were flying, or hover
+  kOk,       ///< a checked trajectory toward the goal
+  kBraking,  ///< no safe trajectory toward the goal: a checked one that stops in the region
+  kFailed,   ///< neither: keep what you were flying, or hover
 };
 const char* ToString(LocalPlanStatus status);
 
