@@ -39,8 +39,6 @@ bool DroneLogic::Blocked(const Eigen::Vector3d& self, const Eigen::Vector3d& aim
 
 void DroneLogic::FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal) {
   Decision& d = decision_;
-  d.routed = false;
-  d.route_status = planner::RouteStatus::kOk;
   if (router_ == nullptr || goal->kind == planner::GoalKind::kHold || !Blocked(self, goal->aim)) {
     route_.clear();
     route_target_.setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -73,6 +71,8 @@ const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
   using planner::Role;
   Decision& d = decision_;
   d.timing = {};
+  d.routed = false;
+  d.route_status = planner::RouteStatus::kOk;
   const planner::AgentPosition me{config_.id, config_.role, self};
 
   auto t0 = Clock::now();
@@ -95,7 +95,6 @@ const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
   // A pursuer sees the evader's region as the evader would build it: against every pursuer.
   const planner::AgentPosition* evader = nullptr;
   team_.clear();
-  evader_peers_.clear();
   team_.push_back(me);
   for (const auto& p : peers) {
     if (p.role == Role::kEvader) {
@@ -114,7 +113,7 @@ const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
   view.own = &own_;
   view.team = &team_;
   if (evader == nullptr) {
-    d.goal = planner::Goal{self, planner::GoalKind::kHold};
+    d.goal = planner::Goal{self, planner::GoalKind::kHold, self, false};
     d.evader_volume_m3 = 0.0;
     return d;
   }

@@ -92,9 +92,8 @@ class DroneLogic {
 
   bool Blocked(const Eigen::Vector3d& self, const Eigen::Vector3d& aim) const;
   void FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal);
-  // Working lists, kept to avoid allocating per cycle.
+  // Working list, kept to avoid allocating per cycle.
   std::vector<planner::AgentPosition> team_;
-  std::vector<planner::AgentPosition> evader_peers_;
 };
 
 }  // namespace sprr::agents
