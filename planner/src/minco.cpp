@@ -375,18 +375,8 @@ bool TrajectoryCost::Evaluate(const double* x, double* cost, double* grad) {
   const int num_q = 3 * (m - 1);
   for (int i = 0; i < m; ++i) durations_[i] = TauToDuration(x[num_q + i]);
   const Eigen::Map<const Eigen::Matrix3Xd> q(x, 3, m - 1);
-  if (!minco_.SetParameters(q, durations_)) return false;
-
-  grad_c_.setZero();
-  grad_t_.setZero();
-  double j = minco_.Energy() + config_.rho * durations_.sum();
-  j += AddPenalty(grad_c_, grad_t_);
-  if (!std::isfinite(j)) return false;
-  *cost = j;
+  if (!CostAndGradient(q, durations_, cost, grad != nullptr)) return false;
   if (grad != nullptr) {
-    minco_.AddEnergyGradient(grad_c_, grad_t_);
-    grad_t_.array() += config_.rho;
-    minco_.PropagateGradient(grad_c_, grad_t_, grad_q_, grad_t_);
     Eigen::Map<Eigen::Matrix3Xd>(grad, 3, m - 1) = grad_q_;
     for (int i = 0; i < m; ++i) grad[num_q + i] = grad_t_[i] * DurationGradient(x[num_q + i]);
   }
@@ -396,6 +386,15 @@ bool TrajectoryCost::Evaluate(const double* x, double* cost, double* grad) {
 bool TrajectoryCost::EvaluateQT(const Eigen::Ref<const Eigen::Matrix3Xd>& waypoints,
                                 const Eigen::Ref<const Eigen::VectorXd>& durations, double* cost,
                                 Eigen::Matrix3Xd* grad_q, Eigen::VectorXd* grad_t) {
+  if (!CostAndGradient(waypoints, durations, cost, true)) return false;
+  if (grad_q != nullptr) *grad_q = grad_q_;
+  if (grad_t != nullptr) *grad_t = grad_t_;
+  return true;
+}
+
+bool TrajectoryCost::CostAndGradient(const Eigen::Ref<const Eigen::Matrix3Xd>& waypoints,
+                                     const Eigen::Ref<const Eigen::VectorXd>& durations,
+                                     double* cost, bool with_gradient) {
   if (!minco_.SetParameters(waypoints, durations)) return false;
   grad_c_.setZero();
   grad_t_.setZero();
@@ -403,11 +402,11 @@ bool TrajectoryCost::EvaluateQT(const Eigen::Ref<const Eigen::Matrix3Xd>& waypoi
   j += AddPenalty(grad_c_, grad_t_);
   if (!std::isfinite(j)) return false;
   *cost = j;
-  minco_.AddEnergyGradient(grad_c_, grad_t_);
-  grad_t_.array() += config_.rho;
-  minco_.PropagateGradient(grad_c_, grad_t_, grad_q_, grad_t_);
-  if (grad_q != nullptr) *grad_q = grad_q_;
-  if (grad_t != nullptr) *grad_t = grad_t_;
+  if (with_gradient) {
+    minco_.AddEnergyGradient(grad_c_, grad_t_);
+    grad_t_.array() += config_.rho;
+    minco_.PropagateGradient(grad_c_, grad_t_, grad_q_, grad_t_);
+  }
   return true;
 }
 

@@ -213,6 +213,10 @@ class TrajectoryCost {
 
  private:
   // Adds the sampled penalty terms and their partial gradients for the current coefficients.
+  // Cost at (q, T); with_gradient leaves dJ/dq and dJ/dT in grad_q_ and grad_t_.
+  bool CostAndGradient(const Eigen::Ref<const Eigen::Matrix3Xd>& waypoints,
+                       const Eigen::Ref<const Eigen::VectorXd>& durations, double* cost,
+                       bool with_gradient);
   double AddPenalty(Eigen::Ref<Eigen::MatrixX3d> grad_c, Eigen::Ref<Eigen::VectorXd> grad_t) const;
 
   TrajectoryOptimizerConfig config_;
