@@ -38,4 +38,5 @@ fi
 echo "install-deps: installing ${missing[*]}"
 # A fresh machine has empty package lists.
 "${sudo_cmd[@]}" apt-get update -qq
-DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq "${missing[@]}"
+# env inside sudo: sudo resets the environment.
+"${sudo_cmd[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"
