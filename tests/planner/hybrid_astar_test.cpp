@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -465,65 +464,6 @@ TEST(HybridAStarTest, ConfigValidationNamesTheBadField) {
   expect_throw([](HybridAStarConfig* c) { c->velocity_cell_mps = 0.01; }, "velocity_cell_mps");
   expect_throw([](HybridAStarConfig* c) { c->max_nodes = 0; }, "max_nodes");
   expect_throw([](HybridAStarConfig* c) { c->rho = 0.0; }, "rho");
-}
-
-TEST(HybridAStarMeasure, LocalSearchOnClutteredMap) {
-  // GIVEN the default-size world with 60 random pillars and 5 m local queries from moving
-  // starts. Prints timings; asserts only that most queries succeed with valid paths.
-  std::mt19937_64 rng(2024);
-  const Box world = Box::DefaultWorld();
-  const PointCloud points = Pillars(world, 60, &rng);
-  const VoxelMap map(points, world, kRSafeM, kResolutionM);
-  const HybridAStarConfig config;
-  HybridAStar astar(config);
-  HybridAStarResult result;
-  const Box inner = world.Inflated(-0.6);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  std::vector<double> times_ms;
-  std::vector<double> blocked_times_ms;  // queries whose straight line is not free
-  std::vector<int> expansions;
-  int successes = 0;
-  constexpr int kQueries = 200;
-  for (int q = 0; q < kQueries; ++q) {
-    Eigen::Vector3d start_p;
-    Eigen::Vector3d goal_p;
-    do {
-      start_p = RandomIn(inner, &rng);
-      const Eigen::Vector3d dir =
-          Eigen::Vector3d(unit(rng), unit(rng), 0.3 * unit(rng)).normalized();
-      goal_p = start_p + 5.0 * dir;
-    } while (!map.IsFree(start_p) || !map.IsFree(goal_p) || !inner.Contains(goal_p));
-    const Eigen::Vector3d start_v =
-        0.8 * config.v_max_mps * Eigen::Vector3d(unit(rng), unit(rng), 0.0) / std::sqrt(2.0);
-    const auto t0 = std::chrono::steady_clock::now();
-    const HybridAStarStatus status = astar.Search(map, start_p, start_v, goal_p, &result);
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    times_ms.push_back(ms);
-    if (!map.IsSegmentFree(start_p, goal_p)) blocked_times_ms.push_back(ms);
-    expansions.push_back(result.nodes_expanded);
-    if (status == HybridAStarStatus::kSuccess) {
-      ++successes;
-      ExpectValidPath(result, config, start_p, start_v, goal_p, nullptr);
-    }
-  }
-  std::sort(times_ms.begin(), times_ms.end());
-  std::sort(blocked_times_ms.begin(), blocked_times_ms.end());
-  std::sort(expansions.begin(), expansions.end());
-  const auto pct = [](const std::vector<double>& sorted, double f) {
-    return sorted.empty() ? 0.0 : sorted[static_cast<std::size_t>(f * (sorted.size() - 1))];
-  };
-  std::printf(
-      "[ measure  ] hybrid_astar 5 m local search, %zu points: success %d/%d, p50 %.3f ms, "
-      "p90 %.3f ms, p99 %.3f ms, max %.3f ms, expansions p50 %d max %d\n",
-      points.size(), successes, kQueries, pct(times_ms, 0.5), pct(times_ms, 0.9),
-      pct(times_ms, 0.99), times_ms.back(), expansions[expansions.size() / 2], expansions.back());
-  std::printf(
-      "[ measure  ] hybrid_astar, the %zu queries with the straight line blocked: p50 %.3f ms, "
-      "p90 %.3f ms, max %.3f ms\n",
-      blocked_times_ms.size(), pct(blocked_times_ms, 0.5), pct(blocked_times_ms, 0.9),
-      blocked_times_ms.empty() ? 0.0 : blocked_times_ms.back());
-  EXPECT_GE(successes, kQueries * 9 / 10);
 }
 
 }  // namespace

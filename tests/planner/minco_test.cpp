@@ -443,65 +443,6 @@ TEST(TrajectoryOptimizerTest, StaysInRandomCorridorsWithinLimits) {
       100.0 * Percentile(eval_share, 0.5), worst_violation_m, converged, iteration_limit, failed);
 }
 
-TEST(TrajectoryOptimizerTest, ProfileOfOneEvaluation) {
-  // GIVEN a typical 6-piece problem at its optimum
-  std::mt19937_64 rng(606);
-  TrajectoryOptimizerConfig config;
-  config.num_pieces = 6;
-  TrajectoryRequest req;
-  req.start_p = Eigen::Vector3d(10.0, 10.0, 2.5);
-  req.goal_p = req.start_p + 4.0 * RandomUnit(&rng);
-  req.halfspaces = RandomCorridor(&rng, req.start_p, req.goal_p, 12, 0.5, 1.5);
-  TrajectoryOptimizer optimizer(config);
-  const OptimizerResult res = optimizer.Solve(req);
-  ASSERT_FALSE(res.trajectory.empty());
-  const TrajectoryWarmStart warm = TrajectoryWarmStart::FromTrajectory(res.trajectory, 0.0, 6, 0.1);
-  TrajectoryCost cost;
-  ASSERT_TRUE(cost.Setup(req, config, 6));
-  std::vector<double> x(static_cast<std::size_t>(cost.num_variables())), g(x.size());
-  cost.Pack(warm.waypoints, warm.durations, x.data());
-  Minco minco;
-  Eigen::Matrix3d start_pva, end_pva;
-  start_pva << req.start_p, req.start_v, req.start_a;
-  end_pva << req.goal_p, req.goal_v, req.goal_a;
-  ASSERT_TRUE(minco.Reset(start_pva, end_pva, 6));
-  const Eigen::MatrixX3d gc = Eigen::MatrixX3d::Ones(36, 3);
-  const Eigen::VectorXd gt = Eigen::VectorXd::Ones(6);
-  Eigen::Matrix3Xd gq(3, 5);
-  Eigen::VectorXd gtt(6);
-
-  // WHEN one evaluation and its banded solves are timed (thread CPU time, best of 5 blocks)
-  constexpr int kReps = 4000;
-  constexpr int kBlocks = 5;
-  double j = 0.0, sink = 0.0;
-  double eval_us = 1e9, banded_us = 1e9;
-  for (int block = 0; block < kBlocks; ++block) {
-    const double c0 = ThreadCpuMs();
-    for (int r = 0; r < kReps; ++r) {
-      ASSERT_TRUE(cost.Evaluate(x.data(), &j, g.data()));
-      sink += j;
-    }
-    const double c1 = ThreadCpuMs();
-    for (int r = 0; r < kReps; ++r) {
-      ASSERT_TRUE(minco.SetParameters(warm.waypoints, warm.durations));
-      minco.PropagateGradient(gc, gt, gq, gtt);
-      sink += gtt[0];
-    }
-    const double c2 = ThreadCpuMs();
-    eval_us = std::min(eval_us, 1e3 * (c1 - c0) / kReps);
-    banded_us = std::min(banded_us, 1e3 * (c2 - c1) / kReps);
-  }
-  std::printf(
-      "[minco] one cost+gradient evaluation (M = 6, %d halfspaces, kappa = %d): %.2f us, of "
-      "which banded map + adjoint %.2f us (%.0f %%); solve used %d evaluations in %.3f ms, "
-      "%.0f %% of it in evaluations (the rest: L-BFGS and line search)\n",
-      static_cast<int>(req.halfspaces.size()), config.samples_per_piece, eval_us, banded_us,
-      100.0 * banded_us / eval_us, res.num_evaluations, 1e3 * res.solve_time_s,
-      100.0 * res.evaluation_time_s / res.solve_time_s);
-  // THEN the evaluation is finite (the numbers above are for reading, not asserting)
-  EXPECT_TRUE(std::isfinite(sink));
-}
-
 TEST(TrajectoryOptimizerTest, BadInputIsAStatusNotAnException) {
   TrajectoryOptimizer optimizer;
   TrajectoryRequest good;

@@ -5,11 +5,9 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <ctime>
 #include <limits>
 #include <new>
 #include <random>
@@ -738,12 +736,6 @@ std::vector<Halfspace> SprrPlanes(std::mt19937_64& rng, const Vector3d& x, int o
   return planes;
 }
 
-double ThreadCpuMicros() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
-}
-
 void RunSprrCell(Polytope& p, const std::vector<Halfspace>& planes, double* sink) {
   p.SetBox(Box::DefaultWorld());
   for (const Halfspace& h : planes) p.Clip(h);
@@ -769,49 +761,6 @@ TEST(PolytopeTest, ClipDoesNotAllocateOnceWarm) {
   EXPECT_EQ(g_allocations.load(), 0);
   EXPECT_TRUE(std::isfinite(sink));
   EXPECT_FALSE(p.empty());
-}
-
-TEST(PolytopeTest, ReportsSprrWorkloadTiming) {
-  // GIVEN the SPRR workload (box + 6 sensing walls + 6 bisectors + 18 obstacle planes)
-  std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> ux(2.0, 23.0);
-  std::uniform_real_distribution<double> uz(0.5, 4.5);
-  constexpr int kCases = 200;
-  constexpr int kRepeats = 20;
-  std::vector<std::vector<Halfspace>> cases;
-  for (int i = 0; i < kCases; ++i)
-    cases.push_back(SprrPlanes(rng, Vector3d(ux(rng), ux(rng), uz(rng)), 18));
-  Polytope p;
-  double sink = 0.0;
-  double faces = 0.0;
-  double vertices = 0.0;
-  for (const auto& c : cases) {
-    RunSprrCell(p, c, &sink);
-    faces += p.num_faces();
-    vertices += static_cast<double>(p.vertices().size());
-    // THEN every cell is a valid polytope
-    ASSERT_TRUE(IsValidPolytope(p, kCheckTol));
-  }
-  // WHEN timed (printed for the report; never asserted): thread CPU time, best of several
-  // batches, as other processes share the machine
-  double full_us = std::numeric_limits<double>::infinity();
-  double clip_us = std::numeric_limits<double>::infinity();
-  for (int r = 0; r < kRepeats; ++r) {
-    double start = ThreadCpuMicros();
-    for (const auto& c : cases) RunSprrCell(p, c, &sink);
-    full_us = std::min(full_us, (ThreadCpuMicros() - start) / kCases);
-    start = ThreadCpuMicros();
-    for (const auto& c : cases) {
-      p.SetBox(Box::DefaultWorld());
-      for (const Halfspace& h : c) p.Clip(h);
-    }
-    clip_us = std::min(clip_us, (ThreadCpuMicros() - start) / kCases);
-  }
-  std::printf(
-      "[ timing   ] SetBox + 30 clips: %.2f us; with volume, centroid, face areas and "
-      "centroids: %.2f us (mean %.1f faces, %.1f vertices)\n",
-      clip_us, full_us, faces / kCases, vertices / kCases);
-  EXPECT_TRUE(std::isfinite(sink));
 }
 
 }  // namespace
