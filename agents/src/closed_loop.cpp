@@ -69,29 +69,6 @@ class Recorder {
   TrialResult* result_;
 };
 
-// Drones 0..n-1 are pursuers, drone n is the evader.
-std::vector<DroneLogic> MakeDrones(const PlanningMap& map, const TrialConfig& config, int n) {
-  std::vector<DroneLogic> drones;
-  drones.reserve(static_cast<std::size_t>(n) + 1);
-  for (int k = 0; k <= n; ++k) {
-    DroneConfig dc;
-    dc.id = k;
-    dc.role = k < n ? Role::kPursuer : Role::kEvader;
-    dc.method = config.method;
-    dc.policy = config.policy;
-    dc.sprr.world = config.world;
-    dc.sprr.r_safe_m = config.r_plan_m();
-    dc.sprr.sensing_range_m = config.sensing_range_m;
-    // Tracked drones may sit a little outside their new region: half the margin is theirs.
-    if (config.fidelity != dynamics::Fidelity::kKinematic)
-      dc.sprr.outside_tolerance_m = 0.5 * config.planning_margin_m;
-    dc.evasion.v_max_mps = config.v_max_mps;
-    dc.goal_lookahead_m = config.goal_lookahead_m;
-    drones.emplace_back(dc, &map.tree, &map.route_voxels);
-  }
-  return drones;
-}
-
 // Every drone decides from the same snapshot pos; returns the evader's region volume.
 double DecideAll(std::vector<DroneLogic>* drones, const std::vector<Eigen::Vector3d>& pos,
                  std::vector<AgentPosition>* peers) {
@@ -108,7 +85,7 @@ double DecideAll(std::vector<DroneLogic>* drones, const std::vector<Eigen::Vecto
 
 TrialResult RunKinematic(const PlanningMap& map, const TrialConfig& config,
                          const StartConfig& start) {
-  std::vector<DroneLogic> drones = MakeDrones(map, config, config.num_pursuers);
+  std::vector<DroneLogic> drones = MakeDrones(map, config);
   std::vector<Eigen::Vector3d> pos(start.pursuers);
   pos.push_back(start.evader);
   std::vector<Eigen::Vector3d> next(pos.size());
@@ -147,14 +124,12 @@ TrialResult RunKinematic(const PlanningMap& map, const TrialConfig& config,
 TrialResult RunTracked(const PlanningMap& map, const TrialConfig& config,
                        const StartConfig& start) {
   using Clock = std::chrono::steady_clock;
-  std::vector<DroneLogic> drones = MakeDrones(map, config, config.num_pursuers);
+  std::vector<DroneLogic> drones = MakeDrones(map, config);
   std::vector<Eigen::Vector3d> pos(start.pursuers);
   pos.push_back(start.evader);
   const std::size_t count = pos.size();
 
-  planner::LocalPlannerConfig local = config.local;
-  local.back_end.v_max_mps = config.v_max_mps;
-  local.front_end.v_max_mps = config.v_max_mps;
+  const planner::LocalPlannerConfig local = LocalPlannerFor(config);
   std::vector<std::unique_ptr<planner::LocalPlanner>> planners;
   std::vector<std::unique_ptr<dynamics::Vehicle>> vehicles;
   std::vector<planner::Trajectory> flying(count);
@@ -273,6 +248,36 @@ StartConfig SampleStart(const perception::World& world, const perception::KdTree
 
 PlanningMap::PlanningMap(const perception::PointCloud& points, const Box& world)
     : tree(points), route_voxels(points, world, 0.0) {}
+
+std::vector<DroneLogic> MakeDrones(const PlanningMap& map, const TrialConfig& config) {
+  const int n = config.num_pursuers;
+  std::vector<DroneLogic> drones;
+  drones.reserve(static_cast<std::size_t>(n) + 1);
+  for (int k = 0; k <= n; ++k) {
+    DroneConfig dc;
+    dc.id = k;
+    dc.role = k < n ? Role::kPursuer : Role::kEvader;
+    dc.method = config.method;
+    dc.policy = config.policy;
+    dc.sprr.world = config.world;
+    dc.sprr.r_safe_m = config.r_plan_m();
+    dc.sprr.sensing_range_m = config.sensing_range_m;
+    // Tracked drones may sit a little outside their new region: half the margin is theirs.
+    if (config.fidelity != dynamics::Fidelity::kKinematic)
+      dc.sprr.outside_tolerance_m = 0.5 * config.planning_margin_m;
+    dc.evasion.v_max_mps = config.v_max_mps;
+    dc.goal_lookahead_m = config.goal_lookahead_m;
+    drones.emplace_back(dc, &map.tree, &map.route_voxels);
+  }
+  return drones;
+}
+
+planner::LocalPlannerConfig LocalPlannerFor(const TrialConfig& config) {
+  planner::LocalPlannerConfig local = config.local;
+  local.back_end.v_max_mps = config.v_max_mps;
+  local.front_end.v_max_mps = config.v_max_mps;
+  return local;
+}
 
 TrialConfig TrialConfig::ForFidelity(dynamics::Fidelity fidelity) {
   TrialConfig c;

@@ -319,25 +319,11 @@ Stats BenchReplanCycle(const Scene& scene, int configs) {
   constexpr double kStartAccelMaxMps2 = 1.0;
   const auto tc = sprr::agents::TrialConfig::ForFidelity(sprr::dynamics::Fidelity::kTrajectory);
   const std::size_t count = static_cast<std::size_t>(scene.num_pursuers) + 1;
-  std::vector<DroneLogic> drones;
+  std::vector<DroneLogic> drones = sprr::agents::MakeDrones(scene.planning, tc);
   std::vector<std::unique_ptr<sprr::planner::LocalPlanner>> planners;
-  sprr::planner::LocalPlannerConfig local = tc.local;
-  local.back_end.v_max_mps = tc.v_max_mps;
-  local.front_end.v_max_mps = tc.v_max_mps;
-  for (std::size_t k = 0; k < count; ++k) {
-    DroneConfig dc;
-    dc.id = static_cast<int>(k);
-    dc.role = static_cast<int>(k) < scene.num_pursuers ? Role::kPursuer : Role::kEvader;
-    dc.method = tc.method;
-    dc.policy = tc.policy;
-    dc.sprr.world = tc.world;
-    dc.sprr.r_safe_m = tc.r_plan_m();
-    dc.sprr.sensing_range_m = tc.sensing_range_m;
-    dc.evasion.v_max_mps = tc.v_max_mps;
-    drones.emplace_back(dc, &scene.map, &scene.planning.route_voxels);
-    planners.push_back(
-        std::make_unique<sprr::planner::LocalPlanner>(&scene.planning.route_voxels, local));
-  }
+  for (std::size_t k = 0; k < count; ++k)
+    planners.push_back(std::make_unique<sprr::planner::LocalPlanner>(
+        &scene.planning.route_voxels, sprr::agents::LocalPlannerFor(tc)));
   Stats st;
   std::vector<double> decide_ms;
   std::vector<double> front_ms;

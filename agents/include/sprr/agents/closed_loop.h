@@ -108,6 +108,11 @@ struct PlanningMap {
   perception::VoxelMap route_voxels;
 };
 
+/// The drones of a trial as the closed loop builds them: pursuers 0..n-1, the evader n.
+std::vector<DroneLogic> MakeDrones(const PlanningMap& map, const TrialConfig& config);
+/// The local planner settings of a trial's drones (config.local with the trial's v_max).
+planner::LocalPlannerConfig LocalPlannerFor(const TrialConfig& config);
+
 /// Plays one trial. Throws std::invalid_argument on an invalid config or start.
 TrialResult RunTrial(const PlanningMap& map, const TrialConfig& config, const StartConfig& start);
 
