@@ -57,6 +57,7 @@ bool SprrBuilder::Bisector(const AgentPosition& a, const AgentPosition& b, Halfs
   out->offset = out->normal.dot(0.5 * (a.position + b.position));
   if (params_.buffer_pursuers && a.role == Role::kPursuer && b.role == Role::kPursuer)
     out->offset -= params_.r_safe_m;
+  if (b.uncertainty_m > 0.0) out->offset -= b.uncertainty_m;
   out->label = {FaceKind::kPeer, b.id};
   return true;
 }
@@ -78,7 +79,8 @@ SprrStatus SprrBuilder::Build(const AgentPosition& self, const std::vector<Agent
 
   if (!self.position.allFinite()) return fail(SprrStatus::kInvalidInput);
   for (const auto& o : others) {
-    if (!o.position.allFinite()) return fail(SprrStatus::kInvalidInput);
+    if (!o.position.allFinite() || !std::isfinite(o.uncertainty_m))
+      return fail(SprrStatus::kInvalidInput);
   }
   if (!params_.world.Contains(self.position)) return fail(SprrStatus::kOutsideWorld);
 

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <limits>
 #include <random>
 
 #include "sprr/perception/kdtree.h"
@@ -68,6 +70,31 @@ TEST(SprrTest, BufferedPursuerCellsKeepTwoRsApart) {
       }
     }
   }
+}
+
+TEST(SprrTest, StalePeerIsGrownByItsUncertainty) {
+  // GIVEN two pursuers 4 m apart, the peer's sample u = 0.5 m stale (v_max x age)
+  const perception::KdTree empty_map;
+  const SprrBuilder builder(&empty_map, NoSensingLimit());
+  const AgentPosition self{0, Role::kPursuer, Eigen::Vector3d(10.0, 10.0, 2.5)};
+  AgentPosition peer{1, Role::kPursuer, Eigen::Vector3d(14.0, 10.0, 2.5)};
+  Region fresh, stale;
+  ASSERT_EQ(builder.Build(self, {peer}, &fresh), SprrStatus::kOk);
+  peer.uncertainty_m = 0.5;
+  ASSERT_EQ(builder.Build(self, {peer}, &stale), SprrStatus::kOk);
+  // THEN the stale cell keeps to the fresh cell's distance from the nearest place the peer may
+  // be (0.5 m nearer), so wherever the peer has gone, the buffer of 2 r_s still holds
+  const auto farthest_x = [](const Region& r) {
+    double x = -1e300;
+    for (const auto& v : r.polytope.vertices()) x = std::max(x, v.x());
+    return x;
+  };
+  const double r_s = builder.params().r_safe_m;
+  EXPECT_NEAR(farthest_x(fresh), 12.0 - r_s, 1e-9);
+  EXPECT_NEAR(farthest_x(stale), 12.0 - r_s - 0.5, 1e-9);
+  // AND a non-finite uncertainty is invalid input, never a region
+  peer.uncertainty_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(builder.Build(self, {peer}, &stale), SprrStatus::kInvalidInput);
 }
 
 // V_e as a function of pursuer i's position, everything else fixed.

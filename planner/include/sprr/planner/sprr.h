@@ -31,6 +31,10 @@ struct AgentPosition {
   int id = 0;
   Role role = Role::kPursuer;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  /// How far the drone may be from `position` (m): a stale sample's age times v_max
+  /// (DESIGN.md section 7). A peer's bisector moves this much further toward the builder, so
+  /// the region excludes every place the peer may be. 0 for a fresh sample.
+  double uncertainty_m = 0.0;
 };
 
 struct SprrParams {
@@ -84,8 +88,8 @@ class SprrBuilder {
   SprrStatus Build(const AgentPosition& self, const std::vector<AgentPosition>& others,
                    Region* out) const;
 
-  /// The bisector halfspace of a against b (a's side), buffered by r_s when both are pursuers.
-  /// Returns false when the two coincide.
+  /// The bisector halfspace of a against b (a's side), buffered by r_s when both are pursuers
+  /// and moved toward a by b's uncertainty_m. Returns false when the two coincide.
   bool Bisector(const AgentPosition& a, const AgentPosition& b, Halfspace* out) const;
 
  private:
