@@ -1,0 +1,127 @@
+#pragma once
+// A scenario: everything one run of the distributed stack needs, read from one YAML file
+// (deploy/scenarios/default.yaml documents every key with its unit). The referee, every drone
+// process and the launcher read the same file, so they agree on the map, the start, the radii
+// and the rates without exchanging them.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "sprr/agents/closed_loop.h"
+#include "sprr/agents/messages.h"
+#include "sprr/perception/geometry.h"
+#include "sprr/perception/world.h"
+#include "sprr/planner/strategy.h"
+
+namespace sprr::agents {
+
+/// A scenario that cannot be used. what() names the file and the key (or the file that is
+/// missing), e.g. "deploy/scenarios/x.yaml: limits.r_safe_m: must be in (0, 5] m, got -1".
+class ScenarioError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct NetworkConfig {
+  enum class Transport : std::uint8_t {
+    kUdp,      ///< UDPv4 only (no shared memory): what multi-host and fault runs need
+    kShm,      ///< shared memory only (one host)
+    kBuiltin,  ///< Fast DDS's default: shared memory plus UDPv4
+  };
+  Transport transport = Transport::kUdp;
+  /// UDP: the one local address to use (an interface whitelist); empty = every interface.
+  std::string interface = "127.0.0.1";
+  /// Unicast discovery peers (addresses); empty = multicast discovery.
+  std::vector<std::string> initial_peers = {"127.0.0.1"};
+  /// DDS domain; -1 lets the launcher pick a fresh one (and pass --domain to every process).
+  int domain_id = -1;
+  double participant_lease_s = 2.0;     ///< participant liveliness lease
+  double announcement_period_s = 0.25;  ///< participant announcements
+  /// MANUAL_BY_TOPIC liveliness lease of the state writers (every sample asserts it).
+  double liveliness_lease_s = 0.5;
+};
+
+struct FaultEvent {
+  enum class Action : std::uint8_t {
+    kKill,    ///< SIGKILL: the drone vanishes without a word
+    kStop,    ///< SIGSTOP: the drone freezes
+    kResume,  ///< SIGCONT
+  };
+  double at_s = 0.0;  ///< seconds after the launcher started the drones
+  int drone = 0;
+  Action action = Action::kKill;
+};
+
+struct LaunchConfig {
+  /// Per drone id, seconds after the others before its process is started (absent = 0).
+  std::vector<double> start_delay_s;
+  /// The referee starts the mission once every drone is ready, or after this long with the
+  /// drones that are (at least the evader and one pursuer); a later drone joins in flight.
+  double peer_wait_s = 20.0;
+  /// After the mission ends, how long processes get to exit before they are killed.
+  double shutdown_grace_s = 10.0;
+  std::vector<FaultEvent> faults;
+};
+
+struct Scenario {
+  std::string name = "default";
+  std::string source_path;  ///< the file it was read from (for messages and copies)
+
+  int num_pursuers = 4;  ///< ids 0..n-1; the evader is id n
+  planner::PursuerMethod method = planner::PursuerMethod::kSprr;
+  planner::EvaderPolicy policy = planner::EvaderPolicy::kMoveToCentroid;
+
+  /// The map: generated from world.seed, or, when map_pcd is set, read from that PCD file
+  /// (a path relative to the scenario file's folder, or absolute). world.bounds is Q.
+  perception::WorldConfig world;
+  std::string map_pcd;
+
+  /// The start: sampled from start_seed (SampleStart), unless start_positions is given
+  /// (num_pursuers + 1 points, pursuers by id, then the evader).
+  std::uint64_t start_seed = 1;
+  std::vector<Eigen::Vector3d> start_positions;
+
+  double r_capture_m = 0.4;
+  double r_safe_m = 0.3;
+  double planning_margin_m = 0.06;  ///< regions are built with r_s + this (tracking error)
+  double v_max_mps = 1.0;
+  double a_max_mps2 = 2.0;
+  double sensing_range_m = 6.0;
+  double t_limit_s = 120.0;
+  double goal_lookahead_m = 2.0;
+
+  double control_rate_hz = 500.0;  ///< the drone's own model and controller
+  double state_rate_hz = 50.0;     ///< AgentState publication
+  double replan_rate_hz = 10.0;    ///< SPRR + strategy + Hybrid-A* + MINCO
+  /// A peer whose newest state is older than this is lost (no longer bounds a region).
+  double peer_lost_after_s = 0.5;
+
+  std::string airframe_path;  ///< resolved; empty = dynamics defaults
+  NetworkConfig network;
+  LaunchConfig launch;
+
+  int num_drones() const { return num_pursuers + 1; }
+  int evader_id() const { return num_pursuers; }
+  Role RoleOf(int id) const { return id == num_pursuers ? Role::kEvader : Role::kPursuer; }
+};
+
+/// Reads and checks a scenario. Throws ScenarioError (naming file and key) on a missing or
+/// unreadable file, a YAML syntax error, an unknown key, a missing required key, a value of
+/// the wrong type or outside its range, or a map file that does not exist.
+Scenario LoadScenario(const std::string& path);
+
+/// The closed-loop settings equivalent to a scenario at full fidelity.
+TrialConfig ToTrialConfig(const Scenario& scenario);
+
+/// The map the scenario names: generated from the seed, or loaded from the PCD file (Q is then
+/// scenario.world.bounds). Throws ScenarioError naming the file if it cannot be read.
+perception::World LoadScenarioMap(const Scenario& scenario);
+
+/// The start positions: scenario.start_positions, or SampleStart(seed). Throws ScenarioError.
+StartConfig ScenarioStart(const Scenario& scenario, const perception::World& world,
+                          const perception::KdTree& tree);
+
+}  // namespace sprr::agents

@@ -1,0 +1,740 @@
+#include "sprr/agents/scenario.h"
+
+#include <arpa/inet.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "sprr/dynamics/params.h"
+#include "sprr/dynamics/vehicle.h"
+#include "sprr/perception/map_io.h"
+
+namespace sprr::agents {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kMinPursuers = 1;
+constexpr int kMaxPursuers = 16;
+constexpr double kMaxRadiusM = 5.0;
+constexpr double kMaxLookaheadM = 50.0;
+constexpr double kMaxSensingRangeM = 100.0;
+constexpr double kMaxWorldSideM = 1000.0;
+constexpr double kMinResolutionM = 0.01;
+constexpr double kMaxResolutionM = 1.0;
+constexpr int kMaxObstaclesPerKind = 1000;
+constexpr double kMinVMaxMps = 0.1;
+constexpr double kMaxVMaxMps = 20.0;
+constexpr double kMinAMaxMps2 = 0.1;
+constexpr double kMaxAMaxMps2 = 50.0;
+constexpr double kMinTLimitS = 1.0;
+constexpr double kMaxTLimitS = 3600.0;
+constexpr double kMinControlHz = 100.0;
+constexpr double kMaxControlHz = 2000.0;
+constexpr double kMinStateHz = 1.0;
+constexpr double kMinReplanHz = 1.0;
+constexpr double kMaxReplanHz = 50.0;
+constexpr double kMinLostAfterS = 0.05;
+constexpr double kMaxLostAfterS = 1.0;
+constexpr double kMaxWaitS = 600.0;
+constexpr int kMaxDomainId = 232;  // the largest domain whose RTPS ports fit in 16 bits
+constexpr double kMinParticipantLeaseS = 0.1;
+constexpr double kMaxParticipantLeaseS = 60.0;
+constexpr double kMinAnnouncementS = 0.01;
+constexpr double kMinLivelinessLeaseS = 0.05;
+constexpr double kMaxLivelinessLeaseS = 1.0;  // DESIGN.md s.7: loss seen within 1 s
+constexpr double kMaxLaunchTimeS = 3600.0;
+constexpr std::size_t kMaxNameLength = 64;
+constexpr std::size_t kMaxInitialPeers = 256;
+// Two rates count as integer multiples when their ratio is this close to an integer.
+constexpr double kRatioTolerance = 1e-9;
+
+/// A closed or open interval with the unit of its values, for range checks and their messages.
+struct Range {
+  double lo = 0.0;
+  double hi = 0.0;
+  const char* unit = "";
+  bool lo_open = false;
+  bool hi_open = false;
+
+  bool Contains(double v) const {
+    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  }
+  std::string Text() const {
+    std::ostringstream out;
+    out << (lo_open ? "(" : "[") << lo << ", " << hi << (hi_open ? ")" : "]");
+    if (*unit != '\0') out << " " << unit;
+    return out.str();
+  }
+};
+
+std::string WithUnit(double value, const char* unit) {
+  std::ostringstream out;
+  out << value;
+  if (*unit != '\0') out << " " << unit;
+  return out.str();
+}
+
+std::string Join(const std::string& prefix, const std::string& key) {
+  return prefix.empty() ? key : prefix + "." + key;
+}
+
+std::string Indexed(const std::string& key, std::size_t i) {
+  return key + "[" + std::to_string(i) + "]";
+}
+
+// Levenshtein distance, for "did you mean" suggestions on short key names.
+std::size_t EditDistance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string Quoted(const YAML::Node& node) {
+  if (node.IsScalar()) return "'" + node.Scalar() + "'";
+  if (node.IsSequence()) return "a list";
+  if (node.IsMap()) return "a map";
+  return "nothing";
+}
+
+/// Reads one scenario file; every error names the file and the dotted key.
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void Fail(const std::string& key, const std::string& what) const {
+    throw ScenarioError(file_ + ": " + key + ": " + what);
+  }
+
+  /// node must be a map (or absent) whose keys are all in known, each at most once.
+  void CheckKeys(const YAML::Node& node, const std::string& prefix,
+                 const std::vector<std::string>& known) const {
+    if (!node.IsDefined() || node.IsNull()) return;
+    if (!node.IsMap()) Fail(prefix.empty() ? "(top level)" : prefix, "must be a map of keys");
+    std::set<std::string> seen;
+    for (const auto& entry : node) {
+      if (!entry.first.IsScalar()) Fail(prefix, "keys must be plain names");
+      const std::string key = entry.first.Scalar();
+      if (std::find(known.begin(), known.end(), key) == known.end())
+        Fail(Join(prefix, key), "unknown key" + Suggestion(key, known));
+      if (!seen.insert(key).second) Fail(Join(prefix, key), "duplicate key");
+    }
+  }
+
+  /// The section node, checked to be a map with only known keys (undefined when absent).
+  YAML::Node Section(const YAML::Node& parent, const std::string& prefix, const std::string& name,
+                     const std::vector<std::string>& known) const {
+    YAML::Node node = parent[name];
+    const std::string key = Join(prefix, name);
+    if (node.IsDefined() && !node.IsNull() && !node.IsMap()) Fail(key, "must be a map of keys");
+    CheckKeys(node, key, known);
+    return node;
+  }
+
+  double Number(const YAML::Node& node, const std::string& key, const Range& range) const {
+    double value = 0.0;
+    if (!ToFinite(node, &value))
+      Fail(key, "must be a number in " + range.Text() + ", got " + Quoted(node));
+    if (!range.Contains(value))
+      Fail(key, "must be in " + range.Text() + ", got " + WithUnit(value, range.unit));
+    return value;
+  }
+
+  /// node[name] if present, else fallback; range-checked either way.
+  double Number(const YAML::Node& parent, const std::string& prefix, const std::string& name,
+                const Range& range, double fallback) const {
+    if (!Present(parent, name)) return fallback;
+    return Number(parent[name], Join(prefix, name), range);
+  }
+
+  long long Integer(const YAML::Node& node, const std::string& key, long long lo,
+                    long long hi) const {
+    long long value = 0;
+    bool ok = node.IsScalar();
+    if (ok) {
+      try {
+        value = node.as<long long>();
+      } catch (const YAML::Exception&) {
+        ok = false;
+      }
+    }
+    const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+    if (!ok) Fail(key, "must be an integer in " + range + ", got " + Quoted(node));
+    if (value < lo || value > hi)
+      Fail(key, "must be in " + range + ", got " + std::to_string(value));
+    return value;
+  }
+
+  int Integer(const YAML::Node& parent, const std::string& prefix, const std::string& name, int lo,
+              int hi, int fallback) const {
+    if (!Present(parent, name)) return fallback;
+    return static_cast<int>(Integer(parent[name], Join(prefix, name), lo, hi));
+  }
+
+  std::uint64_t Seed(const YAML::Node& node, const std::string& key) const {
+    const std::string text = node.IsScalar() ? node.Scalar() : std::string();
+    const bool digits =
+        !text.empty() && text.size() <= 20 &&
+        std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+    std::uint64_t value = 0;
+    bool ok = digits;
+    if (ok) {
+      try {
+        value = std::stoull(text);
+      } catch (const std::exception&) {
+        ok = false;
+      }
+    }
+    if (!ok) Fail(key, "must be an integer in [0, 2^64), got " + Quoted(node));
+    return value;
+  }
+
+  std::string String(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsScalar()) Fail(key, "must be a text value, got " + Quoted(node));
+    return node.Scalar();
+  }
+
+  Eigen::Vector3d Point(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsSequence() || node.size() != 3)
+      Fail(key, "must be a list of 3 numbers [x, y, z] in m, got " + Quoted(node));
+    Eigen::Vector3d p;
+    for (std::size_t i = 0; i < 3; ++i) {
+      if (!ToFinite(node[i], &p[static_cast<int>(i)]))
+        Fail(Indexed(key, i), "must be a number in m, got " + Quoted(node[i]));
+    }
+    return p;
+  }
+
+  /// path resolved against the scenario file's folder unless it is absolute.
+  std::string Resolve(const std::string& path) const {
+    const fs::path p(path);
+    if (p.is_absolute()) return p.lexically_normal().string();
+    return (fs::path(file_).parent_path() / p).lexically_normal().string();
+  }
+
+  static bool Present(const YAML::Node& parent, const std::string& name) {
+    if (!parent.IsDefined() || !parent.IsMap()) return false;
+    const YAML::Node node = parent[name];
+    return node.IsDefined() && !node.IsNull();
+  }
+
+ private:
+  static bool ToFinite(const YAML::Node& node, double* value) {
+    if (!node.IsScalar()) return false;
+    try {
+      *value = node.as<double>();
+    } catch (const YAML::Exception&) {
+      return false;
+    }
+    return std::isfinite(*value);
+  }
+
+  static std::string Suggestion(const std::string& key, const std::vector<std::string>& known) {
+    const std::string* best = nullptr;
+    std::size_t best_distance = std::numeric_limits<std::size_t>::max();
+    for (const std::string& candidate : known) {
+      const std::size_t d = EditDistance(key, candidate);
+      if (d < best_distance) {
+        best_distance = d;
+        best = &candidate;
+      }
+    }
+    const std::size_t cheap = std::max<std::size_t>(2, key.size() / 3);
+    std::string text;
+    if (best != nullptr && best_distance <= cheap) text = " (did you mean " + *best + "?)";
+    std::string list;
+    for (const std::string& candidate : known) list += (list.empty() ? "" : ", ") + candidate;
+    return text + "; known keys: " + list;
+  }
+
+  std::string file_;
+};
+
+YAML::Node ParseFile(const std::string& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw ScenarioError(path + ": cannot open scenario file");
+  std::ifstream in(path);
+  if (!in) throw ScenarioError(path + ": cannot open scenario file");
+  try {
+    return YAML::Load(in);
+  } catch (const YAML::ParserException& e) {
+    throw ScenarioError(path + ":" + std::to_string(e.mark.line + 1) + ":" +
+                        std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
+  } catch (const YAML::Exception& e) {
+    throw ScenarioError(path + ": YAML error: " + e.what());
+  }
+}
+
+bool ValidName(const std::string& name) {
+  return !name.empty() && name.size() <= kMaxNameLength &&
+         std::all_of(name.begin(), name.end(), [](char c) {
+           return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+                  c == '_' || c == '-';
+         });
+}
+
+bool ValidIpv4(const std::string& text) {
+  in_addr address{};
+  return inet_pton(AF_INET, text.c_str(), &address) == 1;
+}
+
+bool IntegerMultiple(double big, double small) {
+  const double ratio = big / small;
+  return std::abs(ratio - std::round(ratio)) <= kRatioTolerance * ratio;
+}
+
+void ReadTeam(const Reader& r, const YAML::Node& root, Scenario* s) {
+  const YAML::Node team = r.Section(root, "", "team", {"pursuers", "method", "evader_policy"});
+  if (!Reader::Present(team, "pursuers"))
+    r.Fail("team.pursuers", "missing required key (number of pursuers, " +
+                                std::to_string(kMinPursuers) + ".." + std::to_string(kMaxPursuers) +
+                                ")");
+  s->num_pursuers = r.Integer(team, "team", "pursuers", kMinPursuers, kMaxPursuers, 0);
+  if (Reader::Present(team, "method")) {
+    const std::string text = r.String(team["method"], "team.method");
+    if (!planner::Parse(text, &s->method))
+      r.Fail("team.method", "unknown method '" + text + "' (expected sprr, bvc-g or b-ecbvc)");
+  }
+  if (Reader::Present(team, "evader_policy")) {
+    const std::string text = r.String(team["evader_policy"], "team.evader_policy");
+    if (!planner::Parse(text, &s->policy))
+      r.Fail("team.evader_policy", "unknown policy '" + text + "' (expected gp, mcp or pfp)");
+  }
+}
+
+void ReadWorld(const Reader& r, const YAML::Node& root, Scenario* s) {
+  const YAML::Node world = r.Section(root, "", "world", {"min_m", "max_m", "map"});
+  Box& q = s->world.bounds;
+  if (Reader::Present(world, "min_m")) q.min = r.Point(world["min_m"], "world.min_m");
+  if (Reader::Present(world, "max_m")) q.max = r.Point(world["max_m"], "world.max_m");
+  for (int axis = 0; axis < 3; ++axis) {
+    const double side_m = q.max[axis] - q.min[axis];
+    if (!(side_m > 0.0 && side_m <= kMaxWorldSideM)) {
+      std::ostringstream out;
+      out << "each side of Q (max_m - min_m) must be in (0, " << kMaxWorldSideM << "] m, got "
+          << side_m << " m along axis "
+          << "xyz"[axis];
+      r.Fail("world.max_m", out.str());
+    }
+  }
+  if (!Reader::Present(world, "map"))
+    r.Fail("world.map",
+           "missing required key (the map source: map: {seed: N} or map: {pcd: file})");
+  const YAML::Node map = r.Section(world, "world", "map",
+                                   {"seed", "pcd", "pillars", "boxes", "walls", "resolution_m"});
+  const bool has_seed = Reader::Present(map, "seed");
+  const bool has_pcd = Reader::Present(map, "pcd");
+  if (has_seed == has_pcd)
+    r.Fail("world.map", "give exactly one of seed (generated map) or pcd (map file)");
+  if (has_pcd) {
+    for (const char* key : {"pillars", "boxes", "walls", "resolution_m"}) {
+      if (Reader::Present(map, key))
+        r.Fail(std::string("world.map.") + key, "only applies to a generated map (with seed)");
+    }
+    const std::string given = r.String(map["pcd"], "world.map.pcd");
+    if (given.empty()) r.Fail("world.map.pcd", "must name a PCD file");
+    s->map_pcd = r.Resolve(given);
+    std::error_code ec;
+    if (!fs::is_regular_file(s->map_pcd, ec))
+      r.Fail("world.map.pcd", "map file '" + s->map_pcd + "' does not exist");
+    return;
+  }
+  perception::WorldConfig& w = s->world;
+  w.seed = r.Seed(map["seed"], "world.map.seed");
+  w.num_pillars = r.Integer(map, "world.map", "pillars", 0, kMaxObstaclesPerKind, w.num_pillars);
+  w.num_boxes = r.Integer(map, "world.map", "boxes", 0, kMaxObstaclesPerKind, w.num_boxes);
+  w.num_walls = r.Integer(map, "world.map", "walls", 0, kMaxObstaclesPerKind, w.num_walls);
+  w.resolution_m = r.Number(map, "world.map", "resolution_m",
+                            Range{kMinResolutionM, kMaxResolutionM, "m"}, w.resolution_m);
+}
+
+void ReadStart(const Reader& r, const YAML::Node& root, Scenario* s) {
+  const YAML::Node start = r.Section(root, "", "start", {"seed", "positions"});
+  const bool has_seed = Reader::Present(start, "seed");
+  const bool has_positions = Reader::Present(start, "positions");
+  if (has_seed && has_positions)
+    r.Fail("start", "give either seed (sampled start) or positions (explicit start), not both");
+  if (has_seed) s->start_seed = r.Seed(start["seed"], "start.seed");
+  if (!has_positions) return;
+  const YAML::Node positions = start["positions"];
+  const std::size_t wanted = static_cast<std::size_t>(s->num_drones());
+  if (!positions.IsSequence() || positions.size() != wanted)
+    r.Fail("start.positions",
+           "must list exactly team.pursuers + 1 = " + std::to_string(wanted) +
+               " points [x, y, z] in m (pursuers by id, then the evader), got " +
+               (positions.IsSequence() ? std::to_string(positions.size()) +
+                                             (positions.size() == 1 ? " point" : " points")
+                                       : Quoted(positions)));
+  for (std::size_t i = 0; i < wanted; ++i)
+    s->start_positions.push_back(r.Point(positions[i], Indexed("start.positions", i)));
+}
+
+void ReadLimits(const Reader& r, const YAML::Node& root, Scenario* s) {
+  const std::string p = "limits";
+  const YAML::Node n =
+      r.Section(root, "", p,
+                {"r_capture_m", "r_safe_m", "planning_margin_m", "v_max_mps", "a_max_mps2",
+                 "sensing_range_m", "t_limit_s", "goal_lookahead_m"});
+  const Range radius{0.0, kMaxRadiusM, "m", true, true};
+  s->r_capture_m = r.Number(n, p, "r_capture_m", radius, s->r_capture_m);
+  s->r_safe_m = r.Number(n, p, "r_safe_m", radius, s->r_safe_m);
+  s->planning_margin_m = r.Number(n, p, "planning_margin_m",
+                                  Range{0.0, kMaxRadiusM, "m", false, true}, s->planning_margin_m);
+  s->v_max_mps = r.Number(n, p, "v_max_mps", Range{kMinVMaxMps, kMaxVMaxMps, "m/s"}, s->v_max_mps);
+  s->a_max_mps2 =
+      r.Number(n, p, "a_max_mps2", Range{kMinAMaxMps2, kMaxAMaxMps2, "m/s^2"}, s->a_max_mps2);
+  const double r_plan_m = s->r_safe_m + s->planning_margin_m;
+  s->sensing_range_m = r.Number(
+      n, p, "sensing_range_m", Range{0.0, kMaxSensingRangeM, "m", true, false}, s->sensing_range_m);
+  if (!(s->sensing_range_m > r_plan_m))
+    r.Fail("limits.sensing_range_m",
+           "must exceed r_safe_m + planning_margin_m = " + WithUnit(r_plan_m, "m") + ", got " +
+               WithUnit(s->sensing_range_m, "m"));
+  s->t_limit_s = r.Number(n, p, "t_limit_s", Range{kMinTLimitS, kMaxTLimitS, "s"}, s->t_limit_s);
+  s->goal_lookahead_m =
+      r.Number(n, p, "goal_lookahead_m", Range{0.0, kMaxLookaheadM, "m"}, s->goal_lookahead_m);
+}
+
+void ReadRates(const Reader& r, const YAML::Node& root, Scenario* s) {
+  const std::string p = "rates";
+  const YAML::Node n = r.Section(root, "", p, {"control_hz", "state_hz", "replan_hz"});
+  s->control_rate_hz =
+      r.Number(n, p, "control_hz", Range{kMinControlHz, kMaxControlHz, "Hz"}, s->control_rate_hz);
+  s->state_rate_hz =
+      r.Number(n, p, "state_hz", Range{kMinStateHz, s->control_rate_hz, "Hz"}, s->state_rate_hz);
+  s->replan_rate_hz =
+      r.Number(n, p, "replan_hz", Range{kMinReplanHz, kMaxReplanHz, "Hz"}, s->replan_rate_hz);
+  const auto not_multiple = [&](const char* key, double rate_hz) {
+    std::ostringstream out;
+    out << "rates.control_hz = " << s->control_rate_hz
+        << " Hz must be an integer multiple of rates." << key << " = " << rate_hz << " Hz";
+    r.Fail(std::string("rates.") + key, out.str());
+  };
+  if (!IntegerMultiple(s->control_rate_hz, s->state_rate_hz))
+    not_multiple("state_hz", s->state_rate_hz);
+  if (!IntegerMultiple(s->control_rate_hz, s->replan_rate_hz))
+    not_multiple("replan_hz", s->replan_rate_hz);
+}
+
+void ReadPeers(const Reader& r, const YAML::Node& root, Scenario* s) {
+  const std::string p = "peers";
+  const YAML::Node n = r.Section(root, "", p, {"lost_after_s", "wait_s"});
+  s->peer_lost_after_s = r.Number(n, p, "lost_after_s", Range{kMinLostAfterS, kMaxLostAfterS, "s"},
+                                  s->peer_lost_after_s);
+  s->launch.peer_wait_s =
+      r.Number(n, p, "wait_s", Range{0.0, kMaxWaitS, "s"}, s->launch.peer_wait_s);
+}
+
+void ReadAirframe(const Reader& r, const YAML::Node& root, Scenario* s) {
+  if (!Reader::Present(root, "airframe")) return;
+  const std::string given = r.String(root["airframe"], "airframe");
+  if (given.empty()) r.Fail("airframe", "must name an airframe file");
+  s->airframe_path = r.Resolve(given);
+  std::error_code ec;
+  if (!fs::is_regular_file(s->airframe_path, ec))
+    r.Fail("airframe", "airframe file '" + s->airframe_path + "' does not exist");
+  try {
+    dynamics::LoadQuadrotorParams(s->airframe_path);
+  } catch (const std::exception& e) {
+    r.Fail("airframe", e.what());
+  }
+}
+
+void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
+  const std::string p = "network";
+  const YAML::Node n =
+      r.Section(root, "", p,
+                {"transport", "interface", "initial_peers", "domain_id", "participant_lease_s",
+                 "announcement_period_s", "liveliness_lease_s"});
+  NetworkConfig& net = s->network;
+  if (Reader::Present(n, "transport")) {
+    const std::string text = r.String(n["transport"], "network.transport");
+    if (text == "udp")
+      net.transport = NetworkConfig::Transport::kUdp;
+    else if (text == "shm")
+      net.transport = NetworkConfig::Transport::kShm;
+    else if (text == "builtin")
+      net.transport = NetworkConfig::Transport::kBuiltin;
+    else
+      r.Fail("network.transport",
+             "unknown transport '" + text + "' (expected udp, shm or builtin)");
+  }
+  if (n.IsDefined() && n.IsMap() && n["interface"].IsDefined()) {
+    net.interface =
+        n["interface"].IsNull() ? std::string() : r.String(n["interface"], "network.interface");
+    if (!net.interface.empty() && !ValidIpv4(net.interface))
+      r.Fail("network.interface",
+             "must be an IPv4 address (or empty for every interface), got '" + net.interface + "'");
+  }
+  if (n.IsDefined() && n.IsMap() && n["initial_peers"].IsDefined()) {
+    const YAML::Node peers = n["initial_peers"];
+    net.initial_peers.clear();
+    if (!peers.IsNull()) {
+      if (!peers.IsSequence() || peers.size() > kMaxInitialPeers)
+        r.Fail("network.initial_peers", "must be a list of at most " +
+                                            std::to_string(kMaxInitialPeers) +
+                                            " IPv4 addresses, got " + Quoted(peers));
+      for (std::size_t i = 0; i < peers.size(); ++i) {
+        const std::string key = Indexed("network.initial_peers", i);
+        const std::string address = r.String(peers[i], key);
+        if (!ValidIpv4(address)) r.Fail(key, "must be an IPv4 address, got '" + address + "'");
+        net.initial_peers.push_back(address);
+      }
+    }
+  }
+  if (Reader::Present(n, "domain_id")) {
+    const YAML::Node id = n["domain_id"];
+    if (id.IsScalar() && id.Scalar() == "auto")
+      net.domain_id = -1;
+    else
+      net.domain_id = static_cast<int>(r.Integer(id, "network.domain_id", 0, kMaxDomainId));
+  }
+  net.participant_lease_s =
+      r.Number(n, p, "participant_lease_s",
+               Range{kMinParticipantLeaseS, kMaxParticipantLeaseS, "s"}, net.participant_lease_s);
+  net.announcement_period_s =
+      r.Number(n, p, "announcement_period_s",
+               Range{kMinAnnouncementS, net.participant_lease_s, "s", false, true},
+               net.announcement_period_s);
+  net.liveliness_lease_s =
+      r.Number(n, p, "liveliness_lease_s", Range{kMinLivelinessLeaseS, kMaxLivelinessLeaseS, "s"},
+               net.liveliness_lease_s);
+}
+
+int DroneId(const Reader& r, const YAML::Node& node, const std::string& key, const Scenario& s) {
+  return static_cast<int>(r.Integer(node, key, 0, s.num_drones() - 1));
+}
+
+void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
+  const std::string p = "launch";
+  const YAML::Node n = r.Section(root, "", p, {"start_delay_s", "shutdown_grace_s", "faults"});
+  LaunchConfig& launch = s->launch;
+  launch.start_delay_s.assign(static_cast<std::size_t>(s->num_drones()), 0.0);
+  if (Reader::Present(n, "start_delay_s")) {
+    const YAML::Node delays = n["start_delay_s"];
+    if (!delays.IsMap())
+      r.Fail("launch.start_delay_s", "must map drone ids to seconds, e.g. {2: 5.0}");
+    std::set<int> seen;
+    for (const auto& entry : delays) {
+      const std::string key =
+          "launch.start_delay_s." + (entry.first.IsScalar() ? entry.first.Scalar() : "?");
+      const int id = DroneId(r, entry.first, key, *s);
+      if (!seen.insert(id).second) r.Fail(key, "duplicate drone id");
+      launch.start_delay_s[static_cast<std::size_t>(id)] =
+          r.Number(entry.second, key, Range{0.0, kMaxLaunchTimeS, "s"});
+    }
+  }
+  launch.shutdown_grace_s =
+      r.Number(n, p, "shutdown_grace_s", Range{0.0, kMaxWaitS, "s"}, launch.shutdown_grace_s);
+  if (!Reader::Present(n, "faults")) return;
+  const YAML::Node faults = n["faults"];
+  if (!faults.IsSequence())
+    r.Fail("launch.faults", "must be a list of {at_s, drone, action}, got " + Quoted(faults));
+  for (std::size_t i = 0; i < faults.size(); ++i) {
+    const std::string prefix = Indexed("launch.faults", i);
+    const YAML::Node f = faults[i];
+    if (!f.IsMap()) r.Fail(prefix, "must be a map {at_s, drone, action}");
+    r.CheckKeys(f, prefix, {"at_s", "drone", "action"});
+    for (const char* key : {"at_s", "drone", "action"}) {
+      if (!Reader::Present(f, key)) r.Fail(Join(prefix, key), "missing required key");
+    }
+    FaultEvent event;
+    event.at_s = r.Number(f["at_s"], Join(prefix, "at_s"), Range{0.0, kMaxLaunchTimeS, "s"});
+    event.drone = DroneId(r, f["drone"], Join(prefix, "drone"), *s);
+    const std::string action = r.String(f["action"], Join(prefix, "action"));
+    if (action == "kill")
+      event.action = FaultEvent::Action::kKill;
+    else if (action == "stop")
+      event.action = FaultEvent::Action::kStop;
+    else if (action == "resume")
+      event.action = FaultEvent::Action::kResume;
+    else
+      r.Fail(Join(prefix, "action"),
+             "unknown action '" + action + "' (expected kill, stop or resume)");
+    launch.faults.push_back(event);
+  }
+}
+
+// Checks what an explicit start needs regardless of the map: every point inside Q, the pursuers
+// at least 2 r_plan apart (paper eq. 3 with the planning margin), the evader not yet captured.
+void CheckStartGeometry(const Reader& r, const Scenario& s) {
+  const double r_plan_m = s.r_safe_m + s.planning_margin_m;
+  const auto& pos = s.start_positions;
+  for (std::size_t i = 0; i < pos.size(); ++i) {
+    const std::string key = Indexed("start.positions", i);
+    if (!s.world.bounds.Contains(pos[i])) {
+      std::ostringstream out;
+      out << "point (" << pos[i].transpose() << ") m lies outside Q = ["
+          << s.world.bounds.min.transpose() << "] .. [" << s.world.bounds.max.transpose() << "] m";
+      r.Fail(key, out.str());
+    }
+    if (static_cast<int>(i) == s.num_pursuers) {
+      for (std::size_t j = 0; j < i; ++j) {
+        const double distance_m = (pos[i] - pos[j]).norm();
+        if (distance_m < s.r_capture_m) {
+          std::ostringstream out;
+          out << "the evader starts " << distance_m << " m from pursuer " << j
+              << ", inside limits.r_capture_m = " << s.r_capture_m << " m (already captured)";
+          r.Fail(key, out.str());
+        }
+      }
+      continue;
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      const double gap_m = (pos[i] - pos[j]).norm();
+      if (gap_m < 2.0 * r_plan_m) {
+        std::ostringstream out;
+        out << "pursuers " << j << " and " << i << " are " << gap_m
+            << " m apart, need at least 2 (r_safe_m + planning_margin_m) = " << 2.0 * r_plan_m
+            << " m";
+        r.Fail(key, out.str());
+      }
+    }
+  }
+}
+
+Scenario ReadScenario(const std::string& path) {
+  const YAML::Node root = ParseFile(path);
+  const Reader r(path);
+  Scenario s;
+  s.source_path = path;
+  if (!root.IsNull() && !root.IsMap()) r.Fail("(top level)", "must be a map of sections");
+  r.CheckKeys(root, "",
+              {"name", "team", "world", "start", "limits", "rates", "peers", "airframe", "network",
+               "launch"});
+  if (Reader::Present(root, "name")) {
+    s.name = r.String(root["name"], "name");
+    if (!ValidName(s.name))
+      r.Fail("name", "must be 1.." + std::to_string(kMaxNameLength) +
+                         " characters of A-Z a-z 0-9 _ -, got '" + s.name + "'");
+  }
+  ReadTeam(r, root, &s);
+  ReadWorld(r, root, &s);
+  ReadLimits(r, root, &s);
+  ReadStart(r, root, &s);
+  CheckStartGeometry(r, s);
+  ReadRates(r, root, &s);
+  ReadPeers(r, root, &s);
+  ReadAirframe(r, root, &s);
+  ReadNetwork(r, root, &s);
+  ReadLaunch(r, root, &s);
+  return s;
+}
+
+}  // namespace
+
+Scenario LoadScenario(const std::string& path) {
+  try {
+    return ReadScenario(path);
+  } catch (const YAML::Exception& e) {
+    // A node shape none of the checks above anticipated; still name the file.
+    throw ScenarioError(path + ": YAML error: " + e.what());
+  }
+}
+
+TrialConfig ToTrialConfig(const Scenario& scenario) {
+  TrialConfig c = TrialConfig::ForFidelity(dynamics::Fidelity::kFull);
+  c.num_pursuers = scenario.num_pursuers;
+  c.method = scenario.method;
+  c.policy = scenario.policy;
+  c.world = scenario.world.bounds;
+  c.r_capture_m = scenario.r_capture_m;
+  c.r_safe_m = scenario.r_safe_m;
+  c.planning_margin_m = scenario.planning_margin_m;
+  c.v_max_mps = scenario.v_max_mps;
+  c.sensing_range_m = scenario.sensing_range_m;
+  c.t_limit_s = scenario.t_limit_s;
+  c.goal_lookahead_m = scenario.goal_lookahead_m;
+  c.replan_period_s = 1.0 / scenario.replan_rate_hz;
+  c.sim_dt_s = 1.0 / scenario.control_rate_hz;
+  if (!scenario.airframe_path.empty()) {
+    try {
+      c.vehicle.airframe = dynamics::LoadQuadrotorParams(scenario.airframe_path);
+    } catch (const std::exception& e) {
+      throw ScenarioError(scenario.source_path + ": airframe: " + e.what());
+    }
+  }
+  c.vehicle.control_rate_hz = scenario.control_rate_hz;
+  c.vehicle.kinematic.v_max_mps = scenario.v_max_mps;
+  c.local.front_end.v_max_mps = scenario.v_max_mps;
+  c.local.front_end.a_max_mps2 = scenario.a_max_mps2;
+  c.local.back_end.v_max_mps = scenario.v_max_mps;
+  c.local.back_end.a_max_mps2 = scenario.a_max_mps2;
+  return c;
+}
+
+perception::World LoadScenarioMap(const Scenario& scenario) {
+  if (scenario.map_pcd.empty()) {
+    try {
+      return perception::GenerateWorld(scenario.world);
+    } catch (const std::exception& e) {
+      throw ScenarioError(scenario.source_path +
+                          ": world.map: cannot generate the map: " + e.what());
+    }
+  }
+  perception::World world;
+  world.bounds = scenario.world.bounds;
+  try {
+    world.points = perception::LoadPcd(scenario.map_pcd, scenario.world.bounds);
+  } catch (const std::exception& e) {
+    throw ScenarioError(scenario.source_path + ": world.map.pcd: map file '" + scenario.map_pcd +
+                        "': " + e.what());
+  }
+  return world;
+}
+
+StartConfig ScenarioStart(const Scenario& scenario, const perception::World& world,
+                          const perception::KdTree& tree) {
+  const Reader r(scenario.source_path);
+  if (scenario.start_positions.empty()) {
+    try {
+      return SampleStart(world, tree, scenario.num_pursuers, scenario.start_seed);
+    } catch (const std::exception& e) {
+      r.Fail("start.seed", e.what());
+    }
+  }
+  if (static_cast<int>(scenario.start_positions.size()) != scenario.num_drones())
+    r.Fail("start.positions",
+           "must list exactly team.pursuers + 1 = " + std::to_string(scenario.num_drones()) +
+               " points, got " + std::to_string(scenario.start_positions.size()));
+  CheckStartGeometry(r, scenario);
+  const double r_plan_m = scenario.r_safe_m + scenario.planning_margin_m;
+  for (std::size_t i = 0; i < scenario.start_positions.size(); ++i) {
+    const Eigen::Vector3d& p = scenario.start_positions[i];
+    const double clearance_m = tree.NearestDistance(p);
+    if (clearance_m < r_plan_m || world.InsideObstacle(p)) {
+      std::ostringstream out;
+      out << "point (" << p.transpose() << ") m is " << clearance_m
+          << " m from the nearest obstacle point"
+          << (world.InsideObstacle(p) ? " (inside an obstacle)" : "")
+          << ", need at least r_safe_m + planning_margin_m = " << r_plan_m << " m";
+      r.Fail(Indexed("start.positions", i), out.str());
+    }
+  }
+  StartConfig start;
+  start.pursuers.assign(scenario.start_positions.begin(),
+                        scenario.start_positions.begin() + scenario.num_pursuers);
+  start.evader = scenario.start_positions.back();
+  return start;
+}
+
+}  // namespace sprr::agents
