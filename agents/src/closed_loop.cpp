@@ -249,26 +249,29 @@ StartConfig SampleStart(const perception::World& world, const perception::KdTree
 PlanningMap::PlanningMap(const perception::PointCloud& points, const Box& world)
     : tree(points), route_voxels(points, world, 0.0) {}
 
+DroneConfig DroneConfigFor(const TrialConfig& config, int id) {
+  DroneConfig dc;
+  dc.id = id;
+  dc.role = id < config.num_pursuers ? Role::kPursuer : Role::kEvader;
+  dc.method = config.method;
+  dc.policy = config.policy;
+  dc.sprr.world = config.world;
+  dc.sprr.r_safe_m = config.r_plan_m();
+  dc.sprr.sensing_range_m = config.sensing_range_m;
+  // Tracked drones may sit a little outside their new region: half the margin is theirs.
+  if (config.fidelity != dynamics::Fidelity::kKinematic)
+    dc.sprr.outside_tolerance_m = 0.5 * config.planning_margin_m;
+  dc.evasion.v_max_mps = config.v_max_mps;
+  dc.goal_lookahead_m = config.goal_lookahead_m;
+  return dc;
+}
+
 std::vector<DroneLogic> MakeDrones(const PlanningMap& map, const TrialConfig& config) {
   const int n = config.num_pursuers;
   std::vector<DroneLogic> drones;
   drones.reserve(static_cast<std::size_t>(n) + 1);
-  for (int k = 0; k <= n; ++k) {
-    DroneConfig dc;
-    dc.id = k;
-    dc.role = k < n ? Role::kPursuer : Role::kEvader;
-    dc.method = config.method;
-    dc.policy = config.policy;
-    dc.sprr.world = config.world;
-    dc.sprr.r_safe_m = config.r_plan_m();
-    dc.sprr.sensing_range_m = config.sensing_range_m;
-    // Tracked drones may sit a little outside their new region: half the margin is theirs.
-    if (config.fidelity != dynamics::Fidelity::kKinematic)
-      dc.sprr.outside_tolerance_m = 0.5 * config.planning_margin_m;
-    dc.evasion.v_max_mps = config.v_max_mps;
-    dc.goal_lookahead_m = config.goal_lookahead_m;
-    drones.emplace_back(dc, &map.tree, &map.route_voxels);
-  }
+  for (int k = 0; k <= n; ++k)
+    drones.emplace_back(DroneConfigFor(config, k), &map.tree, &map.route_voxels);
   return drones;
 }
 

@@ -108,6 +108,8 @@ struct PlanningMap {
   perception::VoxelMap route_voxels;
 };
 
+/// Drone `id`'s logic settings in a trial (pursuers 0..n-1, the evader n).
+DroneConfig DroneConfigFor(const TrialConfig& config, int id);
 /// The drones of a trial as the closed loop builds them: pursuers 0..n-1, the evader n.
 std::vector<DroneLogic> MakeDrones(const PlanningMap& map, const TrialConfig& config);
 /// The local planner settings of a trial's drones (config.local with the trial's v_max).

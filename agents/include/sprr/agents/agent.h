@@ -1,0 +1,186 @@
+#pragma once
+// One drone's whole cycle (DESIGN.md section 3) behind the exchange interface: read the peers'
+// newest states, build its SPRR (and a pursuer the evader's), pick a goal, plan Hybrid-A* +
+// MINCO inside its region, and track the trajectory on its own vehicle model at the control
+// rate, publishing its state, region and trajectory. The per-drone DDS process and the
+// in-memory lockstep simulation drive this same class, one control tick at a time; it reads
+// no clock but for measuring its own stages, so a lockstep run is reproducible.
+//
+// Time: tick k is mission time t_k = k * control_dt_s, stamped epoch_ns + t_k. At tick k the
+// model is at t_k; Tick(k) publishes what is due, replans if due, then steps the model to
+// t_{k+1}. A replan takes no model time: its trajectory starts at t_k (the DDS process catches
+// the model up with the wall clock afterwards).
+//
+// Peers: a sample aged `age` is grown by v_max * age before it bounds a region; a peer whose
+// newest sample is older than peer_lost_after_s is lost and bounds nothing until it is heard
+// from again. Replans run replan_phase_ticks into the replan period (StaggeredReplanPhase).
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "sprr/agents/closed_loop.h"
+#include "sprr/agents/drone_logic.h"
+#include "sprr/agents/exchange.h"
+#include "sprr/agents/messages.h"
+#include "sprr/dynamics/vehicle.h"
+#include "sprr/planner/local_planner.h"
+
+namespace sprr::agents {
+
+struct AgentConfig {
+  DroneConfig drone;  ///< id, role, method or policy, region radius (r_s + margin), lookahead
+  planner::LocalPlannerConfig local;
+  dynamics::VehicleConfig vehicle;
+  dynamics::Fidelity fidelity = dynamics::Fidelity::kFull;
+  Eigen::Vector3d start = Eigen::Vector3d::Zero();
+  double control_dt_s = 0.002;
+  int state_every_ticks = 10;   ///< 50 Hz at 500 Hz control
+  int replan_every_ticks = 50;  ///< 10 Hz
+  int replan_phase_ticks = 2;   ///< replan at ticks k with k % replan_every == this
+  /// A replan starts from the reference being flown while the measured position is within this
+  /// of it, from the measured state otherwise (see closed_loop.h).
+  double replan_from_measured_m = 0.1;
+  double v_max_mps = 1.0;
+  double peer_lost_after_s = 0.5;
+};
+
+/// The replan phase of drone `id`: 2 ticks after a state tick, then 4 ticks (8 ms at 500 Hz)
+/// further per id, so that the drones of one host do not all plan at the same instant and
+/// contend for its cores; each still plans from samples at most one state period old.
+int StaggeredReplanPhase(int id, int replan_every_ticks);
+
+/// The agent config equivalent to a closed-loop trial's drone `id` (same margins and planner).
+AgentConfig AgentConfigFor(const TrialConfig& trial, int id, const Eigen::Vector3d& start);
+
+/// The wall-clock cost of one replan's stages, in milliseconds.
+struct ReplanTiming {
+  double t_s = 0.0;  ///< mission time of the replan
+  double own_region_ms = 0.0;
+  double evader_region_ms = 0.0;
+  double strategy_ms = 0.0;
+  double route_ms = 0.0;
+  double front_end_ms = 0.0;     ///< Hybrid-A*
+  double back_end_ms = 0.0;      ///< MINCO
+  double replan_cycle_ms = 0.0;  ///< the whole replan: peers, decision, plan, publication
+};
+
+struct PeerEvent {
+  enum class Kind : std::uint8_t { kJoined, kLost, kRegained };
+  Kind kind = Kind::kJoined;
+  int id = 0;
+  double t_s = 0.0;    ///< mission time at which this agent noticed
+  double age_s = 0.0;  ///< age of the peer's newest sample then
+};
+const char* ToString(PeerEvent::Kind kind);
+
+/// Counters over the agent's flight.
+struct AgentStats {
+  int replans = 0;
+  int unusable_regions = 0;  ///< no usable region: kept flying the last trajectory
+  int failed_plans = 0;      ///< no checked trajectory: kept the last one
+  int braking_plans = 0;
+  int vehicle_faults = 0;
+  double min_obstacle_clearance_m = 0.0;  ///< of the model, every control tick
+};
+
+class Agent {
+ public:
+  /// map and exchange must outlive the agent. Throws std::invalid_argument on a bad config.
+  Agent(const AgentConfig& config, const PlanningMap* map, Exchange* exchange);
+
+  const AgentConfig& config() const { return config_; }
+
+  /// Puts the model at rest at the start, at mission tick `tick` (a late joiner starts later).
+  void Reset(std::int64_t tick);
+
+  /// One control tick; see the header comment. Never throws.
+  void Tick(std::int64_t tick, std::int64_t epoch_ns);
+
+  /// Before the mission runs: publishes the drone at rest at its start, health kReady, stamped
+  /// now_ns (so the referee sees it is there).
+  void PublishWaiting(std::int64_t now_ns);
+
+  /// The newest published state (what a log row records).
+  const StateMsg& state() const { return state_msg_; }
+  /// Whether the last Tick published a state.
+  bool published_state() const { return published_state_; }
+  const Decision& decision() const { return logic_.decision(); }
+  double region_volume_m3() const { return region_volume_m3_; }
+  /// Obstacle clearance of the model at the last tick.
+  double clearance_m() const { return clearance_m_; }
+  const AgentStats& stats() const { return stats_; }
+  /// Every replan's timing, in order (reserved for the whole mission).
+  const std::vector<ReplanTiming>& timing() const { return timing_; }
+  /// Peer events not yet taken; TakeEvents clears them.
+  std::vector<PeerEvent> TakeEvents();
+  /// The trajectory being flown and its start tick (empty before the first plan).
+  const planner::Trajectory& trajectory() const { return flying_; }
+
+ private:
+  void Replan(std::int64_t tick, std::int64_t epoch_ns);
+  void PublishState(std::int64_t tick, std::int64_t epoch_ns);
+  dynamics::Reference ReferenceAt(double t_s) const;
+  void UpdatePeers(double t_s, std::int64_t now_ns);
+
+  AgentConfig config_;
+  const PlanningMap* map_;
+  Exchange* exchange_;
+  DroneLogic logic_;
+  planner::LocalPlanner planner_;
+  std::unique_ptr<dynamics::Vehicle> vehicle_;
+
+  planner::Trajectory flying_;
+  double flying_since_s_ = 0.0;
+  Eigen::Vector3d hold_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d last_v_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d accel_ = Eigen::Vector3d::Zero();
+  Health health_ = Health::kReady;
+
+  std::vector<StateMsg> peer_states_;
+  std::vector<planner::AgentPosition> peers_;
+  std::vector<char> peer_known_;
+  std::vector<char> peer_lost_;
+  std::vector<PeerEvent> events_;
+
+  StateMsg state_msg_;
+  RegionMsg region_msg_;
+  TrajectoryMsg trajectory_msg_;
+  bool published_state_ = false;
+  double region_volume_m3_ = 0.0;
+  double clearance_m_ = 0.0;
+  AgentStats stats_;
+  std::vector<ReplanTiming> timing_;
+};
+
+/// The in-memory exchange of the lockstep simulation: every endpoint publishes into one shared
+/// board and reads its peers' newest samples straight from it. Not thread-safe: the drones of
+/// one board are stepped by one thread.
+class MemoryBoard {
+ public:
+  explicit MemoryBoard(int num_drones);
+  std::vector<StateMsg> states;
+  std::vector<char> has_state;
+  std::vector<RegionMsg> regions;
+  std::vector<TrajectoryMsg> trajectories;
+  std::optional<MissionMsg> mission;
+};
+
+class MemoryExchange : public Exchange {
+ public:
+  MemoryExchange(MemoryBoard* board, int self_id) : board_(board), self_id_(self_id) {}
+  void Publish(const StateMsg& m) override;
+  void Publish(const RegionMsg& m) override;
+  void Publish(const TrajectoryMsg& m) override;
+  void PeerStates(std::vector<StateMsg>* out) override;
+  std::optional<MissionMsg> Mission() override { return board_->mission; }
+  RejectCounters Rejected() override { return {}; }
+
+ private:
+  MemoryBoard* board_;
+  int self_id_;
+};
+
+}  // namespace sprr::agents

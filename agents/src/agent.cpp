@@ -1,0 +1,316 @@
+#include "sprr/agents/agent.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace sprr::agents {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+constexpr double kNsPerS = 1e9;
+
+std::int64_t StampNs(std::int64_t epoch_ns, double t_s) {
+  return epoch_ns + static_cast<std::int64_t>(std::llround(t_s * kNsPerS));
+}
+
+// Replans reserved for up to this long a mission before the timing log reallocates.
+constexpr double kReservedMissionS = 600.0;
+
+}  // namespace
+
+const char* ToString(PeerEvent::Kind kind) {
+  switch (kind) {
+    case PeerEvent::Kind::kJoined:
+      return "peer_joined";
+    case PeerEvent::Kind::kLost:
+      return "peer_lost";
+    case PeerEvent::Kind::kRegained:
+      return "peer_regained";
+  }
+  return "?";
+}
+
+int StaggeredReplanPhase(int id, int replan_every_ticks) {
+  constexpr int kFirstPhaseTicks = 2;  // after the state tick, so that its samples have arrived
+  constexpr int kStrideTicks = 4;
+  const int span = replan_every_ticks - kFirstPhaseTicks;
+  if (span <= 0) return replan_every_ticks - 1;
+  return kFirstPhaseTicks + (id * kStrideTicks) % span;
+}
+
+AgentConfig AgentConfigFor(const TrialConfig& trial, int id, const Eigen::Vector3d& start) {
+  AgentConfig c;
+  c.drone = DroneConfigFor(trial, id);
+  c.local = LocalPlannerFor(trial);
+  c.vehicle = trial.vehicle;
+  c.fidelity = trial.fidelity;
+  c.start = start;
+  c.control_dt_s = trial.sim_dt_s;
+  c.replan_every_ticks =
+      std::max(1, static_cast<int>(std::lround(trial.replan_period_s / trial.sim_dt_s)));
+  c.state_every_ticks = std::max(1, static_cast<int>(std::lround(0.02 / trial.sim_dt_s)));
+  c.replan_phase_ticks = StaggeredReplanPhase(id, c.replan_every_ticks);
+  c.replan_from_measured_m = trial.replan_from_measured_m;
+  c.v_max_mps = trial.v_max_mps;
+  return c;
+}
+
+Agent::Agent(const AgentConfig& config, const PlanningMap* map, Exchange* exchange)
+    : config_(config),
+      map_(map),
+      exchange_(exchange),
+      logic_(config.drone, &map->tree, &map->route_voxels),
+      planner_(&map->route_voxels, config.local),
+      vehicle_(dynamics::MakeVehicle(config.fidelity, config.vehicle)) {
+  if (exchange_ == nullptr) throw std::invalid_argument("Agent: exchange is null");
+  if (!(config_.control_dt_s > 0.0) || config_.state_every_ticks < 1 ||
+      config_.replan_every_ticks < 1 || config_.replan_phase_ticks < 0 ||
+      config_.replan_phase_ticks >= config_.replan_every_ticks)
+    throw std::invalid_argument(
+        "Agent: control_dt_s must be > 0, the tick periods >= 1 and 0 <= replan phase < replan "
+        "period");
+  if (!(config_.v_max_mps > 0.0) || !(config_.peer_lost_after_s > 0.0))
+    throw std::invalid_argument("Agent: v_max_mps and peer_lost_after_s must be > 0");
+  if (!config_.start.allFinite() || !config_.drone.sprr.world.Contains(config_.start))
+    throw std::invalid_argument("Agent: start position must be inside Q");
+  peer_known_.assign(kMaxDrones, 0);
+  peer_lost_.assign(kMaxDrones, 0);
+  peer_states_.reserve(kMaxDrones);
+  peers_.reserve(kMaxDrones);
+  const double replan_period_s = config_.replan_every_ticks * config_.control_dt_s;
+  timing_.reserve(static_cast<std::size_t>(kReservedMissionS / replan_period_s));
+  region_msg_.halfspaces.reserve(kMaxRegionHalfspaces);
+  state_msg_.id = config_.drone.id;
+  state_msg_.role = config_.drone.role;
+  Reset(0);
+}
+
+void Agent::Reset(std::int64_t tick) {
+  dynamics::QuadrotorState s;
+  s.p_world = config_.start;
+  s.rotor_speed_radps.setConstant(config_.vehicle.airframe.HoverRotorSpeed());
+  const double t_s = static_cast<double>(tick) * config_.control_dt_s;
+  vehicle_->Reset(s, t_s);
+  flying_.Clear();
+  flying_since_s_ = t_s;
+  hold_ = config_.start;
+  last_v_.setZero();
+  accel_.setZero();
+  health_ = Health::kReady;
+  clearance_m_ = map_->tree.NearestDistance(config_.start);
+  stats_ = {};
+  stats_.min_obstacle_clearance_m = clearance_m_;
+  state_msg_.p = config_.start;
+  state_msg_.v.setZero();
+  state_msg_.a.setZero();
+  state_msg_.q.setIdentity();
+}
+
+dynamics::Reference Agent::ReferenceAt(double t_s) const {
+  if (flying_.empty()) return dynamics::Reference::Hold(hold_, 0.0);
+  const planner::TrajectoryState ts = flying_.Evaluate(t_s - flying_since_s_);
+  dynamics::Reference r;
+  r.p_world = ts.p;
+  r.v_world = ts.v;
+  r.a_world = ts.a;
+  r.j_world = ts.j;
+  return r;
+}
+
+void Agent::PublishWaiting(std::int64_t now_ns) {
+  state_msg_.seq++;
+  state_msg_.stamp_ns = now_ns;
+  state_msg_.health = Health::kReady;
+  exchange_->Publish(state_msg_);
+}
+
+void Agent::PublishState(std::int64_t tick, std::int64_t epoch_ns) {
+  const dynamics::QuadrotorState& s = vehicle_->state();
+  const double t_s = static_cast<double>(tick) * config_.control_dt_s;
+  state_msg_.seq++;
+  state_msg_.stamp_ns = StampNs(epoch_ns, t_s);
+  state_msg_.p = s.p_world;
+  state_msg_.v = s.v_world;
+  state_msg_.a = accel_;
+  state_msg_.q = s.q_world_body;
+  state_msg_.health = health_;
+  exchange_->Publish(state_msg_);
+  published_state_ = true;
+}
+
+void Agent::UpdatePeers(double t_s, std::int64_t now_ns) {
+  exchange_->PeerStates(&peer_states_);
+  peers_.clear();
+  for (const StateMsg& m : peer_states_) {
+    if (m.id == config_.drone.id || m.id < 0 || m.id >= kMaxDrones) continue;
+    const auto id = static_cast<std::size_t>(m.id);
+    const double age_s = std::max(0.0, static_cast<double>(now_ns - m.stamp_ns) / kNsPerS);
+    const bool lost = age_s > config_.peer_lost_after_s;
+    if (!peer_known_[id]) {
+      peer_known_[id] = 1;
+      events_.push_back({PeerEvent::Kind::kJoined, m.id, t_s, age_s});
+    }
+    if (lost && !peer_lost_[id]) {
+      peer_lost_[id] = 1;
+      events_.push_back({PeerEvent::Kind::kLost, m.id, t_s, age_s});
+    } else if (!lost && peer_lost_[id]) {
+      peer_lost_[id] = 0;
+      events_.push_back({PeerEvent::Kind::kRegained, m.id, t_s, age_s});
+    }
+    if (lost) continue;
+    planner::AgentPosition p;
+    p.id = m.id;
+    p.role = m.role;
+    p.position = m.p;
+    p.uncertainty_m = config_.v_max_mps * age_s;
+    peers_.push_back(p);
+  }
+}
+
+void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
+  const auto t0 = Clock::now();
+  const double t_s = static_cast<double>(tick) * config_.control_dt_s;
+  const std::int64_t now_ns = StampNs(epoch_ns, t_s);
+  UpdatePeers(t_s, now_ns);
+  const dynamics::QuadrotorState& s = vehicle_->state();
+  const Decision& d = logic_.Decide(s.p_world, peers_);
+  const planner::Region& region = logic_.own_region();
+  ++stats_.replans;
+
+  ReplanTiming timing;
+  timing.t_s = t_s;
+  timing.own_region_ms = d.timing.own_region_ms;
+  timing.evader_region_ms = d.timing.evader_region_ms;
+  timing.strategy_ms = d.timing.strategy_ms;
+  timing.route_ms = d.timing.route_ms;
+
+  region_volume_m3_ = region.polytope.empty() ? 0.0 : region.polytope.Volume();
+  bool new_trajectory = false;
+  if (!region.usable()) {
+    ++stats_.unusable_regions;
+    health_ = Health::kHolding;  // the last checked trajectory ends at rest in its region
+  } else {
+    // Replan from the reference being flown (a smooth reference for the controller), from the
+    // measured state when tracking has drifted from it.
+    const dynamics::Reference ref = ReferenceAt(t_s);
+    const bool on_track =
+        !flying_.empty() && (ref.p_world - s.p_world).norm() <= config_.replan_from_measured_m;
+    const Eigen::Vector3d start_p = on_track ? ref.p_world : s.p_world;
+    const Eigen::Vector3d start_v = on_track ? ref.v_world : s.v_world;
+    const Eigen::Vector3d start_a = flying_.empty() ? Eigen::Vector3d::Zero() : ref.a_world;
+    const planner::LocalPlan& plan = planner_.Plan(start_p, start_v, start_a, d.goal.point, region);
+    timing.front_end_ms = plan.front_end_ms;
+    timing.back_end_ms = plan.back_end_ms;
+    if (plan.status == planner::LocalPlanStatus::kFailed) {
+      ++stats_.failed_plans;
+      health_ = Health::kHolding;
+    } else {
+      if (plan.status == planner::LocalPlanStatus::kBraking) ++stats_.braking_plans;
+      health_ =
+          plan.status == planner::LocalPlanStatus::kBraking ? Health::kBraking : Health::kFlying;
+      flying_ = plan.trajectory;
+      flying_since_s_ = t_s;
+      new_trajectory = true;
+    }
+  }
+
+  region_msg_.id = config_.drone.id;
+  region_msg_.role = config_.drone.role;
+  region_msg_.seq++;
+  region_msg_.stamp_ns = now_ns;
+  region_msg_.status = region.status;
+  region_msg_.halfspaces.assign(
+      region.halfspaces.begin(),
+      region.halfspaces.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(
+                                      region.halfspaces.size(), kMaxRegionHalfspaces)));
+  region_msg_.volume_m3 = region_volume_m3_;
+  region_msg_.evader_volume_m3 = d.evader_volume_m3;
+  // Eq. 13's lookahead may point beyond Q; the planner clamps it into the region anyway.
+  const Box& q = config_.drone.sprr.world;
+  region_msg_.goal = d.goal.point.cwiseMax(q.min).cwiseMin(q.max);
+  region_msg_.has_shared_face = false;
+  region_msg_.shared_face_area_m2 = 0.0;
+  region_msg_.shared_face_centroid.setZero();
+  if (config_.drone.role == Role::kPursuer && d.goal.kind == planner::GoalKind::kSharedFace) {
+    const planner::Polytope& evader = logic_.evader_region().polytope;
+    const int face = evader.FindFace({FaceKind::kPeer, config_.drone.id});
+    if (face >= 0) {
+      region_msg_.has_shared_face = true;
+      region_msg_.shared_face_area_m2 = evader.FaceArea(face);
+      region_msg_.shared_face_centroid = evader.FaceCentroid(face);
+    }
+  }
+  exchange_->Publish(region_msg_);
+  if (new_trajectory) {
+    trajectory_msg_.id = config_.drone.id;
+    trajectory_msg_.seq++;
+    trajectory_msg_.stamp_ns = now_ns;
+    trajectory_msg_.trajectory = flying_;
+    exchange_->Publish(trajectory_msg_);
+  }
+  timing.replan_cycle_ms = MsSince(t0);
+  timing_.push_back(timing);
+}
+
+void Agent::Tick(std::int64_t tick, std::int64_t epoch_ns) {
+  published_state_ = false;
+  if (tick % config_.state_every_ticks == 0) PublishState(tick, epoch_ns);
+  if (tick % config_.replan_every_ticks == config_.replan_phase_ticks) Replan(tick, epoch_ns);
+
+  const double t_s = static_cast<double>(tick) * config_.control_dt_s;
+  if (vehicle_->Step(ReferenceAt(t_s), config_.control_dt_s) != dynamics::Status::kOk) {
+    ++stats_.vehicle_faults;
+    health_ = Health::kFault;
+  }
+  const dynamics::QuadrotorState& s = vehicle_->state();
+  accel_ = (s.v_world - last_v_) / config_.control_dt_s;
+  last_v_ = s.v_world;
+  clearance_m_ = map_->tree.NearestDistance(s.p_world);
+  stats_.min_obstacle_clearance_m = std::min(stats_.min_obstacle_clearance_m, clearance_m_);
+}
+
+std::vector<PeerEvent> Agent::TakeEvents() {
+  std::vector<PeerEvent> out;
+  out.swap(events_);
+  return out;
+}
+
+MemoryBoard::MemoryBoard(int num_drones)
+    : states(static_cast<std::size_t>(num_drones)),
+      has_state(static_cast<std::size_t>(num_drones), 0),
+      regions(static_cast<std::size_t>(num_drones)),
+      trajectories(static_cast<std::size_t>(num_drones)) {}
+
+void MemoryExchange::Publish(const StateMsg& m) {
+  const auto id = static_cast<std::size_t>(m.id);
+  if (id >= board_->states.size()) return;
+  board_->states[id] = m;
+  board_->has_state[id] = 1;
+}
+
+void MemoryExchange::Publish(const RegionMsg& m) {
+  const auto id = static_cast<std::size_t>(m.id);
+  if (id < board_->regions.size()) board_->regions[id] = m;
+}
+
+void MemoryExchange::Publish(const TrajectoryMsg& m) {
+  const auto id = static_cast<std::size_t>(m.id);
+  if (id < board_->trajectories.size()) board_->trajectories[id] = m;
+}
+
+void MemoryExchange::PeerStates(std::vector<StateMsg>* out) {
+  out->clear();
+  for (std::size_t id = 0; id < board_->states.size(); ++id)
+    if (board_->has_state[id] && static_cast<int>(id) != self_id_)
+      out->push_back(board_->states[id]);
+}
+
+}  // namespace sprr::agents

@@ -1,0 +1,211 @@
+#include "sprr/agents/referee.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+namespace sprr::agents {
+namespace {
+
+constexpr double kNsPerS = 1e9;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string Format(const char* fmt, double a, double b) {
+  char buf[128];
+  std::snprintf(buf, sizeof(buf), fmt, a, b);
+  return buf;
+}
+
+}  // namespace
+
+Referee::Referee(const Scenario& scenario, const perception::KdTree* map, std::int64_t started_ns)
+    : scenario_(scenario), map_(map), started_ns_(started_ns) {
+  drones_.resize(static_cast<std::size_t>(scenario_.num_drones()));
+  in_clearance_breach_.assign(drones_.size(), 0);
+  result_.min_pursuer_separation_m = kInf;
+  result_.min_obstacle_clearance_m = kInf;
+  status_.stamp_ns = started_ns;
+}
+
+double Referee::MissionTime(std::int64_t now_ns) const {
+  if (status_.epoch_ns == 0) return static_cast<double>(now_ns - started_ns_) / kNsPerS;
+  return static_cast<double>(now_ns - status_.epoch_ns) / kNsPerS;
+}
+
+void Referee::Event(double t_s, const std::string& kind, int drone, const std::string& detail) {
+  events_.push_back({t_s, kind, drone, detail});
+}
+
+void Referee::OnState(const StateMsg& m) {
+  if (m.id < 0 || m.id >= static_cast<int>(drones_.size())) return;
+  Drone& d = drones_[static_cast<std::size_t>(m.id)];
+  const double t_s = MissionTime(m.stamp_ns);
+  if (!d.heard) Event(t_s, "drone_heard", m.id, ToString(m.health));
+  d.heard = true;
+  if (!d.ready && m.health != Health::kStarting) {
+    d.ready = true;
+    Event(t_s, "drone_ready", m.id, "");
+  }
+  if (d.lost) {
+    d.lost = false;
+    Event(t_s, "drone_regained", m.id, "");
+  }
+  if (m.health == Health::kFault && d.last.health != Health::kFault)
+    Event(t_s, "vehicle_fault", m.id, "");
+  d.last = m;
+}
+
+void Referee::OnRegion(const RegionMsg& m) {
+  if (m.role == Role::kEvader) status_.evader_volume_m3 = m.volume_m3;
+}
+
+void Referee::Start(std::int64_t now_ns) {
+  status_.phase = MissionPhase::kRunning;
+  status_.epoch_ns = now_ns + static_cast<std::int64_t>(kStartLeadS * kNsPerS);
+  std::string missing;
+  for (std::size_t id = 0; id < drones_.size(); ++id) {
+    if (drones_[id].ready) continue;
+    result_.missing_at_start.push_back(static_cast<int>(id));
+    missing += (missing.empty() ? "" : " ") + std::to_string(id);
+  }
+  Event(-kStartLeadS, "mission_start", -1,
+        missing.empty() ? "every drone ready" : "starting without drones " + missing);
+}
+
+void Referee::End(MissionPhase phase, double t_s, const std::string& reason) {
+  status_.phase = phase;
+  status_.reason = reason.substr(0, kMaxReasonLength);
+  result_.phase = phase;
+  result_.captured = phase == MissionPhase::kCaptured;
+  result_.capture_time_s = std::max(0.0, t_s);
+  result_.captured_by = status_.captured_by;
+  result_.reason = status_.reason;
+  if (has_sample_) result_.final_capture_distance_m = sample_.capture_distance_m;
+  Event(t_s, std::string("mission_") + ToString(phase), status_.captured_by, reason);
+}
+
+void Referee::Abort(std::int64_t now_ns, const std::string& reason) {
+  if (ended()) return;
+  End(MissionPhase::kAborted, MissionTime(now_ns), reason);
+}
+
+void Referee::Evaluate(std::int64_t now_ns) {
+  const double t_s = MissionTime(now_ns);
+  const int n = scenario_.num_pursuers;
+  // Lost drones bound nothing and are not judged.
+  std::int64_t latest_ns = 0;
+  for (std::size_t id = 0; id < drones_.size(); ++id) {
+    Drone& d = drones_[id];
+    if (!d.heard) continue;
+    const double age_s = static_cast<double>(now_ns - d.last.stamp_ns) / kNsPerS;
+    if (!d.lost && age_s > scenario_.peer_lost_after_s && d.last.stamp_ns >= status_.epoch_ns) {
+      d.lost = true;
+      result_.lost_drones.push_back(static_cast<int>(id));
+      Event(t_s, "drone_lost", static_cast<int>(id), Format("newest sample %.2f s old", age_s, 0));
+    }
+    if (!d.lost) latest_ns = std::max(latest_ns, d.last.stamp_ns);
+  }
+  // Everyone at one instant: the newest stamp among the live drones.
+  std::vector<Eigen::Vector3d> p(drones_.size(), Eigen::Vector3d::Constant(kInf));
+  std::vector<char> live(drones_.size(), 0);
+  for (std::size_t id = 0; id < drones_.size(); ++id) {
+    const Drone& d = drones_[id];
+    if (!d.heard || d.lost || d.last.stamp_ns < status_.epoch_ns) continue;
+    const double dt_s = static_cast<double>(latest_ns - d.last.stamp_ns) / kNsPerS;
+    p[id] = d.last.p + d.last.v * dt_s;
+    live[id] = 1;
+  }
+  const auto evader = static_cast<std::size_t>(n);
+  RefereeSample s;
+  s.t_s = static_cast<double>(latest_ns - status_.epoch_ns) / kNsPerS;
+  s.capture_distance_m = kInf;
+  s.min_pursuer_separation_m = kInf;
+  s.min_obstacle_clearance_m = kInf;
+  s.evader_volume_m3 = status_.evader_volume_m3;
+  int closest = -1;
+  for (std::size_t i = 0; i < evader; ++i) {
+    if (!live[i]) continue;
+    if (live[evader]) {
+      const double dist = (p[i] - p[evader]).norm();
+      if (dist < s.capture_distance_m) {
+        s.capture_distance_m = dist;
+        closest = static_cast<int>(i);
+      }
+    }
+    for (std::size_t j = i + 1; j < evader; ++j)
+      if (live[j])
+        s.min_pursuer_separation_m = std::min(s.min_pursuer_separation_m, (p[i] - p[j]).norm());
+  }
+  for (std::size_t id = 0; id < drones_.size(); ++id) {
+    if (!live[id]) continue;
+    const double c = map_->NearestDistance(p[id]);
+    s.min_obstacle_clearance_m = std::min(s.min_obstacle_clearance_m, c);
+    const bool breach = c < scenario_.r_safe_m;
+    if (breach && !in_clearance_breach_[id]) {
+      ++result_.clearance_breaches;
+      Event(s.t_s, "clearance_breach", static_cast<int>(id),
+            Format("%.3f m from the map (r_s %.2f m)", c, scenario_.r_safe_m));
+    }
+    in_clearance_breach_[id] = breach;
+  }
+  const bool sep_breach = s.min_pursuer_separation_m < 2.0 * scenario_.r_safe_m;
+  if (sep_breach && !in_separation_breach_) {
+    ++result_.separation_breaches;
+    Event(s.t_s, "separation_breach", -1,
+          Format("pursuers %.3f m apart (2 r_s %.2f m)", s.min_pursuer_separation_m,
+                 2.0 * scenario_.r_safe_m));
+  }
+  in_separation_breach_ = sep_breach;
+  if (s.t_s >= 0.0) {
+    result_.min_pursuer_separation_m =
+        std::min(result_.min_pursuer_separation_m, s.min_pursuer_separation_m);
+    result_.min_obstacle_clearance_m =
+        std::min(result_.min_obstacle_clearance_m, s.min_obstacle_clearance_m);
+    sample_ = s;
+    has_sample_ = true;
+  }
+  status_.capture_distance_m = std::isfinite(s.capture_distance_m) ? s.capture_distance_m : 0.0;
+
+  if (s.capture_distance_m < scenario_.r_capture_m) {
+    status_.captured_by = closest;
+    End(MissionPhase::kCaptured, s.t_s,
+        Format("pursuer %.0f within %.3f m of the evader", closest, s.capture_distance_m));
+  } else if (drones_[evader].lost) {
+    End(MissionPhase::kAborted, t_s, "the evader was lost");
+  } else if (t_s >= scenario_.t_limit_s) {
+    End(MissionPhase::kTimeout, t_s, Format("no capture within %.0f s", scenario_.t_limit_s, 0));
+  }
+}
+
+bool Referee::Update(std::int64_t now_ns) {
+  const MissionPhase before = status_.phase;
+  status_.stamp_ns = now_ns;
+  if (status_.phase == MissionPhase::kWaiting) {
+    const bool all_ready =
+        std::all_of(drones_.begin(), drones_.end(), [](const Drone& d) { return d.ready; });
+    const double waited_s = static_cast<double>(now_ns - started_ns_) / kNsPerS;
+    const auto evader = static_cast<std::size_t>(scenario_.num_pursuers);
+    const bool enough = drones_[evader].ready &&
+                        std::any_of(drones_.begin(), drones_.begin() + scenario_.num_pursuers,
+                                    [](const Drone& d) { return d.ready; });
+    if (all_ready || (waited_s >= scenario_.launch.peer_wait_s && enough)) {
+      Start(now_ns);
+    } else if (waited_s >= scenario_.launch.peer_wait_s) {
+      End(MissionPhase::kAborted, -1.0,
+          "drones missing after " + Format("%.0f s of waiting", scenario_.launch.peer_wait_s, 0));
+    }
+  } else if (status_.phase == MissionPhase::kRunning && now_ns >= status_.epoch_ns) {
+    Evaluate(now_ns);
+  }
+  status_.t_s = status_.epoch_ns == 0 ? 0.0 : MissionTime(now_ns);
+  return status_.phase != before;
+}
+
+std::vector<RefereeEvent> Referee::TakeEvents() {
+  std::vector<RefereeEvent> out;
+  out.swap(events_);
+  return out;
+}
+
+}  // namespace sprr::agents
