@@ -5,7 +5,9 @@ include(GoogleTest)
 # labelled with its module so that `ctest -L planner` runs one module alone. Units listed in
 # SPRR_SLOW_UNITS (long closed-loop runs) are labelled <module>_slow instead: `ctest -L slow`
 # runs them alone, `ctest -LE slow` skips them.
-set(SPRR_SLOW_UNITS capture_test)
+set(SPRR_SLOW_UNITS capture_test launch_test)
+# Real-time multi-process runs: one at a time, so that they do not starve each other of CPU.
+set(SPRR_SERIAL_UNITS launch_test)
 function(sprr_module_tests module)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
   foreach(source IN LISTS sources)
@@ -20,13 +22,20 @@ function(sprr_module_tests module)
     if(unit IN_LIST SPRR_SLOW_UNITS)
       set(label ${module}_slow)
     endif()
-    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label} TIMEOUT 1500)
+    set(serial FALSE)
+    if(unit IN_LIST SPRR_SERIAL_UNITS)
+      set(serial TRUE)
+    endif()
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60
+                         PROPERTIES LABELS ${label} TIMEOUT 1500 RUN_SERIAL ${serial})
   endforeach()
 endfunction()
 
 sprr_module_tests(perception sprr::perception)
 sprr_module_tests(planner sprr::planner)
 sprr_module_tests(dynamics sprr::dynamics)
-sprr_module_tests(agents sprr::agent_core)
+sprr_module_tests(agents sprr::agents_all)
+# The multi-process tests run the stack's binaries.
+add_dependencies(agents_launch_test sprr_launch sprr_agent sprr_referee sprr_rogue)
 
 add_subdirectory(bench)

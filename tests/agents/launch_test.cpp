@@ -1,0 +1,219 @@
+// The distributed stack end to end: sprr_launch runs the referee and one sprr_agent process per
+// drone over Fast DDS on loopback (UDPv4 only, initial peers 127.0.0.1), in real time. Each test
+// uses a DDS domain no other test uses (220..229) and a fresh run folder; the launcher kills
+// only its own children, and each test ends any process it started itself.
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace sprr::agents {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path RepoRoot() { return fs::path(__FILE__).parent_path().parent_path().parent_path(); }
+fs::path BinDir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// The default scenario with its airframe made absolute and the launch section replaced.
+fs::path WriteScenario(const fs::path& dir, const std::string& start_delays,
+                       const std::string& faults) {
+  std::string text = ReadFile(RepoRoot() / "deploy/scenarios/default.yaml");
+  text = std::regex_replace(text, std::regex("airframe: \\.\\./airframes/default\\.yaml"),
+                            "airframe: " + (RepoRoot() / "deploy/airframes/default.yaml").string());
+  text = std::regex_replace(text, std::regex("start_delay_s: \\{\\}"),
+                            "start_delay_s: " + start_delays);
+  text = std::regex_replace(text, std::regex("faults: \\[\\]"), "faults: " + faults);
+  fs::create_directories(dir);
+  const fs::path path = dir / "scenario.yaml";
+  std::ofstream(path) << text;
+  return path;
+}
+
+// Runs a command to completion; returns its exit code (128 + signal if killed).
+int RunCommand(const std::vector<std::string>& args, const fs::path& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::FILE* f = std::fopen(log.c_str(), "w");
+    if (f != nullptr) {
+      dup2(fileno(f), STDOUT_FILENO);
+      dup2(fileno(f), STDERR_FILENO);
+    }
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+struct LaunchRun {
+  int exit_code = -1;
+  nlohmann::json summary;
+  fs::path dir;
+};
+
+LaunchRun Launch(const std::string& name, int domain, const std::string& start_delays = "{}",
+                 const std::string& faults = "[]") {
+  LaunchRun run;
+  const fs::path base = fs::path(::testing::TempDir()) / ("sprr_launch_" + name);
+  fs::remove_all(base);
+  const fs::path scenario = WriteScenario(base, start_delays, faults);
+  run.dir = base / "run";
+  run.exit_code = RunCommand({(BinDir() / "sprr_launch").string(), scenario.string(), "--out",
+                              run.dir.string(), "--domain", std::to_string(domain)},
+                             base / "launch.log");
+  const fs::path summary = run.dir / "summary.json";
+  if (fs::exists(summary)) run.summary = nlohmann::json::parse(ReadFile(summary), nullptr, false);
+  return run;
+}
+
+// What every run of the default scenario must show, whatever was done to it.
+void ExpectSafeCapture(const LaunchRun& run) {
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object()) << "no summary.json in " << run.dir << "\n"
+                             << ReadFile(run.dir.parent_path() / "launch.log");
+  EXPECT_TRUE(s.value("captured", false)) << s.dump(2);
+  EXPECT_LE(s.value("capture_time_s", 1e9), s.value("t_limit_s", 0.0));
+  const double r_s = s.value("r_safe_m", 0.0);
+  EXPECT_GT(r_s, 0.0);
+  EXPECT_GE(s.value("min_pursuer_separation_m", 0.0), 2 * r_s);
+  EXPECT_GE(s.value("min_obstacle_clearance_m", 0.0), r_s);
+  EXPECT_TRUE(s["crashed_processes"].is_array());
+  EXPECT_TRUE(s["crashed_processes"].empty()) << s["crashed_processes"].dump();
+}
+
+TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
+  // GIVEN the default scenario: 4 pursuers and an MCP evader, each its own process
+  // WHEN the launcher runs it
+  const LaunchRun run = Launch("default", 220);
+  // THEN the evader is captured within the limit with 2 r_s between pursuers and r_s from the
+  // map, every process exits 0, and the run folder has everything a user looks at
+  EXPECT_EQ(run.exit_code, 0);
+  ExpectSafeCapture(run);
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object());
+  for (const auto& p : s["processes"]) {
+    EXPECT_TRUE(p.value("exited", false)) << p.dump();
+    EXPECT_EQ(p.value("exit_code", -1), 0) << p.dump();
+  }
+  EXPECT_EQ(s["processes"].size(), 6u);
+  EXPECT_EQ(s.value("rejected_messages", -1), 0);
+  for (const char* stage :
+       {"own_region", "evader_region", "strategy", "front_end", "back_end", "replan_cycle"}) {
+    ASSERT_TRUE(s["timing_ms"].contains(stage)) << stage;
+    EXPECT_GT(s["timing_ms"][stage].value("count", 0), 0) << stage;
+    EXPECT_LE(s["timing_ms"][stage].value("p50", 1e9), s["timing_ms"][stage].value("p99", -1.0));
+  }
+  EXPECT_GT(s["cpu_percent"].value("mean", 0.0), 0.0);
+  for (int id = 0; id < 5; ++id) {
+    const std::string k = std::to_string(id);
+    EXPECT_TRUE(fs::exists(run.dir / ("drone_" + k + ".csv"))) << id;
+    EXPECT_TRUE(fs::exists(run.dir / ("drone_" + k + "_timing.csv"))) << id;
+  }
+  for (const char* f : {"referee.csv", "events.csv", "scenario.yaml", "launch_events.csv"})
+    EXPECT_TRUE(fs::exists(run.dir / f)) << f;
+}
+
+TEST(LaunchTest, LateDroneJoinsAndMalformedSamplesAreDroppedAndCounted) {
+  // GIVEN the default scenario with pursuer 2 started 3 s after the others, and a rogue
+  // process publishing malformed samples into the same domain throughout the run
+  constexpr int kDomain = 221;
+  const fs::path base = fs::path(::testing::TempDir()) / "sprr_launch_rogue";
+  fs::remove_all(base);
+  const fs::path scenario = WriteScenario(base / "rogue", "{2: 3.0}", "[]");
+  const pid_t rogue = fork();
+  if (rogue == 0) {
+    const std::string bin = (BinDir() / "sprr_rogue").string();
+    const std::string sc = scenario.string();
+    std::FILE* f = std::fopen((base / "rogue.log").c_str(), "w");
+    if (f != nullptr) dup2(fileno(f), STDOUT_FILENO);
+    execl(bin.c_str(), bin.c_str(), "--scenario", sc.c_str(), "--domain", "221", "--duration", "40",
+          "--rate", "20", "--target", "0", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // WHEN the launcher runs it
+  const LaunchRun run = Launch("late", kDomain, "{2: 3.0}", "[]");
+  kill(rogue, SIGINT);
+  int status = 0;
+  waitpid(rogue, &status, 0);
+  // THEN the run still captures safely with every process exiting 0, the late drone was
+  // waited for, and the malformed samples were dropped and counted by their reasons
+  EXPECT_EQ(run.exit_code, 0);
+  ExpectSafeCapture(run);
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object());
+  EXPECT_TRUE(s["missing_at_start"].empty()) << s["missing_at_start"].dump();
+  EXPECT_GT(s.value("rejected_messages", 0), 0);
+  const auto& by = s["rejected_by_reason"];
+  for (const char* reason : {"nan", "outside_q", "speed", "future_stamp", "unknown_role",
+                             "role_mismatch", "bad_id", "oversized", "spoofed_id"})
+    EXPECT_GT(by.value(reason, 0), 0) << reason << ": " << by.dump();
+}
+
+TEST(LaunchTest, KilledDroneIsNoticedWithinASecondAndTheRestCapture) {
+  // GIVEN the default scenario with pursuer 3 killed (SIGKILL) 8 s after the start
+  // WHEN the launcher runs it
+  const LaunchRun run = Launch("kill", 222, "{}", "[{at_s: 8.0, drone: 3, action: kill}]");
+  // THEN every surviving drone noticed the loss within 1 s, the scheduled kill is no crash,
+  // and the other three pursuers still capture safely
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object());
+  ExpectSafeCapture(run);
+  ASSERT_EQ(s["faults"].size(), 1u);
+  const auto& noticed = s["faults"][0]["noticed_by"];
+  for (int id : {0, 1, 2, 4}) {
+    const std::string k = std::to_string(id);
+    ASSERT_TRUE(noticed.contains(k)) << "drone " << id << " never noticed: " << s["faults"].dump();
+    EXPECT_LE(noticed[k].get<double>(), 1.0) << "drone " << id;
+  }
+}
+
+TEST(LaunchTest, BadScenarioFailsAtStartNamingTheKey) {
+  // GIVEN a scenario whose r_safe_m is negative
+  const fs::path dir = fs::path(::testing::TempDir()) / "sprr_launch_bad";
+  fs::remove_all(dir);
+  fs::path scenario = WriteScenario(dir, "{}", "[]");
+  std::string text = ReadFile(scenario);
+  text = std::regex_replace(text, std::regex("r_safe_m: 0\\.3"), "r_safe_m: -1");
+  std::ofstream(scenario) << text;
+  // WHEN the launcher and an agent are started on it
+  const int launch = RunCommand({(BinDir() / "sprr_launch").string(), scenario.string(), "--out",
+                                 (dir / "run").string(), "--domain", "223"},
+                                dir / "launch.log");
+  const int agent = RunCommand({(BinDir() / "sprr_agent").string(), "--id", "0", "--role",
+                                "pursuer", "--scenario", scenario.string(), "--domain", "223"},
+                               dir / "agent.log");
+  // THEN both fail at once with exit code 2 and a message naming the file and the key
+  EXPECT_EQ(launch, 2);
+  EXPECT_EQ(agent, 2);
+  for (const char* log : {"launch.log", "agent.log"}) {
+    const std::string out = ReadFile(dir / log);
+    EXPECT_NE(out.find("limits.r_safe_m"), std::string::npos) << out;
+    EXPECT_NE(out.find(scenario.string()), std::string::npos) << out;
+  }
+}
+
+}  // namespace
+}  // namespace sprr::agents
