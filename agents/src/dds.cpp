@@ -4,6 +4,7 @@
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <sprr_msgsPubSubTypes.h>
 
 #include <algorithm>
@@ -31,6 +32,19 @@
 
 namespace sprr::agents {
 namespace {
+
+// Fast DDS delivers a process's own samples to its own readers synchronously, inside write():
+// a handler that publishes (an echo, a relay) would re-enter its reader and deadlock on the
+// reader's lock, and a drone would spend its cycle dropping its own samples. Every sample
+// goes through the transport instead; nodes of one process still hear each other that way.
+void DisableIntraprocessDelivery() {
+  namespace xml = eprosima::fastrtps::xmlparser;
+  eprosima::fastrtps::LibrarySettingsAttributes settings =
+      xml::XMLProfileManager::library_settings();
+  if (settings.intraprocess_delivery == eprosima::fastrtps::INTRAPROCESS_OFF) return;
+  settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  xml::XMLProfileManager::library_settings(settings);
+}
 
 namespace dds = eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
@@ -399,6 +413,7 @@ void DdsNode::Impl::Create() {
     }
     reserved_id = true;
   }
+  DisableIntraprocessDelivery();
   participant = dds::DomainParticipantFactory::get_instance()->create_participant(
       static_cast<dds::DomainId_t>(domain), participant_qos, nullptr, dds::StatusMask::none());
   if (participant == nullptr) {

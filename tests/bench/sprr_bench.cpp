@@ -5,21 +5,31 @@
 //   build/bin/sprr_bench --stage minco     one stage
 //   build/bin/sprr_bench --configs 100     fewer random configurations (dynamics: one 60 s
 //                                          flight per 80 configurations, at least one)
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <iostream>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "sprr/agents/app.h"
 #include "sprr/agents/closed_loop.h"
+#include "sprr/agents/convert.h"
+#include "sprr/agents/dds.h"
 #include "sprr/agents/drone_logic.h"
 #include "sprr/dynamics/figure_eight.h"
 #include "sprr/dynamics/vehicle.h"
@@ -436,6 +446,105 @@ Stats BenchDynamics(const Scene&, int configs) {
   return st;
 }
 
+// dds_state_latency: a ping-pong of the state topic between this process and a child (this
+// binary with --dds-echo), both through DdsNode's publishing, conversion and validation, on
+// loopback UDP as the default scenario runs. The child republishes each sample of drone 0 as
+// drone 1 with the same stamp; one way is half the round trip.
+constexpr int kBenchDomain = 230;
+/// Between pings: 500 Hz, ten times the state rate, each sample on an idle link.
+constexpr std::int64_t kPingGapNs = 2'000'000;
+
+sprr::agents::Scenario EchoScenario() {
+  sprr::agents::Scenario sc;
+  sc.num_pursuers = 1;  // drone 0 pings, drone 1 (the evader) echoes
+  return sc;
+}
+
+sprr::agents::DdsOptions EchoOptions(int self) {
+  auto o = sprr::agents::DdsOptionsFor(EchoScenario(), kBenchDomain,
+                                       sprr::agents::DroneParticipantId(self),
+                                       "bench " + std::to_string(self));
+  o.publish_state = true;
+  o.subscribe_state = true;
+  return o;
+}
+
+int RunDdsEcho() {
+  using namespace sprr::agents;
+  InstallStopHandlers();
+  std::unique_ptr<DdsNode> node;
+  DdsHandlers h;
+  h.on_state = [&node](const StateMsg& m, std::int64_t) {
+    StateMsg echo = m;
+    echo.id = 1;
+    echo.role = Role::kEvader;
+    if (node) node->Publish(echo);
+  };
+  node = std::make_unique<DdsNode>(EchoOptions(1), ValidationLimitsFor(EchoScenario(), 1), h);
+  while (!StopRequested()) SleepUntilNs(SystemNowNs() + 10'000'000);
+  node.reset();
+  return 0;
+}
+
+Stats BenchDdsStateLatency(const Scene&, int configs) {
+  using namespace sprr::agents;
+  Stats st;
+  const pid_t child = fork();
+  if (child == 0) {
+    const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+    execl(self.c_str(), self.c_str(), "--dds-echo", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::uint32_t echoed = 0;
+  std::int64_t echo_rx_ns = 0;
+  DdsHandlers h;
+  h.on_state = [&](const StateMsg& m, std::int64_t received_ns) {
+    std::lock_guard<std::mutex> lock(mutex);
+    echoed = m.seq;
+    echo_rx_ns = received_ns;
+    cv.notify_all();
+  };
+  {
+    DdsNode node(EchoOptions(0), ValidationLimitsFor(EchoScenario(), 0), h);
+    const std::int64_t deadline = SystemNowNs() + 10'000'000'000;
+    while (node.MatchedPeers() == 0 && SystemNowNs() < deadline)
+      SleepUntilNs(SystemNowNs() + 10'000'000);
+    constexpr int kWarmup = 50;
+    const int samples = std::max(100, 5 * configs);
+    StateMsg ping;
+    ping.id = 0;
+    ping.p = sprr::Box::DefaultWorld().Center();
+    ping.health = Health::kFlying;
+    int lost = 0;
+    std::vector<double> rtt;
+    for (int i = 0; i < samples + kWarmup; ++i) {
+      ping.seq = static_cast<std::uint32_t>(i + 1);
+      ping.stamp_ns = SystemNowNs();
+      node.Publish(ping);
+      std::unique_lock<std::mutex> lock(mutex);
+      if (!cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return echoed == ping.seq; })) {
+        ++lost;
+        continue;
+      }
+      if (i >= kWarmup) rtt.push_back(1e-6 * static_cast<double>(echo_rx_ns - ping.stamp_ns));
+      lock.unlock();
+      SleepUntilNs(SystemNowNs() + kPingGapNs);
+    }
+    for (double r : rtt) st.ms.push_back(0.5 * r);
+    st.extra["round_trip_ms_p50"] = Percentile(rtt, 0.50);
+    st.extra["round_trip_ms_p99"] = Percentile(rtt, 0.99);
+    st.extra["lost"] = lost;
+    st.extra["p90_ms"] = Percentile(st.ms, 0.90);
+    st.extra["transport"] = "udp loopback";
+  }
+  kill(child, SIGTERM);
+  int status = 0;
+  waitpid(child, &status, 0);
+  return st;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -447,7 +556,10 @@ int main(int argc, char** argv) {
   app.add_option("--stage", stages, "run only these stages (default: all)");
   app.add_option("--configs", configs, "random configurations per stage")
       ->check(CLI::PositiveNumber);
+  bool dds_echo = false;
+  app.add_flag("--dds-echo", dds_echo, "internal: the echo process of dds_state_latency");
   CLI11_PARSE(app, argc, argv);
+  if (dds_echo) return RunDdsEcho();
 
   const Scene scene;
   using Bench = std::function<Stats(const Scene&, int)>;
@@ -462,6 +574,7 @@ int main(int argc, char** argv) {
       {"replan_cycle", BenchReplanCycle},
       {"replan_cycle_in_flight", BenchReplanCycleInFlight},
       {"dynamics", BenchDynamics},
+      {"dds_state_latency", BenchDdsStateLatency},
   };
   for (const auto& wanted : stages) {
     const auto known = [&](const auto& stage) { return stage.first == wanted; };
