@@ -31,3 +31,7 @@ foreach(tool agent referee rogue)
   target_link_libraries(sprr_${tool} PRIVATE sprr_agent_dds CLI11::CLI11
                                              nlohmann_json::nlohmann_json sprr_warnings)
 endforeach()
+# The batch simulator needs no middleware: its drones talk over an in-memory board.
+add_executable(sprr_sim src/sim_main.cpp)
+target_link_libraries(sprr_sim PRIVATE sprr_agent_core CLI11::CLI11 nlohmann_json::nlohmann_json
+                                       sprr_warnings)

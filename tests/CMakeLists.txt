@@ -5,7 +5,7 @@ include(GoogleTest)
 # labelled with its module so that `ctest -L planner` runs one module alone. Units listed in
 # SPRR_SLOW_UNITS (long closed-loop runs) are labelled <module>_slow instead: `ctest -L slow`
 # runs them alone, `ctest -LE slow` skips them.
-set(SPRR_SLOW_UNITS capture_test launch_test)
+set(SPRR_SLOW_UNITS capture_test launch_test experiment_test)
 # Real-time multi-process runs: one at a time, so that they do not starve each other of CPU.
 set(SPRR_SERIAL_UNITS launch_test)
 function(sprr_module_tests module)
@@ -37,5 +37,6 @@ sprr_module_tests(dynamics sprr::dynamics)
 sprr_module_tests(agents sprr::agents_all)
 # The multi-process tests run the stack's binaries.
 add_dependencies(agents_launch_test sprr_launch sprr_agent sprr_referee sprr_rogue)
+add_dependencies(agents_experiment_test sprr_sim)
 
 add_subdirectory(bench)

@@ -21,6 +21,9 @@ std::int64_t StampNs(std::int64_t epoch_ns, double t_s) {
   return epoch_ns + static_cast<std::int64_t>(std::llround(t_s * kNsPerS));
 }
 
+// DESIGN.md section 3: state at 50 Hz.
+constexpr double kStatePeriodS = 0.02;
+
 // Replans reserved for up to this long a mission before the timing log reallocates.
 constexpr double kReservedMissionS = 600.0;
 
@@ -53,10 +56,19 @@ AgentConfig AgentConfigFor(const TrialConfig& trial, int id, const Eigen::Vector
   c.vehicle = trial.vehicle;
   c.fidelity = trial.fidelity;
   c.start = start;
-  c.control_dt_s = trial.sim_dt_s;
-  c.replan_every_ticks =
-      std::max(1, static_cast<int>(std::lround(trial.replan_period_s / trial.sim_dt_s)));
-  c.state_every_ticks = std::max(1, static_cast<int>(std::lround(0.02 / trial.sim_dt_s)));
+  if (trial.fidelity == dynamics::Fidelity::kKinematic) {
+    // One decision and one step per dt_s, from the same snapshot (every drone publishes each
+    // tick before any decides).
+    c.control_dt_s = trial.dt_s;
+    c.replan_every_ticks = 1;
+    c.state_every_ticks = 1;
+  } else {
+    c.control_dt_s = trial.sim_dt_s;
+    c.replan_every_ticks =
+        std::max(1, static_cast<int>(std::lround(trial.replan_period_s / trial.sim_dt_s)));
+    c.state_every_ticks =
+        std::max(1, static_cast<int>(std::lround(kStatePeriodS / trial.sim_dt_s)));
+  }
   c.replan_phase_ticks = StaggeredReplanPhase(id, c.replan_every_ticks);
   c.replan_from_measured_m = trial.replan_from_measured_m;
   c.v_max_mps = trial.v_max_mps;
@@ -68,8 +80,9 @@ Agent::Agent(const AgentConfig& config, const PlanningMap* map, Exchange* exchan
       map_(map),
       exchange_(exchange),
       logic_(config.drone, &map->tree, &map->route_voxels),
-      planner_(&map->route_voxels, config.local),
-      vehicle_(dynamics::MakeVehicle(config.fidelity, config.vehicle)) {
+      planner_(&map->route_voxels, config.local) {
+  if (config_.fidelity != dynamics::Fidelity::kKinematic)
+    vehicle_ = dynamics::MakeVehicle(config_.fidelity, config_.vehicle);
   if (exchange_ == nullptr) throw std::invalid_argument("Agent: exchange is null");
   if (!(config_.control_dt_s > 0.0) || config_.state_every_ticks < 1 ||
       config_.replan_every_ticks < 1 || config_.replan_phase_ticks < 0 ||
@@ -98,7 +111,10 @@ void Agent::Reset(std::int64_t tick) {
   s.p_world = config_.start;
   s.rotor_speed_radps.setConstant(config_.vehicle.airframe.HoverRotorSpeed());
   const double t_s = static_cast<double>(tick) * config_.control_dt_s;
-  vehicle_->Reset(s, t_s);
+  if (vehicle_) vehicle_->Reset(s, t_s);
+  kinematic_p_ = config_.start;
+  kinematic_next_ = config_.start;
+  kinematic_v_.setZero();
   flying_.Clear();
   flying_since_s_ = t_s;
   hold_ = config_.start;
@@ -132,15 +148,22 @@ void Agent::PublishWaiting(std::int64_t now_ns) {
   exchange_->Publish(state_msg_);
 }
 
+const Eigen::Vector3d& Agent::position() const {
+  return vehicle_ ? vehicle_->state().p_world : kinematic_p_;
+}
+
+const Eigen::Vector3d& Agent::velocity() const {
+  return vehicle_ ? vehicle_->state().v_world : kinematic_v_;
+}
+
 void Agent::PublishState(std::int64_t tick, std::int64_t epoch_ns) {
-  const dynamics::QuadrotorState& s = vehicle_->state();
   const double t_s = static_cast<double>(tick) * config_.control_dt_s;
   state_msg_.seq++;
   state_msg_.stamp_ns = StampNs(epoch_ns, t_s);
-  state_msg_.p = s.p_world;
-  state_msg_.v = s.v_world;
+  state_msg_.p = position();
+  state_msg_.v = velocity();
   state_msg_.a = accel_;
-  state_msg_.q = s.q_world_body;
+  state_msg_.q = vehicle_ ? vehicle_->state().q_world_body : Eigen::Quaterniond::Identity();
   state_msg_.health = health_;
   exchange_->Publish(state_msg_);
   published_state_ = true;
@@ -180,8 +203,7 @@ void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
   const double t_s = static_cast<double>(tick) * config_.control_dt_s;
   const std::int64_t now_ns = StampNs(epoch_ns, t_s);
   UpdatePeers(t_s, now_ns);
-  const dynamics::QuadrotorState& s = vehicle_->state();
-  const Decision& d = logic_.Decide(s.p_world, peers_);
+  const Decision& d = logic_.Decide(position(), peers_);
   const planner::Region& region = logic_.own_region();
   ++stats_.replans;
 
@@ -197,7 +219,21 @@ void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
   if (!region.usable()) {
     ++stats_.unusable_regions;
     health_ = Health::kHolding;  // the last checked trajectory ends at rest in its region
+    kinematic_next_ = kinematic_p_;
+  } else if (!vehicle_) {
+    // Paper eq. 1: toward the goal at v_max, projected into the region. A region is convex
+    // and holds both ends of the step, so the whole step is safe; the projection never
+    // lengthens it.
+    const double step_m =
+        config_.v_max_mps * config_.control_dt_s * static_cast<double>(config_.replan_every_ticks);
+    const Eigen::Vector3d delta = d.goal.point - kinematic_p_;
+    const double dist = delta.norm();
+    const Eigen::Vector3d wanted =
+        dist > step_m ? Eigen::Vector3d(kinematic_p_ + delta * (step_m / dist)) : d.goal.point;
+    kinematic_next_ = region.polytope.ClosestPoint(wanted);
+    health_ = Health::kFlying;
   } else {
+    const dynamics::QuadrotorState& s = vehicle_->state();
     // Replan from the reference being flown (a smooth reference for the controller), from the
     // measured state when tracking has drifted from it.
     const dynamics::Reference ref = ReferenceAt(t_s);
@@ -261,19 +297,30 @@ void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
 }
 
 void Agent::Tick(std::int64_t tick, std::int64_t epoch_ns) {
+  Publish(tick, epoch_ns);
+  Advance(tick, epoch_ns);
+}
+
+void Agent::Publish(std::int64_t tick, std::int64_t epoch_ns) {
   published_state_ = false;
   if (tick % config_.state_every_ticks == 0) PublishState(tick, epoch_ns);
-  if (tick % config_.replan_every_ticks == config_.replan_phase_ticks) Replan(tick, epoch_ns);
+}
 
+void Agent::Advance(std::int64_t tick, std::int64_t epoch_ns) {
+  if (tick % config_.replan_every_ticks == config_.replan_phase_ticks) Replan(tick, epoch_ns);
   const double t_s = static_cast<double>(tick) * config_.control_dt_s;
-  if (vehicle_->Step(ReferenceAt(t_s), config_.control_dt_s) != dynamics::Status::kOk) {
-    ++stats_.vehicle_faults;
-    health_ = Health::kFault;
+  if (vehicle_) {
+    if (vehicle_->Step(ReferenceAt(t_s), config_.control_dt_s) != dynamics::Status::kOk) {
+      ++stats_.vehicle_faults;
+      health_ = Health::kFault;
+    }
+  } else {
+    kinematic_v_ = (kinematic_next_ - kinematic_p_) / config_.control_dt_s;
+    kinematic_p_ = kinematic_next_;
   }
-  const dynamics::QuadrotorState& s = vehicle_->state();
-  accel_ = (s.v_world - last_v_) / config_.control_dt_s;
-  last_v_ = s.v_world;
-  clearance_m_ = map_->tree.NearestDistance(s.p_world);
+  accel_ = (velocity() - last_v_) / config_.control_dt_s;
+  last_v_ = velocity();
+  clearance_m_ = map_->tree.NearestDistance(position());
   stats_.min_obstacle_clearance_m = std::min(stats_.min_obstacle_clearance_m, clearance_m_);
 }
 

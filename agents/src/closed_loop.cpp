@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "sprr/agents/agent.h"
+
 namespace sprr::agents {
 namespace {
 
@@ -69,143 +71,51 @@ class Recorder {
   TrialResult* result_;
 };
 
-// Every drone decides from the same snapshot pos; returns the evader's region volume.
-double DecideAll(std::vector<DroneLogic>* drones, const std::vector<Eigen::Vector3d>& pos,
-                 std::vector<AgentPosition>* peers) {
-  double evader_volume = 0.0;
-  for (std::size_t k = 0; k < drones->size(); ++k) {
-    peers->clear();
-    for (std::size_t j = 0; j < drones->size(); ++j)
-      if (j != k) peers->push_back({static_cast<int>(j), (*drones)[j].config().role, pos[j]});
-    const Decision& d = (*drones)[k].Decide(pos[k], *peers);
-    if ((*drones)[k].config().role == Role::kEvader) evader_volume = d.evader_volume_m3;
-  }
-  return evader_volume;
-}
+// Mission time zero of a simulated trial; any positive stamp would do.
+constexpr std::int64_t kSimEpochNs = 1'000'000'000;
 
-TrialResult RunKinematic(const PlanningMap& map, const TrialConfig& config,
-                         const StartConfig& start) {
-  std::vector<DroneLogic> drones = MakeDrones(map, config);
+// The drones are Agents over one in-memory board, stepped in lockstep: every tick each
+// publishes what is due, then each decides and moves.
+TrialResult RunAgents(const PlanningMap& map, const TrialConfig& config, const StartConfig& start) {
+  const int n = config.num_pursuers;
+  const auto count = static_cast<std::size_t>(n) + 1;
+  MemoryBoard board(n + 1);
+  std::vector<std::unique_ptr<MemoryExchange>> exchanges;
+  std::vector<std::unique_ptr<Agent>> agents;
   std::vector<Eigen::Vector3d> pos(start.pursuers);
   pos.push_back(start.evader);
-  std::vector<Eigen::Vector3d> next(pos.size());
-  std::vector<AgentPosition> peers;
-  peers.reserve(pos.size());
-
-  TrialResult result;
-  Recorder recorder(map.tree, config, pos.size(), &result);
-  const int max_steps = static_cast<int>(std::ceil(config.t_limit_s / config.dt_s));
-  const double step_m = config.v_max_mps * config.dt_s;
-  if (recorder.Measure(0.0, pos, 0.0, true)) return result;
-  for (int step = 1; step <= max_steps; ++step) {
-    const double evader_volume = DecideAll(&drones, pos, &peers);
-    for (std::size_t k = 0; k < drones.size(); ++k) {
-      const planner::Region& region = drones[k].own_region();
-      if (!region.usable()) {
-        ++result.unusable_regions;
-        next[k] = pos[k];
-        continue;
-      }
-      const Eigen::Vector3d goal = drones[k].decision().goal.point;
-      const Eigen::Vector3d delta = goal - pos[k];
-      const double dist = delta.norm();
-      const Eigen::Vector3d wanted =
-          dist > step_m ? Eigen::Vector3d(pos[k] + delta * (step_m / dist)) : goal;
-      // Projection onto a convex set holding pos[k] never lengthens the step.
-      next[k] = region.polytope.ClosestPoint(wanted);
-    }
-    pos.swap(next);
-    result.steps = step;
-    if (recorder.Measure(step * config.dt_s, pos, evader_volume, true)) break;
+  for (std::size_t id = 0; id < count; ++id) {
+    exchanges.push_back(std::make_unique<MemoryExchange>(&board, static_cast<int>(id)));
+    agents.push_back(std::make_unique<Agent>(AgentConfigFor(config, static_cast<int>(id), pos[id]),
+                                             &map, exchanges.back().get()));
   }
-  return result;
-}
-
-TrialResult RunTracked(const PlanningMap& map, const TrialConfig& config,
-                       const StartConfig& start) {
-  using Clock = std::chrono::steady_clock;
-  std::vector<DroneLogic> drones = MakeDrones(map, config);
-  std::vector<Eigen::Vector3d> pos(start.pursuers);
-  pos.push_back(start.evader);
-  const std::size_t count = pos.size();
-
-  const planner::LocalPlannerConfig local = LocalPlannerFor(config);
-  std::vector<std::unique_ptr<planner::LocalPlanner>> planners;
-  std::vector<std::unique_ptr<dynamics::Vehicle>> vehicles;
-  std::vector<planner::Trajectory> flying(count);
-  std::vector<double> flying_since(count, 0.0);
-  for (std::size_t k = 0; k < count; ++k) {
-    planners.push_back(std::make_unique<planner::LocalPlanner>(&map.route_voxels, local));
-    vehicles.push_back(dynamics::MakeVehicle(config.fidelity, config.vehicle));
-    dynamics::QuadrotorState s;
-    s.p_world = pos[k];
-    s.rotor_speed_radps.setConstant(config.vehicle.airframe.HoverRotorSpeed());
-    vehicles[k]->Reset(s, 0.0);
-  }
-  // What drone k tracks at time t: its trajectory, or a hover where it started.
-  const std::vector<Eigen::Vector3d> home(pos);
-  const auto reference = [&](std::size_t k, double t) {
-    if (flying[k].empty()) return dynamics::Reference::Hold(home[k], 0.0);
-    const planner::TrajectoryState ts = flying[k].Evaluate(t - flying_since[k]);
-    dynamics::Reference r;
-    r.p_world = ts.p;
-    r.v_world = ts.v;
-    r.a_world = ts.a;
-    r.j_world = ts.j;
-    return r;
-  };
+  const AgentConfig& ac = agents.front()->config();
+  const double dt_s = ac.control_dt_s;
+  const auto ticks = static_cast<std::int64_t>(std::ceil(config.t_limit_s / dt_s - 1e-9));
+  // History once per decision period, as a user plots it.
+  const int keep_every = ac.replan_every_ticks;
 
   TrialResult result;
   Recorder recorder(map.tree, config, count, &result);
-  std::vector<AgentPosition> peers;
-  peers.reserve(count);
-  double evader_volume = 0.0;
-  if (recorder.Measure(0.0, pos, evader_volume, true)) return result;
-
-  const int steps_per_replan =
-      std::max(1, static_cast<int>(std::lround(config.replan_period_s / config.sim_dt_s)));
-  const int max_steps = static_cast<int>(std::ceil(config.t_limit_s / config.sim_dt_s));
-  for (int step = 0; step < max_steps; ++step) {
-    const double t = step * config.sim_dt_s;
-    if (step % steps_per_replan == 0) {
-      evader_volume = DecideAll(&drones, pos, &peers);
-      for (std::size_t k = 0; k < count; ++k) {
-        const planner::Region& region = drones[k].own_region();
-        if (!region.usable()) {
-          ++result.unusable_regions;
-          continue;  // keep flying the last checked trajectory: it ends at rest
-        }
-        // Replan from the reference being flown, so that the controller keeps a smooth (C2)
-        // reference; from the measured state when tracking has drifted from it.
-        const dynamics::Reference ref = reference(k, t);
-        const bool on_track =
-            !flying[k].empty() && (ref.p_world - pos[k]).norm() <= config.replan_from_measured_m;
-        const Eigen::Vector3d start_p = on_track ? ref.p_world : pos[k];
-        const Eigen::Vector3d start_v = on_track ? ref.v_world : vehicles[k]->state().v_world;
-        const auto t0 = Clock::now();
-        const planner::LocalPlan& plan = planners[k]->Plan(start_p, start_v, ref.a_world,
-                                                           drones[k].decision().goal.point, region);
-        const DecisionTiming& dt = drones[k].decision().timing;
-        result.plan_ms.push_back(
-            dt.own_region_ms + dt.evader_region_ms + dt.strategy_ms + dt.route_ms +
-            std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-        if (plan.status == planner::LocalPlanStatus::kFailed) {
-          ++result.failed_plans;
-          continue;
-        }
-        if (plan.status == planner::LocalPlanStatus::kBraking) ++result.braking_plans;
-        flying[k] = plan.trajectory;
-        flying_since[k] = t;
-      }
-    }
-    for (std::size_t k = 0; k < count; ++k) {
-      if (vehicles[k]->Step(reference(k, t), config.sim_dt_s) != dynamics::Status::kOk)
-        ++result.vehicle_faults;
-      pos[k] = vehicles[k]->state().p_world;
-    }
-    result.steps = step + 1;
-    const bool keep = (step + 1) % steps_per_replan == 0;
-    if (recorder.Measure(t + config.sim_dt_s, pos, evader_volume, keep)) break;
+  if (recorder.Measure(0.0, pos, 0.0, true)) return result;
+  for (std::int64_t k = 0; k < ticks; ++k) {
+    for (auto& a : agents) a->Publish(k, kSimEpochNs);
+    for (auto& a : agents) a->Advance(k, kSimEpochNs);
+    for (std::size_t id = 0; id < count; ++id) pos[id] = agents[id]->position();
+    result.steps = static_cast<int>(k + 1);
+    const double evader_volume = agents.back()->decision().evader_volume_m3;
+    if (recorder.Measure(static_cast<double>(k + 1) * dt_s, pos, evader_volume,
+                         (k + 1) % keep_every == 0))
+      break;
+  }
+  for (const auto& a : agents) {
+    const AgentStats& st = a->stats();
+    result.unusable_regions += st.unusable_regions;
+    result.failed_plans += st.failed_plans;
+    result.braking_plans += st.braking_plans;
+    result.vehicle_faults += st.vehicle_faults;
+    if (config.fidelity != dynamics::Fidelity::kKinematic)
+      for (const ReplanTiming& t : a->timing()) result.plan_ms.push_back(t.replan_cycle_ms);
   }
   return result;
 }
@@ -314,9 +224,7 @@ TrialResult RunTrial(const PlanningMap& planning_map, const TrialConfig& config,
     throw std::invalid_argument(
         "RunTrial: dt_s, t_limit_s, v_max_mps, replan_period_s and sim_dt_s must be > 0, and "
         "sim_dt_s <= replan_period_s");
-  if (config.fidelity == dynamics::Fidelity::kKinematic)
-    return RunKinematic(planning_map, config, start);
-  return RunTracked(planning_map, config, start);
+  return RunAgents(planning_map, config, start);
 }
 
 }  // namespace sprr::agents

@@ -42,12 +42,13 @@ void DroneLogic::FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal) {
   if (router_ == nullptr || goal->kind == planner::GoalKind::kHold || !Blocked(self, goal->aim)) {
     route_.clear();
     route_target_.setConstant(std::numeric_limits<double>::quiet_NaN());
+    last_route_status_ = planner::RouteStatus::kOk;
     return;
   }
   const auto t0 = Clock::now();
   d.routed = true;
   const auto plan = [&] {
-    d.route_status = router_->Plan(self, goal->aim, &route_);
+    last_route_status_ = router_->Plan(self, goal->aim, &route_);
     route_target_ = goal->aim;
   };
   // A cached route stays good while its target is near the aim (NaN compares false) and the
@@ -58,10 +59,14 @@ void DroneLogic::FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal) {
     planned = true;
   }
   Eigen::Vector3d carrot;
-  if (!router_->Carrot(self, route_, &carrot) && !planned) {
+  // A lost route is planned again at once, but a route that could not be found is not retried
+  // until its target has moved: a search that fails explores all it can reach, every cycle.
+  if (!router_->Carrot(self, route_, &carrot) && !planned &&
+      last_route_status_ == planner::RouteStatus::kOk && !route_.empty()) {
     plan();
     router_->Carrot(self, route_, &carrot);
   }
+  d.route_status = last_route_status_;
   if (!route_.empty()) goal->point = goal->projected ? own_.polytope.ClosestPoint(carrot) : carrot;
   d.timing.route_ms = MsSince(t0);
 }

@@ -554,7 +554,7 @@ TrajectoryOptimizer::TrajectoryOptimizer(const TrajectoryOptimizerConfig& config
           "limit_margin_fraction must be in [0, 1)");
   require(config.samples_per_piece >= 1, "samples_per_piece must be >= 1");
   require(config.max_iterations >= 1, "max_iterations must be >= 1");
-  require(config.max_solve_time_s > 0.0, "max_solve_time_s must be > 0");
+  require(config.max_solve_time_s >= 0.0, "max_solve_time_s must be >= 0");
   require(config.lbfgs_rank >= 1, "lbfgs_rank must be >= 1");
   require(config.function_tolerance >= 0.0 && config.gradient_tolerance >= 0.0 &&
               config.parameter_tolerance >= 0.0,
@@ -631,7 +631,7 @@ OptimizerResult TrajectoryOptimizer::Solve(const TrajectoryRequest& request,
     options.line_search_type = ceres::WOLFE;
     options.max_lbfgs_rank = config_.lbfgs_rank;
     options.max_num_iterations = config_.max_iterations;
-    options.max_solver_time_in_seconds = config_.max_solve_time_s;
+    if (config_.max_solve_time_s > 0.0) options.max_solver_time_in_seconds = config_.max_solve_time_s;
     options.function_tolerance = config_.function_tolerance;
     options.gradient_tolerance = config_.gradient_tolerance;
     options.parameter_tolerance = config_.parameter_tolerance;

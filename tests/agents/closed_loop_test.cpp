@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <thread>
+#include <vector>
+
 #include "support/default_map.h"
 
 namespace sprr::agents {
@@ -69,6 +72,44 @@ TEST(ClosedLoopTest, TrajectoryFidelityFollowsCheckedTrajectories) {
   EXPECT_EQ(r.vehicle_faults, 0);
   EXPECT_GT(r.min_pursuer_separation_m, 2 * config.r_safe_m);
   EXPECT_GE(r.min_obstacle_clearance_m, config.r_safe_m);
+}
+
+// Every number of a trial's record, for exact comparison.
+std::vector<double> Fingerprint(const TrialResult& r) {
+  std::vector<double> f = {r.captured ? 1.0 : 0.0,
+                           r.capture_time_s,
+                           r.min_pursuer_separation_m,
+                           r.min_obstacle_clearance_m,
+                           static_cast<double>(r.steps),
+                           static_cast<double>(r.failed_plans),
+                           static_cast<double>(r.braking_plans)};
+  for (const TrialSample& s : r.history)
+    f.insert(f.end(), {s.t_s, s.capture_distance_m, s.min_obstacle_clearance_m,
+                       s.min_pursuer_separation_m, s.evader_volume_m3});
+  for (const auto& path : r.paths)
+    for (const Eigen::Vector3d& p : path) f.insert(f.end(), {p.x(), p.y(), p.z()});
+  return f;
+}
+
+TEST(ClosedLoopTest, SameSeedGivesTheSameTrialBitForBitOnAnyThread) {
+  // GIVEN a trajectory-fidelity trial (Hybrid-A* and MINCO in every replan) and a full-fidelity
+  // one (CVODE too), each played once alone
+  for (const auto fidelity : {dynamics::Fidelity::kTrajectory, dynamics::Fidelity::kFull}) {
+    TrialConfig config = TrialConfig::ForFidelity(fidelity);
+    config.t_limit_s = 6.0;
+    const StartConfig start = SampleStart(Map().world, Map().map.tree, config.num_pursuers, 11);
+    const std::vector<double> alone = Fingerprint(RunTrial(Map().map, config, start));
+    // WHEN the same trial is played again on two threads at once, next to each other
+    std::vector<double> a, b;
+    std::thread ta([&] { a = Fingerprint(RunTrial(Map().map, config, start)); });
+    std::thread tb([&] { b = Fingerprint(RunTrial(Map().map, config, start)); });
+    ta.join();
+    tb.join();
+    // THEN every recorded number is identical (no wall-clock budget enters a decision)
+    ASSERT_GT(alone.size(), 100u);
+    EXPECT_TRUE(alone == a) << dynamics::ToString(fidelity);
+    EXPECT_TRUE(alone == b) << dynamics::ToString(fidelity);
+  }
 }
 
 TEST(ClosedLoopTest, RejectsMismatchedStartAndBadSteps) {

@@ -6,6 +6,10 @@
 // in-memory lockstep simulation drive this same class, one control tick at a time; it reads
 // no clock but for measuring its own stages, so a lockstep run is reproducible.
 //
+// Fidelity: kFull flies the rigid-body model under the tracking controller, kTrajectory follows
+// the planned trajectory exactly, kKinematic is the paper's single integrator: every tick a
+// decision and a step toward the goal of at most v_max dt, projected into the region.
+//
 // Time: tick k is mission time t_k = k * control_dt_s, stamped epoch_ns + t_k. At tick k the
 // model is at t_k; Tick(k) publishes what is due, replans if due, then steps the model to
 // t_{k+1}. A replan takes no model time: its trajectory starts at t_k (the DDS process catches
@@ -96,8 +100,13 @@ class Agent {
   /// Puts the model at rest at the start, at mission tick `tick` (a late joiner starts later).
   void Reset(std::int64_t tick);
 
-  /// One control tick; see the header comment. Never throws.
+  /// One control tick: Publish() then Advance(); see the header comment. Never throws.
   void Tick(std::int64_t tick, std::int64_t epoch_ns);
+  /// The first half of a tick: publishes the state if due. A lockstep simulation runs this for
+  /// every drone before any drone's Advance(), so that all decide from the same snapshot.
+  void Publish(std::int64_t tick, std::int64_t epoch_ns);
+  /// The second half: replans if due, then steps the model to the next tick.
+  void Advance(std::int64_t tick, std::int64_t epoch_ns);
 
   /// Before the mission runs: publishes the drone at rest at its start, health kReady, stamped
   /// now_ns (so the referee sees it is there).
@@ -109,6 +118,9 @@ class Agent {
   bool published_state() const { return published_state_; }
   const Decision& decision() const { return logic_.decision(); }
   double region_volume_m3() const { return region_volume_m3_; }
+  /// The model's position and velocity now (world frame).
+  const Eigen::Vector3d& position() const;
+  const Eigen::Vector3d& velocity() const;
   /// Obstacle clearance of the model at the last tick.
   double clearance_m() const { return clearance_m_; }
   const AgentStats& stats() const { return stats_; }
@@ -130,7 +142,11 @@ class Agent {
   Exchange* exchange_;
   DroneLogic logic_;
   planner::LocalPlanner planner_;
-  std::unique_ptr<dynamics::Vehicle> vehicle_;
+  std::unique_ptr<dynamics::Vehicle> vehicle_;  // null at kinematic fidelity
+  // Kinematic fidelity (paper eq. 1): a single integrator stepped once per decision.
+  Eigen::Vector3d kinematic_p_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d kinematic_next_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d kinematic_v_ = Eigen::Vector3d::Zero();
 
   planner::Trajectory flying_;
   double flying_since_s_ = 0.0;

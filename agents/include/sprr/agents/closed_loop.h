@@ -1,15 +1,20 @@
 #pragma once
-// In-process closed loop, lockstep and deterministic, at one of three fidelities:
+// In-process closed loop, lockstep and deterministic: the trial's drones are agents::Agent
+// (agent.h), the very class each sprr_agent process runs, exchanging their messages over an
+// in-memory board instead of DDS. Three fidelities:
 //   kinematic   every drone is a single integrator at v_max (paper eq. 1). Each step every
 //               drone decides from the same snapshot of positions, then moves toward its goal
 //               by at most v_max dt and is projected onto its own region. A region is convex
 //               and holds both ends of the step, so the whole segment between them is safe.
-//   trajectory  every replan_period_s each drone decides from the same snapshot, plans a
-//               Hybrid-A* + MINCO trajectory inside its region (local_planner.h) from its
-//               current state, and follows it exactly until the next replan.
+//   trajectory  drones publish their state every 20 ms and replan every replan_period_s
+//               (staggered by id, as the processes do) a Hybrid-A* + MINCO trajectory inside
+//               their region (local_planner.h), which they then follow exactly.
 //   full        as trajectory, but the drone is the rigid-body model under the tracking
-//               controller, and it replans from its measured position and velocity.
-// Safety and capture are measured every sim_dt_s along the continuous motion.
+//               controller at 500 Hz, and it replans from its measured state when it has
+//               drifted from its reference.
+// Safety and capture are measured at every step along the continuous motion. A trial is a
+// pure function of its map, config and start: the same inputs give the same trial, bit for
+// bit, on any thread (no wall-clock budget enters a decision).
 
 #include <Eigen/Core>
 #include <cstdint>

@@ -87,6 +87,7 @@ class DroneLogic {
   const perception::VoxelMap* voxels_;
   std::unique_ptr<planner::GridRouter> router_;  // pursuers with a voxel map only
   std::vector<Eigen::Vector3d> route_;
+  planner::RouteStatus last_route_status_ = planner::RouteStatus::kOk;
   Eigen::Vector3d route_target_ =
       Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
 

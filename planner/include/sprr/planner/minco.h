@@ -133,7 +133,10 @@ struct TrajectoryOptimizerConfig {
                                         ///< of the soft penalty stay within the limits
   int samples_per_piece = 8;            ///< kappa of eq. 20
   int max_iterations = 100;             ///< L-BFGS iterations
-  double max_solve_time_s = 0.1;        ///< wall-time cap on one solve (kIterationLimit if hit)
+  /// Wall-time cap on one solve (kIterationLimit if hit); 0 = none. Off by default: a cap
+  /// makes the result depend on the machine's load, and the same seed must give the same
+  /// trial everywhere; max_iterations bounds the solve instead.
+  double max_solve_time_s = 0.0;
   int lbfgs_rank = 5;                   ///< L-BFGS memory
   double function_tolerance = 2e-5;     ///< relative cost decrease that counts as converged
   double gradient_tolerance = 1e-5;     ///< max-norm of the gradient that counts as converged
