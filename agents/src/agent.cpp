@@ -106,25 +106,28 @@ Agent::Agent(const AgentConfig& config, const PlanningMap* map, Exchange* exchan
   Reset(0);
 }
 
-void Agent::Reset(std::int64_t tick) {
+void Agent::Reset(std::int64_t tick) { ResetAt(tick, config_.start); }
+
+void Agent::ResetAt(std::int64_t tick, const Eigen::Vector3d& position) {
   dynamics::QuadrotorState s;
-  s.p_world = config_.start;
+  s.p_world = position;
   s.rotor_speed_radps.setConstant(config_.vehicle.airframe.HoverRotorSpeed());
   const double t_s = static_cast<double>(tick) * config_.control_dt_s;
   if (vehicle_) vehicle_->Reset(s, t_s);
-  kinematic_p_ = config_.start;
-  kinematic_next_ = config_.start;
+  kinematic_p_ = position;
+  kinematic_next_ = position;
   kinematic_v_.setZero();
   flying_.Clear();
   flying_since_s_ = t_s;
-  hold_ = config_.start;
+  hold_ = position;
   last_v_.setZero();
   accel_.setZero();
   health_ = Health::kReady;
-  clearance_m_ = map_->tree.NearestDistance(config_.start);
-  stats_ = {};
-  stats_.min_obstacle_clearance_m = clearance_m_;
-  state_msg_.p = config_.start;
+  clearance_m_ = map_->tree.NearestDistance(position);
+  if (tick == 0) stats_ = {};
+  stats_.min_obstacle_clearance_m =
+      std::min(tick == 0 ? clearance_m_ : stats_.min_obstacle_clearance_m, clearance_m_);
+  state_msg_.p = position;
   state_msg_.v.setZero();
   state_msg_.a.setZero();
   state_msg_.q.setIdentity();
@@ -303,7 +306,12 @@ void Agent::Tick(std::int64_t tick, std::int64_t epoch_ns) {
 
 void Agent::Publish(std::int64_t tick, std::int64_t epoch_ns) {
   published_state_ = false;
-  if (tick % config_.state_every_ticks == 0) PublishState(tick, epoch_ns);
+  if (tick % config_.state_every_ticks != 0) return;
+  PublishState(tick, epoch_ns);
+  // Peers are judged at the state rate too, so that a lost one is noticed within a state
+  // period of the lost limit, not only at the next replan.
+  const double t_s = static_cast<double>(tick) * config_.control_dt_s;
+  UpdatePeers(t_s, StampNs(epoch_ns, t_s));
 }
 
 void Agent::Advance(std::int64_t tick, std::int64_t epoch_ns) {

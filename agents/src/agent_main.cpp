@@ -171,8 +171,10 @@ int Run(const Options& opt) {
       std::printf("%s: joining the mission in flight at t = %.2f s\n", name.c_str(),
                   static_cast<double>(tick) * config.control_dt_s);
     }
-    // Until mission time zero the drone keeps saying it is ready.
-    while (!StopRequested() && SystemNowNs() < epoch) {
+    // Until mission time zero the drone keeps saying it is ready (the validator bounds how far
+    // ahead an epoch may lie; the wait limit bounds it again).
+    while (!StopRequested() && SystemNowNs() < epoch &&
+           SystemNowNs() - wait_start_ns < wait_limit_ns) {
       agent.PublishWaiting(SystemNowNs());
       SleepUntilNs(
           std::min(epoch, SystemNowNs() + static_cast<std::int64_t>(kWaitPublishPeriodS * 1e9)));
@@ -187,6 +189,23 @@ int Run(const Options& opt) {
         break;
       }
       SleepUntilNs(epoch + tick * dt_ns);
+      // A process frozen (SIGSTOP) or starved for longer than the lost limit does not replay
+      // the ticks it missed: its peers have dropped it meanwhile. It resumes at the current
+      // tick, hovering where it was, and says so.
+      const std::int64_t behind_ns = SystemNowNs() - (epoch + tick * dt_ns);
+      if (behind_ns > static_cast<std::int64_t>(scenario.peer_lost_after_s * 1e9)) {
+        const std::int64_t now_tick = (SystemNowNs() - epoch) / dt_ns;
+        std::printf("%s: t = %.2f s: resumed %.2f s behind the mission clock; hovering\n",
+                    name.c_str(), static_cast<double>(now_tick) * config.control_dt_s,
+                    static_cast<double>(behind_ns) / 1e9);
+        peer_events.push_back({{"kind", "resumed"},
+                               {"id", opt.id},
+                               {"t_s", static_cast<double>(now_tick) * config.control_dt_s},
+                               {"wall_ns", SystemNowNs()},
+                               {"age_s", static_cast<double>(behind_ns) / 1e9}});
+        agent.ResetAt(now_tick, agent.position());
+        tick = now_tick;
+      }
       agent.Tick(tick, epoch);
       const double t_s = static_cast<double>(tick) * config.control_dt_s;
       if (agent.published_state()) {

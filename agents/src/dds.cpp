@@ -99,7 +99,13 @@ struct LastTaken {
   rtps::GUID_t writer;
   std::uint32_t seq = 0;
   std::int64_t stamp_ns = 0;
+  std::int64_t taken_ns = 0;  ///< receiver's clock when it was taken
 };
+
+/// A sender's slot passes to another writer (the drone or the referee restarted) only after
+/// the writer that holds it has been silent this long; until then a second writer under the
+/// same id is an impostor. Longer than any peer-lost limit a scenario allows (<= 1 s).
+constexpr std::int64_t kTakeoverSilenceNs = 1'000'000'000;
 
 /// Serial-number comparison (RFC 1982): a is newer than b, across wrap-around.
 bool SeqNewer(std::uint32_t a, std::uint32_t b) {
@@ -139,9 +145,10 @@ int SlotOf(const MissionMsg& /*m*/) { return 0; }
 /// kStaleStamp if a sample from writer with (seq, stamp_ns) is not newer than the last one
 /// taken from its sender (see dds.h); by_seq_only for the mission topic.
 Reject CheckOrder(const LastTaken& last, const rtps::GUID_t& writer, std::uint32_t seq,
-                  std::int64_t stamp_ns, bool by_seq_only) {
+                  std::int64_t stamp_ns, std::int64_t now_ns, bool by_seq_only) {
   if (!last.valid) return Reject::kNone;
   if (last.writer == writer) return SeqNewer(seq, last.seq) ? Reject::kNone : Reject::kStaleStamp;
+  if (now_ns - last.taken_ns < kTakeoverSilenceNs) return Reject::kSpoofedId;
   if (by_seq_only) return Reject::kNone;
   return stamp_ns > last.stamp_ns ? Reject::kNone : Reject::kStaleStamp;
 }
@@ -510,7 +517,7 @@ void DdsNode::Impl::Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const
     LastTaken* last = nullptr;
     if (reason == Reject::kNone) {
       last = &box->last[static_cast<std::size_t>(SlotOf(box->plain))];
-      reason = CheckOrder(*last, writer, box->plain.seq, box->plain.stamp_ns, kBySeqOnly);
+      reason = CheckOrder(*last, writer, box->plain.seq, box->plain.stamp_ns, now_ns, kBySeqOnly);
     }
     if (reason != Reject::kNone) {
       CountReject(reason, what, SenderOf(box->idl), now_ns);
@@ -520,6 +527,7 @@ void DdsNode::Impl::Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const
     last->writer = writer;
     last->seq = box->plain.seq;
     last->stamp_ns = box->plain.stamp_ns;
+    last->taken_ns = now_ns;
     if (handler) handler(box->plain, now_ns);
   }
 }

@@ -99,7 +99,7 @@ void Referee::Evaluate(std::int64_t now_ns) {
     Drone& d = drones_[id];
     if (!d.heard) continue;
     const double age_s = static_cast<double>(now_ns - d.last.stamp_ns) / kNsPerS;
-    if (!d.lost && age_s > scenario_.peer_lost_after_s && d.last.stamp_ns >= status_.epoch_ns) {
+    if (!d.lost && age_s > scenario_.peer_lost_after_s) {
       d.lost = true;
       result_.lost_drones.push_back(static_cast<int>(id));
       Event(t_s, "drone_lost", static_cast<int>(id), Format("newest sample %.2f s old", age_s, 0));

@@ -1,8 +1,8 @@
 // sprr_rogue: a fault-injection tool. It joins a run's DDS domain and publishes malformed
 // samples in turn: a NaN position, a position outside Q, an absurd speed, a stamp from the
 // future, an unknown role, a role that contradicts the scenario, an id outside the team, a
-// sample under a real drone's id (stamped in the past, so a peer never prefers it over the
-// real drone's), and a region with more halfspaces than any region has. Every receiver must
+// sample under a live drone's id (stamped now: an impostor), and a region with more halfspaces
+// than any region has. Every receiver must
 // drop and count each of them and fly on.
 
 #include <CLI/CLI.hpp>
@@ -126,7 +126,6 @@ int Run(const Options& opt) {
       case Kind::kSpoofed:
         m.id = opt.target;
         m.role = scenario.RoleOf(opt.target);
-        m.stamp_ns = now - kNsPerS;
         break;
       case Kind::kOversizedRegion: {
         RegionMsg r;

@@ -241,6 +241,13 @@ Reject Validator::Check(const MissionMsg& m, std::int64_t now_ns) const {
 
   if (const Reject r = CheckStamp(limits_, m.stamp_ns, now_ns); r != Reject::kNone) return r;
   if (m.phase != MissionPhase::kWaiting && m.epoch_ns <= 0) return Reject::kMalformed;
+  // Mission time zero lies at most the start lead ahead of the status, and no further back
+  // than the longest mission (a far-future epoch would keep a drone waiting for ever).
+  constexpr std::int64_t kMaxLeadNs = static_cast<std::int64_t>(2 * kStartLeadS * 1e9);
+  constexpr std::int64_t kMaxMissionNs = 4'200'000'000'000;  // t_limit <= 3600 s, + waits
+  if (m.epoch_ns > 0 &&
+      (m.epoch_ns > m.stamp_ns + kMaxLeadNs || m.epoch_ns < m.stamp_ns - kMaxMissionNs))
+    return Reject::kMalformed;
   if (m.captured_by < -1 || m.captured_by >= kMaxDrones) return Reject::kMalformed;
   return Reject::kNone;
 }

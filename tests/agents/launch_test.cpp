@@ -35,8 +35,10 @@ std::string ReadFile(const fs::path& p) {
 
 // The default scenario with its airframe made absolute and the launch section replaced.
 fs::path WriteScenario(const fs::path& dir, const std::string& start_delays,
-                       const std::string& faults) {
+                       const std::string& faults, double peer_wait_s = 20.0) {
   std::string text = ReadFile(RepoRoot() / "deploy/scenarios/default.yaml");
+  text = std::regex_replace(text, std::regex("wait_s: 20 "),
+                            "wait_s: " + std::to_string(peer_wait_s) + " ");
   text = std::regex_replace(text, std::regex("airframe: \\.\\./airframes/default\\.yaml"),
                             "airframe: " + (RepoRoot() / "deploy/airframes/default.yaml").string());
   text = std::regex_replace(text, std::regex("start_delay_s: \\{\\}"),
@@ -75,11 +77,11 @@ struct LaunchRun {
 };
 
 LaunchRun Launch(const std::string& name, int domain, const std::string& start_delays = "{}",
-                 const std::string& faults = "[]") {
+                 const std::string& faults = "[]", double peer_wait_s = 20.0) {
   LaunchRun run;
   const fs::path base = fs::path(::testing::TempDir()) / ("sprr_launch_" + name);
   fs::remove_all(base);
-  const fs::path scenario = WriteScenario(base, start_delays, faults);
+  const fs::path scenario = WriteScenario(base, start_delays, faults, peer_wait_s);
   run.dir = base / "run";
   run.exit_code = RunCommand({(BinDir() / "sprr_launch").string(), scenario.string(), "--out",
                               run.dir.string(), "--domain", std::to_string(domain)},
@@ -136,13 +138,14 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
     EXPECT_TRUE(fs::exists(run.dir / f)) << f;
 }
 
-TEST(LaunchTest, LateDroneJoinsAndMalformedSamplesAreDroppedAndCounted) {
-  // GIVEN the default scenario with pursuer 2 started 3 s after the others, and a rogue
-  // process publishing malformed samples into the same domain throughout the run
+TEST(LaunchTest, LateDroneJoinsInFlightAndMalformedSamplesAreDroppedAndCounted) {
+  // GIVEN the default scenario whose referee waits only 3 s, with pursuer 2 started 8 s after
+  // the others (so after the start), and a rogue process publishing malformed samples into
+  // the same domain throughout the run, among them samples under drone 0's id
   constexpr int kDomain = 221;
   const fs::path base = fs::path(::testing::TempDir()) / "sprr_launch_rogue";
   fs::remove_all(base);
-  const fs::path scenario = WriteScenario(base / "rogue", "{2: 3.0}", "[]");
+  const fs::path scenario = WriteScenario(base / "rogue", "{2: 8.0}", "[]", 3.0);
   const pid_t rogue = fork();
   if (rogue == 0) {
     const std::string bin = (BinDir() / "sprr_rogue").string();
@@ -154,17 +157,19 @@ TEST(LaunchTest, LateDroneJoinsAndMalformedSamplesAreDroppedAndCounted) {
     _exit(127);
   }
   // WHEN the launcher runs it
-  const LaunchRun run = Launch("late", kDomain, "{2: 3.0}", "[]");
+  const LaunchRun run = Launch("late", kDomain, "{2: 8.0}", "[]", 3.0);
   kill(rogue, SIGINT);
   int status = 0;
   waitpid(rogue, &status, 0);
-  // THEN the run still captures safely with every process exiting 0, the late drone was
-  // waited for, and the malformed samples were dropped and counted by their reasons
+  // THEN the mission started without pursuer 2, which joined in flight; the run still
+  // captures safely with every process exiting 0; and the malformed samples were dropped and
+  // counted by their reasons
   EXPECT_EQ(run.exit_code, 0);
   ExpectSafeCapture(run);
   const auto& s = run.summary;
   ASSERT_TRUE(s.is_object());
-  EXPECT_TRUE(s["missing_at_start"].empty()) << s["missing_at_start"].dump();
+  EXPECT_EQ(s["missing_at_start"], nlohmann::json::array({2})) << s["missing_at_start"].dump();
+  EXPECT_TRUE(s["drones"]["2"].value("joined_late", false)) << s["drones"]["2"].dump();
   EXPECT_GT(s.value("rejected_messages", 0), 0);
   const auto& by = s["rejected_by_reason"];
   for (const char* reason : {"nan", "outside_q", "speed", "future_stamp", "unknown_role",
@@ -185,9 +190,15 @@ TEST(LaunchTest, KilledDroneIsNoticedWithinASecondAndTheRestCapture) {
   const auto& noticed = s["faults"][0]["noticed_by"];
   for (int id : {0, 1, 2, 4}) {
     const std::string k = std::to_string(id);
-    ASSERT_TRUE(noticed.contains(k)) << "drone " << id << " never noticed: " << s["faults"].dump();
+    ASSERT_TRUE(noticed.contains(k) && noticed[k].is_number())
+        << "drone " << id << " never noticed: " << s["faults"].dump();
     EXPECT_LE(noticed[k].get<double>(), 1.0) << "drone " << id;
   }
+  EXPECT_EQ(run.exit_code, 0);
+  for (const auto& p : s["processes"])
+    if (p.value("name", "") == "drone_3") {
+      EXPECT_TRUE(p.value("expected", false)) << p.dump();
+    }
 }
 
 TEST(LaunchTest, BadScenarioFailsAtStartNamingTheKey) {

@@ -601,6 +601,25 @@ TEST(ValidatorTest, FirstFailingCheckNamesTheReasonForATrajectoryAndAMission) {
   EXPECT_EQ(validator.Check(m, kNow_ns), Reject::kNone);
 }
 
+TEST(ValidatorTest, MissionEpochMustLieNearItsStatus) {
+  // GIVEN a running mission whose epoch lies far ahead of (or behind) its stamp
+  const Validator validator(Limits());
+  MissionMsg ahead = ValidMission();
+  ahead.epoch_ns = ahead.stamp_ns + 3 * kS_ns;  // more than twice the 1 s start lead
+  MissionMsg near = ValidMission();
+  near.epoch_ns = near.stamp_ns + kS_ns;  // the referee's own lead
+  MissionMsg ancient = ValidMission();
+  ancient.epoch_ns = ancient.stamp_ns - 5000 * kS_ns;
+  MissionMsg extreme = ValidMission();
+  extreme.epoch_ns = std::numeric_limits<std::int64_t>::max();
+  // THEN only the epoch a referee could have sent passes: a far-future one would keep every
+  // drone waiting for ever
+  EXPECT_EQ(validator.Check(near, kNow_ns), Reject::kNone);
+  EXPECT_EQ(validator.Check(ahead, kNow_ns), Reject::kMalformed);
+  EXPECT_EQ(validator.Check(ancient, kNow_ns), Reject::kMalformed);
+  EXPECT_EQ(validator.Check(extreme, kNow_ns), Reject::kMalformed);
+}
+
 TEST(RejectCountersTest, CountsByReasonTotalAndAdd) {
   // GIVEN two receivers' counters
   RejectCounters a;

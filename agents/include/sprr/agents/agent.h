@@ -99,6 +99,10 @@ class Agent {
 
   /// Puts the model at rest at the start, at mission tick `tick` (a late joiner starts later).
   void Reset(std::int64_t tick);
+  /// Puts the model at rest at `position` at mission tick `tick`, dropping its trajectory: a
+  /// drone whose process was frozen resumes hovering where it was. Counters are kept unless
+  /// tick is 0.
+  void ResetAt(std::int64_t tick, const Eigen::Vector3d& position);
 
   /// One control tick: Publish() then Advance(); see the header comment. Never throws.
   void Tick(std::int64_t tick, std::int64_t epoch_ns);
