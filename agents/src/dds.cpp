@@ -200,52 +200,45 @@ class ExplicitIds {
   }
 };
 
-dds::DataWriterQos StateWriterQos(const NetworkConfig& network) {
-  dds::DataWriterQos qos = dds::DATAWRITER_QOS_DEFAULT;
+// Best effort, the newest sample only: what a periodic topic wants (state, region, trajectory).
+template <typename Qos>
+Qos KeepLastBestEffort(Qos qos) {
   qos.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
   qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
   qos.history().depth = 1;
   qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+  return qos;
+}
+
+// One sample per drone, for every drone a scenario may have (the default is 10 instances).
+dds::DataReaderQos PerDroneReader(dds::DataReaderQos qos) {
+  qos.resource_limits().max_instances = kMaxReaderInstances;
+  qos.resource_limits().max_samples_per_instance = 1;
+  qos.resource_limits().max_samples = kMaxReaderInstances;
+  qos.resource_limits().allocated_samples = kMaxDrones;
+  return qos;
+}
+
+// MANUAL_BY_TOPIC: every write asserts liveliness (AUTOMATIC is broken in Fast DDS 2.9).
+template <typename Qos>
+Qos ManualByTopic(Qos qos, const NetworkConfig& network) {
   qos.liveliness().kind = dds::MANUAL_BY_TOPIC_LIVELINESS_QOS;
   qos.liveliness().lease_duration = Seconds(network.liveliness_lease_s);
   return qos;
+}
+
+dds::DataWriterQos StateWriterQos(const NetworkConfig& network) {
+  return ManualByTopic(KeepLastBestEffort(dds::DATAWRITER_QOS_DEFAULT), network);
 }
 
 dds::DataReaderQos StateReaderQos(const NetworkConfig& network) {
-  dds::DataReaderQos qos = dds::DATAREADER_QOS_DEFAULT;
-  qos.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
-  qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = 1;
-  qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
-  qos.liveliness().kind = dds::MANUAL_BY_TOPIC_LIVELINESS_QOS;
-  qos.liveliness().lease_duration = Seconds(network.liveliness_lease_s);
-  qos.resource_limits().max_instances = kMaxReaderInstances;
-  qos.resource_limits().max_samples_per_instance = 1;
-  qos.resource_limits().max_samples = kMaxReaderInstances;
-  qos.resource_limits().allocated_samples = kMaxDrones;
-  return qos;
+  return PerDroneReader(ManualByTopic(KeepLastBestEffort(dds::DATAREADER_QOS_DEFAULT), network));
 }
 
-dds::DataWriterQos BestEffortWriterQos() {
-  dds::DataWriterQos qos = dds::DATAWRITER_QOS_DEFAULT;
-  qos.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
-  qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = 1;
-  qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
-  return qos;
-}
+dds::DataWriterQos BestEffortWriterQos() { return KeepLastBestEffort(dds::DATAWRITER_QOS_DEFAULT); }
 
 dds::DataReaderQos BestEffortReaderQos() {
-  dds::DataReaderQos qos = dds::DATAREADER_QOS_DEFAULT;
-  qos.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
-  qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = 1;
-  qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
-  qos.resource_limits().max_instances = kMaxReaderInstances;
-  qos.resource_limits().max_samples_per_instance = 1;
-  qos.resource_limits().max_samples = kMaxReaderInstances;
-  qos.resource_limits().allocated_samples = kMaxDrones;
-  return qos;
+  return PerDroneReader(KeepLastBestEffort(dds::DATAREADER_QOS_DEFAULT));
 }
 
 dds::DataWriterQos MissionWriterQos() {
