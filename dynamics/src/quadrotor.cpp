@@ -15,6 +15,9 @@ namespace {
 using Vector17d = Eigen::Matrix<double, 17, 1>;
 
 constexpr int kStateSize = 17;
+// What CVODE integrates: the first 13 components; the rotor speeds (the last 4) are solved
+// in closed form.
+constexpr int kIntegrated = 13;
 constexpr int kP = 0;
 constexpr int kV = 3;
 constexpr int kQ = 6;  // w, x, y, z
@@ -96,13 +99,19 @@ struct Quadrotor::Cvode {
     if (context != nullptr) SUNContext_Free(&context);
   }
 
-  static int Rhs(double /*t*/, N_Vector y, N_Vector y_dot, void* user_data) {
+  // CVODE integrates p, v, q and omega; the rotor speeds enter at their exact value at t
+  // (RotorSpeedsAt), so the fast motor lag never limits CVODE's step.
+  static int Rhs(double t, N_Vector y, N_Vector y_dot, void* user_data) {
     const auto* self = static_cast<const Quadrotor*>(user_data);
-    const Eigen::Map<const Vector17d> x(N_VGetArrayPointer(y));
-    if (!x.allFinite()) return 1;  // recoverable: CVODE retries with a smaller step
+    Vector17d x;
+    x.head<kIntegrated>() =
+        Eigen::Map<const Eigen::Matrix<double, kIntegrated, 1>>(N_VGetArrayPointer(y));
+    if (!x.head<kIntegrated>().allFinite()) return 1;  // recoverable: CVODE retries smaller
+    x.segment<4>(kRotor) = self->RotorSpeedsAt(t);
     Vector17d x_dot;
     QuadrotorDerivative(self->params_, x, self->cmd_radps_, &x_dot);
-    Eigen::Map<Vector17d>(N_VGetArrayPointer(y_dot)) = x_dot;
+    Eigen::Map<Eigen::Matrix<double, kIntegrated, 1>>(N_VGetArrayPointer(y_dot)) =
+        x_dot.head<kIntegrated>();
     return 0;
   }
 
@@ -130,7 +139,6 @@ void PackState(const QuadrotorState& s, double* y) {
   y[kQ + 2] = s.q_world_body.y();
   y[kQ + 3] = s.q_world_body.z();
   Eigen::Map<Eigen::Vector3d>(y + kOmega) = s.omega_body_radps;
-  Eigen::Map<Eigen::Vector4d>(y + kRotor) = s.rotor_speed_radps;
 }
 
 void UnpackState(const double* y, QuadrotorState* s) {
@@ -138,7 +146,6 @@ void UnpackState(const double* y, QuadrotorState* s) {
   s->v_world = Eigen::Map<const Eigen::Vector3d>(y + kV);
   s->q_world_body = Eigen::Quaterniond(y[kQ], y[kQ + 1], y[kQ + 2], y[kQ + 3]);
   s->omega_body_radps = Eigen::Map<const Eigen::Vector3d>(y + kOmega);
-  s->rotor_speed_radps = Eigen::Map<const Eigen::Vector4d>(y + kRotor);
 }
 
 }  // namespace
@@ -155,16 +162,15 @@ Quadrotor::Quadrotor(const QuadrotorParams& params, const IntegratorOptions& opt
   }
   Cvode& c = *cvode_;
   CheckFlag(SUNContext_Create(nullptr, &c.context), "SUNContext_Create");
-  c.y = N_VNew_Serial(kStateSize, c.context);
-  c.abs_tol = N_VNew_Serial(kStateSize, c.context);
+  c.y = N_VNew_Serial(kIntegrated, c.context);
+  c.abs_tol = N_VNew_Serial(kIntegrated, c.context);
   if (c.y == nullptr || c.abs_tol == nullptr) CheckFlag(-1, "N_VNew_Serial");
   double* tol = N_VGetArrayPointer(c.abs_tol);
   std::fill(tol + kP, tol + kV, options_.abs_tol_position_m);
   std::fill(tol + kV, tol + kQ, options_.abs_tol_velocity_mps);
   std::fill(tol + kQ, tol + kOmega, options_.abs_tol_quaternion);
   std::fill(tol + kOmega, tol + kRotor, options_.abs_tol_body_rate_radps);
-  std::fill(tol + kRotor, tol + kStateSize, options_.abs_tol_rotor_speed_radps);
-  for (int i = 0; i < kStateSize; ++i) {
+  for (int i = 0; i < kIntegrated; ++i) {
     if (!(tol[i] > 0.0)) throw std::runtime_error("Quadrotor: absolute tolerances must be > 0");
   }
 
@@ -198,7 +204,14 @@ Status Quadrotor::Reset(const QuadrotorState& state, double t_s) {
   state_.rotor_speed_radps = state_.rotor_speed_radps.cwiseMax(params_.rotor_speed_min_radps)
                                  .cwiseMin(params_.rotor_speed_max_radps);
   t_s_ = t_s;
+  warm_ = false;
   return Status::kOk;
+}
+
+Eigen::Vector4d Quadrotor::RotorSpeedsAt(double t_s) const {
+  // dw/dt = (w_cmd - w) / tau with w_cmd constant over the tick.
+  const double decay = std::exp(-(t_s - tick_start_s_) / params_.motor_time_constant_s);
+  return cmd_radps_ + (tick_start_rotor_radps_ - cmd_radps_) * decay;
 }
 
 Status Quadrotor::Step(const Eigen::Vector4d& rotor_cmd_radps, double dt_s) {
@@ -210,42 +223,54 @@ Status Quadrotor::Step(const Eigen::Vector4d& rotor_cmd_radps, double dt_s) {
   }
   Cvode& c = *cvode_;
   double* y = N_VGetArrayPointer(c.y);
-  PackState(state_, y);
+  tick_start_s_ = t_s_;
+  tick_start_rotor_radps_ = state_.rotor_speed_radps;
   const double t_end = t_s_ + dt_s;
   double t_reached = t_s_;
-  int flag = CVodeReInit(c.mem, t_s_, c.y);
-  if (flag >= 0) flag = CVodeSetStopTime(c.mem, t_end);
-  if (flag >= 0 && options_.initial_step_tick_fraction > 0.0) {
-    flag = CVodeSetInitStep(c.mem, options_.initial_step_tick_fraction * dt_s);
+  int flag = 0;
+  if (!warm_) {
+    PackState(state_, y);
+    flag = CVodeReInit(c.mem, t_s_, c.y);
+    cvode_steps_ = 0;
+    cvode_rhs_evals_ = 0;
+    if (flag >= 0 && options_.initial_step_tick_fraction > 0.0) {
+      flag = CVodeSetInitStep(c.mem, options_.initial_step_tick_fraction * dt_s);
+    }
   }
+  if (flag >= 0) flag = CVodeSetStopTime(c.mem, t_end);
   if (flag >= 0) flag = CVode(c.mem, t_end, c.y, &t_reached, CV_NORMAL);
   long steps = 0;
   long rhs_evals = 0;
   CVodeGetNumSteps(c.mem, &steps);
   CVodeGetNumRhsEvals(c.mem, &rhs_evals);
-  stats_.steps += steps;
-  stats_.rhs_evals += rhs_evals;
+  stats_.steps += steps - cvode_steps_;
+  stats_.rhs_evals += rhs_evals - cvode_rhs_evals_;
+  cvode_steps_ = steps;
+  cvode_rhs_evals_ = rhs_evals;
   ++stats_.ticks;
+  warm_ = false;
   if (flag < 0) {
     stats_.last_cvode_flag = flag;
     ++stats_.failures;
     return Status::kIntegratorFailure;
   }
-  const Eigen::Map<const Vector17d> x(y);
+  const Eigen::Map<const Eigen::Matrix<double, kIntegrated, 1>> x(y);
   if (!x.allFinite()) {
     ++stats_.failures;
     return Status::kIntegratorFailure;
   }
   UnpackState(y, &state_);
+  state_.rotor_speed_radps = RotorSpeedsAt(t_end);
   const double norm = state_.q_world_body.norm();
   stats_.max_quaternion_norm_error =
       std::max(stats_.max_quaternion_norm_error, std::abs(norm - 1.0));
   state_.q_world_body.coeffs() /= norm;
   // Lag from inside [w_min, w_max] toward a saturated command stays inside; clamp away the
-  // integrator's round-off.
+  // round-off of the exponential.
   state_.rotor_speed_radps = state_.rotor_speed_radps.cwiseMax(params_.rotor_speed_min_radps)
                                  .cwiseMin(params_.rotor_speed_max_radps);
   t_s_ = t_end;
+  warm_ = true;
   return Status::kOk;
 }
 

@@ -67,7 +67,6 @@ TEST(Quadrotor, MotorLagFollowsFirstOrderResponseAndSaturates) {
   const QuadrotorParams params;
   IntegratorOptions tight;
   tight.rel_tol = 1e-10;
-  tight.abs_tol_rotor_speed_radps = 1e-8;
   Quadrotor model(params, tight);
   QuadrotorState s;
   s.p_world.z() = 100.0;

@@ -142,20 +142,24 @@ TEST(FullVehicle, TracksTheFigureEightAtOneMetrePerSecond) {
   RecordProperty("tracking_rms_m", std::to_string(r.rms_m));
 }
 
+// The tight settings the default ones are held against.
+VehicleConfig TightIntegration() {
+  VehicleConfig c;
+  c.integrator.rel_tol = 1e-10;
+  c.integrator.abs_tol_position_m = 1e-12;
+  c.integrator.abs_tol_velocity_mps = 1e-12;
+  c.integrator.abs_tol_quaternion = 1e-12;
+  c.integrator.abs_tol_body_rate_radps = 1e-10;
+  c.integrator.initial_step_tick_fraction = 0.0;
+  return c;
+}
+
 TEST(FullVehicle, DefaultTolerancesAgreeWithATightIntegration) {
   // GIVEN two drones on the same figure-eight, one with the default (fast) CVODE settings and
   // one with rtol 1e-10 and CVODE's own step estimate
   const FigureEight curve = FigureEight::WithTopSpeed(2.0, 1.0);
   FullVehicle fast(VehicleConfig{});
-  VehicleConfig tight_config;
-  tight_config.integrator.rel_tol = 1e-10;
-  tight_config.integrator.abs_tol_position_m = 1e-12;
-  tight_config.integrator.abs_tol_velocity_mps = 1e-12;
-  tight_config.integrator.abs_tol_quaternion = 1e-12;
-  tight_config.integrator.abs_tol_body_rate_radps = 1e-10;
-  tight_config.integrator.abs_tol_rotor_speed_radps = 1e-8;
-  tight_config.integrator.initial_step_tick_fraction = 0.0;
-  FullVehicle tight(tight_config);
+  FullVehicle tight(TightIntegration());
   const QuadrotorState start = MatchingState(QuadrotorParams{}, curve.At(0.0));
   ASSERT_EQ(fast.Reset(start), Status::kOk);
   ASSERT_EQ(tight.Reset(start), Status::kOk);
@@ -168,6 +172,36 @@ TEST(FullVehicle, DefaultTolerancesAgreeWithATightIntegration) {
   }
   EXPECT_LT(max_gap_m, 1e-3);
   RecordProperty("max_gap_m", std::to_string(max_gap_m));
+}
+
+TEST(FullVehicle, DefaultTolerancesAgreeWithATightIntegrationWhenTheReferenceJumps) {
+  // GIVEN two hovering drones, one with the default CVODE settings and one with tight ones,
+  // and a reference that jumps 0.1 m every 0.2 s, as a replan can make it (the rotor
+  // commands then change from tick to tick, which the smooth figure-eight never does)
+  FullVehicle fast(VehicleConfig{});
+  FullVehicle tight(TightIntegration());
+  QuadrotorState start;
+  start.p_world = {2.0, 2.0, 2.0};
+  start.rotor_speed_radps.setConstant(QuadrotorParams{}.HoverRotorSpeed());
+  ASSERT_EQ(fast.Reset(start), Status::kOk);
+  ASSERT_EQ(tight.Reset(start), Status::kOk);
+  // WHEN both fly 10 s of it
+  double max_gap_m = 0.0;
+  for (int i = 0; i < 5000; ++i) {
+    Reference ref;
+    const int hop = (i / 100) % 4;
+    ref.p_world = start.p_world + Eigen::Vector3d(0.1 * (hop & 1), 0.1 * (hop >> 1), 0.0);
+    ASSERT_EQ(fast.Step(ref, kTickS), Status::kOk);
+    ASSERT_EQ(tight.Step(ref, kTickS), Status::kOk);
+    max_gap_m = std::max(max_gap_m, (fast.state().p_world - tight.state().p_world).norm());
+  }
+  // THEN their positions never differ by more than 1 mm, and the default settings took
+  // fewer than three CVODE steps per tick on average
+  EXPECT_LT(max_gap_m, 1e-3);
+  const IntegratorStats& stats = fast.model().stats();
+  EXPECT_LT(static_cast<double>(stats.steps) / stats.ticks, 3.0);
+  std::printf("[dynamics] reference jumps: max_gap_m=%.2e cvode_steps_per_tick=%.2f\n", max_gap_m,
+              static_cast<double>(stats.steps) / stats.ticks);
 }
 
 TEST(FullVehicle, StepDoesNotAllocateOnceWarm) {

@@ -20,18 +20,25 @@
 //   dq/dt    = 1/2 q (x) (0, omega)                       quaternion kinematics
 //   J domega/dt = sum r_i x (0, 0, f_i) + (0, 0, c_tau sum s_i f_i) - omega x J omega
 //
-// Integration: CVODE, Adams-Moulton (CV_ADAMS) with the fixed-point nonlinear solver. The
-// model is not stiff (its fastest mode is the motor lag, 1/tau_m = 80 1/s for the default
-// airframe, against a 2 ms controller tick), so a Newton iteration with a dense Jacobian
-// (17 extra RHS evaluations per Jacobian plus an LU) would cost more than it saves. The
-// rotor command is piecewise constant per tick, so each tick re-initialises CVODE at the
-// tick start (CVodeReInit) and integrates in CV_NORMAL mode to a stop time at the tick end;
-// no step straddles the discontinuity. The first step tries the whole tick (CVODE halves it
-// if its error test fails), which at the default tolerances makes a tick one step and three
-// RHS evaluations. The quaternion is renormalised after each tick.
+// Integration: CVODE, Adams-Moulton (CV_ADAMS) with the fixed-point nonlinear solver, on
+// p, v, q and omega (13 numbers). The rotor command is piecewise constant per tick, so the
+// motor lag, linear and driven by nothing else, has a closed form inside a tick,
+//   w_i(t) = w_cmd,i + (w_i(t0) - w_cmd,i) exp(-(t - t0) / tau_m),
+// which the right-hand side uses and which sets the rotor speeds at the tick end. What CVODE
+// integrates is then continuous across ticks (only its derivative jumps with the command),
+// so CVODE keeps its step size and order from tick to tick and is re-initialised only after
+// Reset or a failed tick; each tick sets a stop time at its end, so no step straddles a
+// command change. What remains is not stiff against a 2 ms tick (the motor lag, 1/tau_m =
+// 80 1/s, is gone from it), so a Newton iteration with a dense Jacobian would cost more
+// than it saves. The quaternion handed out is normalised after each tick; CVODE carries its
+// own unnormalised one (the rotation uses the normalised form).
+// Why: re-initialised every tick, CVODE restarts at order 1, and a command that changes from
+// tick to tick (whenever the reference jumps at a replan) then cost 7-8 steps per tick, a
+// third of a full-fidelity trial's time. Now the figure-eight takes one step per tick, a
+// reference jumping 0.1 m every 0.2 s two (tested).
 // Default tolerances (IntegratorOptions): rtol 1e-6 with per-component absolute tolerances
-// 1e-8 m, 1e-8 m/s, 1e-9, 1e-7 rad/s, 1e-4 rad/s (position, velocity, quaternion, body
-// rate, rotor speed).
+// 1e-6 m, 1e-6 m/s, 1e-7, 1e-5 rad/s (position, velocity, quaternion, body rate): far below
+// any sensor's resolution, and within 1 mm of an rtol 1e-10 integration over 20 s (tested).
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -52,21 +59,18 @@ struct QuadrotorState {
   Eigen::Vector4d rotor_speed_radps = Eigen::Vector4d::Zero();
 };
 
-/// CVODE settings. abs_tol_* are per state component group. The defaults are chosen for the
-/// 500 Hz controller: CVODE's local error test (weighted RMS norm <= 1) holds at these
-/// tolerances, and with the first step set to the whole tick a tick usually takes one step
-/// (3 RHS evaluations); CVODE shrinks the step when the error test fails. Against rtol 1e-10
-/// the default settings differ by < 1 mm of position over 60 s of figure-eight flight
-/// (tested), and they reach a realtime factor of several hundred.
+/// CVODE settings. abs_tol_* are per state component group (the rotor speeds are solved in
+/// closed form). The defaults are chosen for the 500 Hz controller: against rtol 1e-10 they
+/// differ by < 1 mm of position over 20 s of figure-eight flight and of a reference that
+/// jumps 0.1 m every 0.2 s (tested), and they reach a realtime factor of several hundred.
 struct IntegratorOptions {
   double rel_tol = 1e-6;
-  double abs_tol_position_m = 1e-8;
-  double abs_tol_velocity_mps = 1e-8;
-  double abs_tol_quaternion = 1e-9;
-  double abs_tol_body_rate_radps = 1e-7;
-  double abs_tol_rotor_speed_radps = 1e-4;
+  double abs_tol_position_m = 1e-6;
+  double abs_tol_velocity_mps = 1e-6;
+  double abs_tol_quaternion = 1e-7;
+  double abs_tol_body_rate_radps = 1e-5;
   /// First step after each re-initialisation, as a fraction of the tick; 0 lets CVODE
-  /// estimate it (costs about two extra RHS evaluations per tick).
+  /// estimate it (costs about two extra RHS evaluations per re-initialisation).
   double initial_step_tick_fraction = 1.0;
   double max_step_s = 0.0;    ///< 0: no limit beyond the tick itself
   long max_num_steps = 5000;  ///< per tick
@@ -117,11 +121,20 @@ class Quadrotor {
  private:
   struct Cvode;  // CVODE handles and callbacks, defined in quadrotor.cpp
 
+  // The motor lag's exact solution inside the current tick.
+  Eigen::Vector4d RotorSpeedsAt(double t_s) const;
+
   QuadrotorParams params_;
   IntegratorOptions options_;
   QuadrotorState state_;
   double t_s_ = 0.0;
   Eigen::Vector4d cmd_radps_ = Eigen::Vector4d::Zero();
+  double tick_start_s_ = 0.0;
+  Eigen::Vector4d tick_start_rotor_radps_ = Eigen::Vector4d::Zero();
+  // CVODE's history continues from the last tick (false after Reset or a failure).
+  bool warm_ = false;
+  long cvode_steps_ = 0;
+  long cvode_rhs_evals_ = 0;
   IntegratorStats stats_;
   std::unique_ptr<Cvode> cvode_;
 };
