@@ -332,15 +332,21 @@ bool TrajectoryCost::Setup(const TrajectoryRequest& request,
   if (!minco_.Reset(start_pva, end_pva, num_pieces)) return false;
 
   const int num_h = static_cast<int>(request.halfspaces.size());
-  normals_.resize(3, num_h);
+  normals_.resize(num_h, 3);
   offsets_.resize(num_h);
+  g_.resize(num_h);
+  candidates_.reserve(static_cast<std::size_t>(num_h));
+  sample_p_.resize(3, config.samples_per_piece + 1);
+  sample_v_.resize(3, config.samples_per_piece + 1);
+  sample_a_.resize(3, config.samples_per_piece + 1);
   for (int h = 0; h < num_h; ++h) {
     const Halfspace& hs = request.halfspaces[static_cast<std::size_t>(h)];
     const double norm = hs.normal.norm();
     if (!hs.normal.allFinite() || !std::isfinite(hs.offset) || !(norm > 0.0)) return false;
-    normals_.col(h) = hs.normal / norm;
+    normals_.row(h) = hs.normal.transpose() / norm;
     offsets_[h] = hs.offset / norm - config.margin_m;
   }
+  abs_normals_ = normals_.cwiseAbs();
   const double scale = 1.0 - config.limit_margin_fraction;
   v_limit_sq_ = (scale * config.v_max_mps) * (scale * config.v_max_mps);
   a_limit_sq_ = (scale * config.a_max_mps2) * (scale * config.a_max_mps2);
@@ -424,34 +430,61 @@ double TrajectoryCost::AddPenalty(Eigen::Ref<Eigen::MatrixX3d> grad_c,
   for (int i = 0; i < num_pieces(); ++i) {
     const double t_i = durations[i];
     const double step = t_i / kappa;
-    const auto ci = c.middleRows<Minco::kNumCoeffs>(Minco::kNumCoeffs * i);
+    // The piece's coefficients, row k the 3-vector of s^k, in a fixed-size copy so that the
+    // Horner sums below are unrolled.
+    const Eigen::Matrix<double, Minco::kNumCoeffs, 3> ci =
+        c.middleRows<Minco::kNumCoeffs>(Minco::kNumCoeffs * i);
+    // Pass 1: position, velocity and acceleration at every sample, and the samples' box.
+    for (int j = 0; j <= kappa; ++j) {
+      const double s1 = static_cast<double>(j) / kappa * t_i;
+      sample_p_.col(j) =
+          (ci.row(0) +
+           s1 * (ci.row(1) +
+                 s1 * (ci.row(2) + s1 * (ci.row(3) + s1 * (ci.row(4) + s1 * ci.row(5))))))
+              .transpose();
+      sample_v_.col(j) =
+          (ci.row(1) +
+           s1 * (2.0 * ci.row(2) +
+                 s1 * (3.0 * ci.row(3) + s1 * (4.0 * ci.row(4) + s1 * 5.0 * ci.row(5)))))
+              .transpose();
+      sample_a_.col(j) = (2.0 * ci.row(2) +
+                          s1 * (6.0 * ci.row(3) + s1 * (12.0 * ci.row(4) + s1 * 20.0 * ci.row(5))))
+                             .transpose();
+    }
+    // A halfspace that the whole box satisfies holds at every sample of the piece: only the
+    // others are tested sample by sample (most pieces keep well inside most faces).
+    candidates_.clear();
+    if (num_h > 0) {
+      const Eigen::Vector3d lo = sample_p_.rowwise().minCoeff();
+      const Eigen::Vector3d hi = sample_p_.rowwise().maxCoeff();
+      const Eigen::Vector3d mid = 0.5 * (lo + hi);
+      const Eigen::Vector3d half = 0.5 * (hi - lo);
+      g_ = normals_.col(0) * mid.x() + normals_.col(1) * mid.y() + normals_.col(2) * mid.z() +
+           abs_normals_.col(0) * half.x() + abs_normals_.col(1) * half.y() +
+           abs_normals_.col(2) * half.z() - offsets_;
+      for (int h = 0; h < num_h; ++h)
+        if (g_[h] > 0.0) candidates_.push_back(h);
+    }
+    // Pass 2: the penalties.
     for (int j = 0; j <= kappa; ++j) {
       const double frac = static_cast<double>(j) / kappa;
       const double s1 = frac * t_i;
-      const double s2 = s1 * s1;
-      const double s3 = s2 * s1;
-      const double s4 = s3 * s1;
-      const double s5 = s4 * s1;
-      Eigen::Matrix<double, 6, 1> b0, b1, b2, b3;
-      b0 << 1.0, s1, s2, s3, s4, s5;
-      b1 << 0.0, 1.0, 2.0 * s1, 3.0 * s2, 4.0 * s3, 5.0 * s4;
-      b2 << 0.0, 0.0, 2.0, 6.0 * s1, 12.0 * s2, 20.0 * s3;
-      b3 << 0.0, 0.0, 0.0, 6.0, 24.0 * s1, 60.0 * s2;
-      const Eigen::Vector3d p = ci.transpose() * b0;
-      const Eigen::Vector3d v = ci.transpose() * b1;
-      const Eigen::Vector3d a = ci.transpose() * b2;
+      const Eigen::Vector3d p = sample_p_.col(j);
+      const Eigen::Vector3d v = sample_v_.col(j);
+      const Eigen::Vector3d a = sample_a_.col(j);
 
       double pen = 0.0;
       Eigen::Vector3d gp = Eigen::Vector3d::Zero();
       Eigen::Vector3d gv = Eigen::Vector3d::Zero();
       Eigen::Vector3d ga = Eigen::Vector3d::Zero();
       bool active = false;
-      for (int h = 0; h < num_h; ++h) {
-        const double g = normals_.col(h).dot(p) - offsets_[h];
+      for (const int h : candidates_) {
+        const double g =
+            normals_(h, 0) * p.x() + normals_(h, 1) * p.y() + normals_(h, 2) * p.z() - offsets_[h];
         if (g > 0.0) {
           active = true;
           pen += w_h * g * g * g;
-          gp += (3.0 * w_h * g * g) * normals_.col(h);
+          gp += (3.0 * w_h * g * g) * normals_.row(h).transpose();
         }
       }
       const double gv_viol = v.squaredNorm() - v_limit_sq_;
@@ -467,9 +500,18 @@ double TrajectoryCost::AddPenalty(Eigen::Ref<Eigen::MatrixX3d> grad_c,
         ga += (6.0 * w_a * ga_viol * ga_viol) * a;
       }
       if (!active) continue;
+      const double s2 = s1 * s1;
+      const double s3 = s2 * s1;
+      const double s4 = s3 * s1;
+      const double s5 = s4 * s1;
+      Eigen::Matrix<double, 6, 1> b0, b1, b2;
+      b0 << 1.0, s1, s2, s3, s4, s5;
+      b1 << 0.0, 1.0, 2.0 * s1, 3.0 * s2, 4.0 * s3, 5.0 * s4;
+      b2 << 0.0, 0.0, 2.0, 6.0 * s1, 12.0 * s2, 20.0 * s3;
+      const Eigen::Vector3d jerk =
+          (6.0 * ci.row(3) + s1 * (24.0 * ci.row(4) + s1 * 60.0 * ci.row(5))).transpose();
       const double omega = (j == 0 || j == kappa) ? kEndWeight : 1.0;
       const double weight = omega * step;
-      const Eigen::Vector3d jerk = ci.transpose() * b3;
       total += weight * pen;
       grad_c.middleRows<Minco::kNumCoeffs>(Minco::kNumCoeffs * i) +=
           weight * (b0 * gp.transpose() + b1 * gv.transpose() + b2 * ga.transpose());
@@ -629,9 +671,16 @@ OptimizerResult TrajectoryOptimizer::Solve(const TrajectoryRequest& request,
     ceres::GradientProblemSolver::Options options;
     options.line_search_direction_type = ceres::LBFGS;
     options.line_search_type = ceres::WOLFE;
+    // Scale L-BFGS's initial inverse Hessian by y's / y'y (Nocedal & Wright eq. 7.20): with
+    // Ceres' default (identity) the first trial step of every iteration is badly sized, and
+    // the Wolfe line search spent most evaluations bracketing it. Measured on sprr_bench:
+    // `minco` p50 1.01 -> 0.77 ms, converged 94.5 -> 97.5 %; `replan_cycle` back end p50
+    // 1.78 -> 0.68 ms.
+    options.use_approximate_eigenvalue_bfgs_scaling = true;
     options.max_lbfgs_rank = config_.lbfgs_rank;
     options.max_num_iterations = config_.max_iterations;
-    if (config_.max_solve_time_s > 0.0) options.max_solver_time_in_seconds = config_.max_solve_time_s;
+    if (config_.max_solve_time_s > 0.0)
+      options.max_solver_time_in_seconds = config_.max_solve_time_s;
     options.function_tolerance = config_.function_tolerance;
     options.gradient_tolerance = config_.gradient_tolerance;
     options.parameter_tolerance = config_.parameter_tolerance;

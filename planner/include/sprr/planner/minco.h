@@ -224,8 +224,13 @@ class TrajectoryCost {
 
   TrajectoryOptimizerConfig config_;
   Minco minco_;
-  Eigen::Matrix3Xd normals_;  // one unit normal per column
-  Eigen::VectorXd offsets_;   // offset - margin
+  Eigen::MatrixX3d normals_;      // one unit normal per row: the columns are n_x, n_y, n_z
+  Eigen::VectorXd offsets_;       // offset - margin
+  Eigen::MatrixX3d abs_normals_;  // |normals_|, for the box test of AddPenalty
+  // AddPenalty's scratch: one piece's samples, the box test, the halfspaces it leaves.
+  mutable Eigen::Matrix3Xd sample_p_, sample_v_, sample_a_;
+  mutable Eigen::VectorXd g_;
+  mutable std::vector<int> candidates_;
   double v_limit_sq_ = 0.0;
   double a_limit_sq_ = 0.0;
   Eigen::Matrix3Xd waypoints_;
