@@ -123,10 +123,10 @@ void Agent::ResetAt(std::int64_t tick, const Eigen::Vector3d& position) {
   last_v_.setZero();
   accel_.setZero();
   health_ = Health::kReady;
-  clearance_m_ = map_->tree.NearestDistance(position);
+  const double clearance_m = MeasureClearance(position);
   if (tick == 0) stats_ = {};
   stats_.min_obstacle_clearance_m =
-      std::min(tick == 0 ? clearance_m_ : stats_.min_obstacle_clearance_m, clearance_m_);
+      std::min(tick == 0 ? clearance_m : stats_.min_obstacle_clearance_m, clearance_m);
   state_msg_.p = position;
   state_msg_.v.setZero();
   state_msg_.a.setZero();
@@ -328,8 +328,26 @@ void Agent::Advance(std::int64_t tick, std::int64_t epoch_ns) {
   }
   accel_ = (velocity() - last_v_) / config_.control_dt_s;
   last_v_ = velocity();
-  clearance_m_ = map_->tree.NearestDistance(position());
-  stats_.min_obstacle_clearance_m = std::min(stats_.min_obstacle_clearance_m, clearance_m_);
+  // The minimum clearance needs an exact measurement only where it could fall: elsewhere the
+  // last measurement minus the distance flown since bounds it from below.
+  const double bound = clearance_anchor_m_ - (position() - clearance_anchor_p_).norm();
+  if (bound > stats_.min_obstacle_clearance_m) {
+    clearance_exact_ = false;
+  } else {
+    stats_.min_obstacle_clearance_m =
+        std::min(stats_.min_obstacle_clearance_m, MeasureClearance(position()));
+  }
+}
+
+double Agent::MeasureClearance(const Eigen::Vector3d& p) const {
+  clearance_anchor_p_ = p;
+  clearance_anchor_m_ = map_->tree.NearestDistance(p);
+  clearance_exact_ = true;
+  return clearance_anchor_m_;
+}
+
+double Agent::clearance_m() const {
+  return clearance_exact_ ? clearance_anchor_m_ : MeasureClearance(position());
 }
 
 std::vector<PeerEvent> Agent::TakeEvents() {

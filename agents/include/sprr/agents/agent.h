@@ -125,8 +125,8 @@ class Agent {
   /// The model's position and velocity now (world frame).
   const Eigen::Vector3d& position() const;
   const Eigen::Vector3d& velocity() const;
-  /// Obstacle clearance of the model at the last tick.
-  double clearance_m() const { return clearance_m_; }
+  /// Obstacle clearance of the model at the last tick (measured when first asked).
+  double clearance_m() const;
   const AgentStats& stats() const { return stats_; }
   /// Every replan's timing, in order (reserved for the whole mission).
   const std::vector<ReplanTiming>& timing() const { return timing_; }
@@ -170,7 +170,12 @@ class Agent {
   TrajectoryMsg trajectory_msg_;
   bool published_state_ = false;
   double region_volume_m3_ = 0.0;
-  double clearance_m_ = 0.0;
+  // The last exact clearance measurement and where it was made; exact while the model has
+  // not moved since.
+  double MeasureClearance(const Eigen::Vector3d& p) const;
+  mutable Eigen::Vector3d clearance_anchor_p_ = Eigen::Vector3d::Zero();
+  mutable double clearance_anchor_m_ = 0.0;
+  mutable bool clearance_exact_ = false;
   AgentStats stats_;
   std::vector<ReplanTiming> timing_;
 };
