@@ -111,8 +111,20 @@ Eigen::Vector3d VolumeGradient(const SharedFace& face, const Eigen::Vector3d& x_
   return face.area_m2 * (x_i - face.centroid) / d;
 }
 
-Goal SprrPursuerGoal(const PursuerView& view) {
+Goal SprrPursuerGoal(const PursuerView& view, const PursuitParams& params) {
   if (!OwnUsable(view)) return Hold(view.self);
+  const Eigen::Vector3d offset = view.self - view.evader;
+  const double distance = offset.norm();
+  if (view.team != nullptr && distance < params.closing_radius_m && distance > 0.0) {
+    bool nearest = true;
+    for (const AgentPosition& mate : *view.team) {
+      if (mate.id == view.self_id) continue;
+      const double d = (mate.position - view.evader).norm();
+      if (d < distance || (d == distance && mate.id < view.self_id)) nearest = false;
+    }
+    if (nearest) return Make(view.evader, GoalKind::kStrike);
+    return Make(view.evader + offset * (params.closing_radius_m / distance), GoalKind::kMakeRoom);
+  }
   if (view.evader_region != nullptr) {
     const SharedFace face = FindSharedFace(*view.evader_region, view.self_id);
     if (face.exists) return Make(face.centroid, GoalKind::kSharedFace);
@@ -202,7 +214,7 @@ Goal BEcbvcGoal(const PursuerView& view, const PursuitParams& params) {
 Goal PursuerGoal(PursuerMethod method, const PursuerView& view, const PursuitParams& params) {
   switch (method) {
     case PursuerMethod::kSprr:
-      return SprrPursuerGoal(view);
+      return SprrPursuerGoal(view, params);
     case PursuerMethod::kBvcG:
       return BvcGreedyGoal(view);
     case PursuerMethod::kBEcbvc:

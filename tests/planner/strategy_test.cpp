@@ -70,6 +70,52 @@ TEST(StrategyTest, SprrPursuerWithoutSharedFaceChasesEvader) {
   EXPECT_EQ(g.point, s.all[2].position);
 }
 
+TEST(StrategyTest, SprrClosingRuleSendsTheNearestInAndMakesRoom) {
+  // GIVEN four pursuers closed evenly around the evader on a regular tetrahedron (edge
+  // 0.73 m, so two buffered cells of r_plan 0.36 m touch), pursuer 2 a little nearer
+  const Eigen::Vector3d e(12.5, 12.5, 2.5);
+  const Eigen::Vector3d corners[4] = {{1, 1, 1}, {1, -1, -1}, {-1, 1, -1}, {-1, -1, 1}};
+  std::vector<AgentPosition> agents;
+  for (int k = 0; k < 4; ++k) {
+    const double radius = k == 2 ? 0.44 : 0.45;
+    agents.push_back({k, Role::kPursuer, e + corners[k].normalized() * radius});
+  }
+  agents.push_back({4, Role::kEvader, e});
+  const Scene s(agents);
+  const std::vector<AgentPosition> team = s.Team();
+  // WHEN each applies the capture law
+  PursuitParams params;
+  ASSERT_GT(params.closing_radius_m, 0.45);
+  for (std::size_t k = 0; k < 4; ++k) {
+    const Goal g = SprrPursuerGoal(s.View(k, &team), params);
+    if (k == 2) {
+      // THEN the nearest heads for the evader itself
+      EXPECT_EQ(g.kind, GoalKind::kStrike);
+      EXPECT_EQ(g.point, e);
+    } else {
+      // AND the others back off to closing_radius_m along their bearing from the evader
+      EXPECT_EQ(g.kind, GoalKind::kMakeRoom);
+      EXPECT_NEAR((g.point - e).norm(), params.closing_radius_m, 1e-12);
+      EXPECT_NEAR((g.point - e).normalized().dot(corners[k].normalized()), 1.0, 1e-12);
+    }
+  }
+  // AND with the rule off every pursuer follows eq. 13 to its shared face
+  params.closing_radius_m = 0.0;
+  for (std::size_t k = 0; k < 4; ++k)
+    EXPECT_EQ(SprrPursuerGoal(s.View(k, &team), params).kind, GoalKind::kSharedFace);
+}
+
+TEST(StrategyTest, SprrClosingRuleLeavesFarPursuersToEq13) {
+  // GIVEN one pursuer within closing_radius_m of the evader and one 3 m away
+  Scene s({{0, Role::kPursuer, {12.1, 12.5, 2.5}},
+           {1, Role::kPursuer, {12.5, 15.5, 2.5}},
+           {2, Role::kEvader, {12.5, 12.5, 2.5}}});
+  const std::vector<AgentPosition> team = s.Team();
+  // WHEN both apply the capture law THEN the near one strikes and the far one keeps eq. 13
+  EXPECT_EQ(SprrPursuerGoal(s.View(0, &team)).kind, GoalKind::kStrike);
+  EXPECT_EQ(SprrPursuerGoal(s.View(1, &team)).kind, GoalKind::kSharedFace);
+}
+
 TEST(StrategyTest, BvcGreedyGoesToOwnCellPointClosestToEvader) {
   Scene s({{0, Role::kPursuer, {5, 12.5, 2.5}}, {1, Role::kEvader, {15, 12.5, 2.5}}});
   const Goal g = BvcGreedyGoal(s.View(0, nullptr));

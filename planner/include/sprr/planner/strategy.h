@@ -27,6 +27,8 @@ bool Parse(const std::string& text, EvaderPolicy* out);
 enum class GoalKind : std::uint8_t {
   kSharedFace,       ///< SPRR: centroid of the face shared with the evader's region (eq. 13)
   kChaseEvader,      ///< no shared face: head for the evader itself
+  kStrike,           ///< SPRR closing rule: the nearest pursuer heads for the evader
+  kMakeRoom,         ///< SPRR closing rule: another close pursuer backs off to closing_radius_m
   kClosestToEvader,  ///< BVC-G: point of the own region closest to the evader
   kEncircleSlot,     ///< B-ECBVC: slot on the sphere around the evader, projected
   kEvasion,          ///< an evader policy's goal
@@ -59,6 +61,9 @@ Eigen::Vector3d VolumeGradient(const SharedFace& face, const Eigen::Vector3d& x_
 
 struct PursuitParams {
   double encircle_radius_m = 2.0;  ///< B-ECBVC: radius R of the encirclement sphere
+  /// SPRR's closing rule (0 turns it off): see SprrPursuerGoal. The default suits r_c = 0.4 m
+  /// and planning radii up to 0.36 m.
+  double closing_radius_m = 0.5;
 };
 
 /// Everything a pursuer's method looks at. Positions in the world frame, m.
@@ -74,7 +79,16 @@ struct PursuerView {
 
 /// Eq. 13: head for C_si; when no face is shared, head for the evader (DESIGN.md s.4). The goal
 /// is not clipped: the trajectory layer keeps the drone in its region.
-Goal SprrPursuerGoal(const PursuerView& view);
+///
+/// Closing rule (ours, not the paper's): eq. 13 closes the ring evenly, and pursuers kept
+/// 2 r_plan apart by their buffered cells cannot all come nearer to a point than the
+/// circumradius of a regular tetrahedron of that edge, 0.612 x 2 r_plan (0.44 m for
+/// r_plan = 0.36 m, above r_c = 0.4 m): an evenly closed ring can hold the evader just outside
+/// capture for the rest of the mission. So once pursuers are within closing_radius_m of the
+/// evader, the nearest of them (ties to the lower id) heads for the evader itself and every
+/// other one within that radius backs off to it along its bearing from the evader. With the
+/// others at 0.5 m, a pursuer 2 r_plan from each of them reaches 0.38 m of the evader.
+Goal SprrPursuerGoal(const PursuerView& view, const PursuitParams& params = {});
 
 /// BVC-G (our reading of Wang et al. 2023, paper ref. [13]): the point of the pursuer's own
 /// buffered cell with obstacle halfspaces that is closest to the evader.
