@@ -35,8 +35,10 @@ std::string ReadFile(const fs::path& p) {
 
 // The default scenario with its airframe made absolute and the launch section replaced.
 fs::path WriteScenario(const fs::path& dir, const std::string& start_delays,
-                       const std::string& faults, double peer_wait_s = 20.0) {
+                       const std::string& faults, double peer_wait_s = 20.0, int pursuers = 4) {
   std::string text = ReadFile(RepoRoot() / "deploy/scenarios/default.yaml");
+  text = std::regex_replace(text, std::regex("pursuers: 4 "),
+                            "pursuers: " + std::to_string(pursuers) + " ");
   text = std::regex_replace(text, std::regex("wait_s: 20 "),
                             "wait_s: " + std::to_string(peer_wait_s) + " ");
   text = std::regex_replace(text, std::regex("airframe: \\.\\./airframes/default\\.yaml"),
@@ -77,11 +79,11 @@ struct LaunchRun {
 };
 
 LaunchRun Launch(const std::string& name, int domain, const std::string& start_delays = "{}",
-                 const std::string& faults = "[]", double peer_wait_s = 20.0) {
+                 const std::string& faults = "[]", double peer_wait_s = 20.0, int pursuers = 4) {
   LaunchRun run;
   const fs::path base = fs::path(::testing::TempDir()) / ("sprr_launch_" + name);
   fs::remove_all(base);
-  const fs::path scenario = WriteScenario(base, start_delays, faults, peer_wait_s);
+  const fs::path scenario = WriteScenario(base, start_delays, faults, peer_wait_s, pursuers);
   run.dir = base / "run";
   run.exit_code = RunCommand({(BinDir() / "sprr_launch").string(), scenario.string(), "--out",
                               run.dir.string(), "--domain", std::to_string(domain)},
@@ -178,17 +180,21 @@ TEST(LaunchTest, LateDroneJoinsInFlightAndMalformedSamplesAreDroppedAndCounted) 
 }
 
 TEST(LaunchTest, KilledDroneIsNoticedWithinASecondAndTheRestCapture) {
-  // GIVEN the default scenario with pursuer 3 killed (SIGKILL) 8 s after the start
+  // GIVEN the default scenario with five pursuers, pursuer 4 killed (SIGKILL) 8 s after the
+  // start. (Four survivors: three SPRR pursuers capture too, but in 3-D they enclose the
+  // evader only against walls and obstacles, and at full fidelity took up to 120 s and more
+  // in 4 of 20 simulated trials, so they would make this test a lottery.)
   // WHEN the launcher runs it
-  const LaunchRun run = Launch("kill", 222, "{}", "[{at_s: 8.0, drone: 3, action: kill}]");
+  const LaunchRun run =
+      Launch("kill", 222, "{}", "[{at_s: 8.0, drone: 4, action: kill}]", 20.0, /*pursuers=*/5);
   // THEN every surviving drone noticed the loss within 1 s, the scheduled kill is no crash,
-  // and the other three pursuers still capture safely
+  // and the other four pursuers still capture safely
   const auto& s = run.summary;
   ASSERT_TRUE(s.is_object());
   ExpectSafeCapture(run);
   ASSERT_EQ(s["faults"].size(), 1u);
   const auto& noticed = s["faults"][0]["noticed_by"];
-  for (int id : {0, 1, 2, 4}) {
+  for (int id : {0, 1, 2, 3, 5}) {
     const std::string k = std::to_string(id);
     ASSERT_TRUE(noticed.contains(k) && noticed[k].is_number())
         << "drone " << id << " never noticed: " << s["faults"].dump();
@@ -196,7 +202,7 @@ TEST(LaunchTest, KilledDroneIsNoticedWithinASecondAndTheRestCapture) {
   }
   EXPECT_EQ(run.exit_code, 0);
   for (const auto& p : s["processes"])
-    if (p.value("name", "") == "drone_3") {
+    if (p.value("name", "") == "drone_4") {
       EXPECT_TRUE(p.value("expected", false)) << p.dump();
     }
 }
