@@ -20,7 +20,10 @@ namespace sprr::planner {
 
 struct RouteConfig {
   int stride_voxels = 2;  ///< lattice spacing in voxels of the map (0.2 m at 0.1 m voxels)
-  int max_expansions = 200000;
+  /// A search that fails explores until this runs out, so it is the price of every target
+  /// the lattice cannot reach (a slot in a closed pocket, say). On the default map the largest
+  /// successful search of 6,200 (Exp2, kinematic, 30 starts per method) took 9,686 expansions.
+  int max_expansions = 50000;
   double lookahead_m = 4.0;   ///< the carrot is at most this far along the route
   int snap_radius_cells = 4;  ///< start/target in an occupied cell snap to a free one this near
   /// Weighted A*: the route is at most this many times longer than the shortest lattice path,
