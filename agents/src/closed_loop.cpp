@@ -196,6 +196,13 @@ DroneConfig DroneConfigFor(const TrialConfig& config, int id) {
     dc.sprr.outside_tolerance_m = 0.5 * config.planning_margin_m;
   dc.evasion.v_max_mps = config.v_max_mps;
   dc.goal_lookahead_m = config.goal_lookahead_m;
+  // The closing rule (planner/strategy.h) is for rings that cannot close: four pursuers
+  // 2 r_plan apart come no nearer to the evader than sqrt(6) / 4 x 2 r_plan. Where that is
+  // inside r_c (the kinematic planning radius) eq. 13 alone closes, and backing off would only
+  // open the ring (a GP evader then escaped in a kinematic trial).
+  constexpr double kTetrahedronCircumradiusPerEdge = 0.61237243569579452;
+  if (kTetrahedronCircumradiusPerEdge * 2.0 * config.r_plan_m() < config.r_capture_m)
+    dc.pursuit.closing_radius_m = 0.0;
   return dc;
 }
 

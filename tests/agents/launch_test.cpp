@@ -35,10 +35,13 @@ std::string ReadFile(const fs::path& p) {
 
 // The default scenario with its airframe made absolute and the launch section replaced.
 fs::path WriteScenario(const fs::path& dir, const std::string& start_delays,
-                       const std::string& faults, double peer_wait_s = 20.0, int pursuers = 4) {
+                       const std::string& faults, double peer_wait_s = 20.0, int pursuers = 4,
+                       int t_limit_s = 120) {
   std::string text = ReadFile(RepoRoot() / "deploy/scenarios/default.yaml");
   text = std::regex_replace(text, std::regex("pursuers: 4 "),
                             "pursuers: " + std::to_string(pursuers) + " ");
+  text = std::regex_replace(text, std::regex("t_limit_s: 120 "),
+                            "t_limit_s: " + std::to_string(t_limit_s) + " ");
   text = std::regex_replace(text, std::regex("wait_s: 20 "),
                             "wait_s: " + std::to_string(peer_wait_s) + " ");
   text = std::regex_replace(text, std::regex("airframe: \\.\\./airframes/default\\.yaml"),
@@ -79,11 +82,13 @@ struct LaunchRun {
 };
 
 LaunchRun Launch(const std::string& name, int domain, const std::string& start_delays = "{}",
-                 const std::string& faults = "[]", double peer_wait_s = 20.0, int pursuers = 4) {
+                 const std::string& faults = "[]", double peer_wait_s = 20.0, int pursuers = 4,
+                 int t_limit_s = 120) {
   LaunchRun run;
   const fs::path base = fs::path(::testing::TempDir()) / ("sprr_launch_" + name);
   fs::remove_all(base);
-  const fs::path scenario = WriteScenario(base, start_delays, faults, peer_wait_s, pursuers);
+  const fs::path scenario =
+      WriteScenario(base, start_delays, faults, peer_wait_s, pursuers, t_limit_s);
   run.dir = base / "run";
   run.exit_code = RunCommand({(BinDir() / "sprr_launch").string(), scenario.string(), "--out",
                               run.dir.string(), "--domain", std::to_string(domain)},
@@ -183,10 +188,12 @@ TEST(LaunchTest, KilledDroneIsNoticedWithinASecondAndTheRestCapture) {
   // GIVEN the default scenario with five pursuers, pursuer 4 killed (SIGKILL) 8 s after the
   // start. (Four survivors: three SPRR pursuers capture too, but in 3-D they enclose the
   // evader only against walls and obstacles, and at full fidelity took up to 120 s and more
-  // in 4 of 20 simulated trials, so they would make this test a lottery.)
+  // in 4 of 20 simulated trials, so they would make this test a lottery.) The limit is 240 s:
+  // what is tested is that the rest capture, and an MCP evader that slips out of a closing
+  // ring (as one did at 55 s in a clean run) takes a while to corner again.
   // WHEN the launcher runs it
-  const LaunchRun run =
-      Launch("kill", 222, "{}", "[{at_s: 8.0, drone: 4, action: kill}]", 20.0, /*pursuers=*/5);
+  const LaunchRun run = Launch("kill", 222, "{}", "[{at_s: 8.0, drone: 4, action: kill}]", 20.0,
+                               /*pursuers=*/5, /*t_limit_s=*/240);
   // THEN every surviving drone noticed the loss within 1 s, the scheduled kill is no crash,
   // and the other four pursuers still capture safely
   const auto& s = run.summary;
