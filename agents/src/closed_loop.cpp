@@ -27,15 +27,15 @@ double Separation(const std::vector<Eigen::Vector3d>& positions, std::size_t n) 
 }
 
 // Safety and capture bookkeeping, shared by every fidelity. Positions: pursuers, then evader.
+// Obstacle clearance is the agents' own: each keeps its exact minimum and measures its
+// clearance now when asked (Agent::clearance_m), so it is read only for kept samples.
 class Recorder {
  public:
-  Recorder(const perception::KdTree& map, const TrialConfig& config, std::size_t drones,
+  Recorder(const TrialConfig& config, const std::vector<std::unique_ptr<Agent>>& agents,
            TrialResult* result)
-      : map_(map), config_(config), n_(drones - 1), result_(result) {
+      : config_(config), agents_(agents), n_(agents.size() - 1), result_(result) {
     result_->min_pursuer_separation_m = std::numeric_limits<double>::infinity();
-    result_->min_obstacle_clearance_m = std::numeric_limits<double>::infinity();
-    result_->paths.assign(drones, {});
-    anchors_.assign(drones, Anchor{});
+    result_->paths.assign(agents.size(), {});
   }
 
   /// Measures the positions at t; returns true on capture. A history sample is kept when
@@ -47,17 +47,18 @@ class Recorder {
     for (std::size_t k = 0; k < n_; ++k)
       s.capture_distance_m = std::min(s.capture_distance_m, (pos[k] - pos.back()).norm());
     const bool captured = s.capture_distance_m < config_.r_capture_m;
-    const bool kept = config_.record_history && (keep || captured);
-    s.min_obstacle_clearance_m = std::numeric_limits<double>::infinity();
-    for (std::size_t k = 0; k < pos.size(); ++k)
-      s.min_obstacle_clearance_m = std::min(s.min_obstacle_clearance_m, Clearance(k, pos[k], kept));
     s.min_pursuer_separation_m = Separation(pos, n_);
     s.evader_volume_m3 = evader_volume;
     result_->min_pursuer_separation_m =
         std::min(result_->min_pursuer_separation_m, s.min_pursuer_separation_m);
-    result_->min_obstacle_clearance_m =
-        std::min(result_->min_obstacle_clearance_m, s.min_obstacle_clearance_m);
-    if (kept) {
+    result_->min_obstacle_clearance_m = std::numeric_limits<double>::infinity();
+    s.min_obstacle_clearance_m = std::numeric_limits<double>::infinity();
+    for (const auto& a : agents_)
+      result_->min_obstacle_clearance_m =
+          std::min(result_->min_obstacle_clearance_m, a->stats().min_obstacle_clearance_m);
+    if (config_.record_history && (keep || captured)) {
+      for (const auto& a : agents_)
+        s.min_obstacle_clearance_m = std::min(s.min_obstacle_clearance_m, a->clearance_m());
       result_->history.push_back(s);
       for (std::size_t k = 0; k < pos.size(); ++k) result_->paths[k].push_back(pos[k]);
     }
@@ -67,31 +68,10 @@ class Recorder {
   }
 
  private:
-  // Where drone k's clearance was last measured exactly, and what it was there.
-  struct Anchor {
-    Eigen::Vector3d p = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-    double clearance_m = 0.0;
-  };
-
-  // Drone k's obstacle clearance at p. Exact when the sample is kept; otherwise a lower bound
-  // (the anchor's clearance minus the distance flown since) stands in while it cannot lower
-  // the trial's minimum, so the minimum comes out exactly as if every step were measured.
-  double Clearance(std::size_t k, const Eigen::Vector3d& p, bool exact) {
-    Anchor& a = anchors_[k];
-    if (!exact && a.p.allFinite()) {
-      const double bound = a.clearance_m - (p - a.p).norm();
-      if (bound > result_->min_obstacle_clearance_m) return bound;
-    }
-    a.p = p;
-    a.clearance_m = map_.NearestDistance(p);
-    return a.clearance_m;
-  }
-
-  const perception::KdTree& map_;
   const TrialConfig& config_;
+  const std::vector<std::unique_ptr<Agent>>& agents_;
   std::size_t n_;
   TrialResult* result_;
-  std::vector<Anchor> anchors_;
 };
 
 // Mission time zero of a simulated trial; any positive stamp would do.
@@ -119,7 +99,7 @@ TrialResult RunAgents(const PlanningMap& map, const TrialConfig& config, const S
   const int keep_every = ac.replan_every_ticks;
 
   TrialResult result;
-  Recorder recorder(map.tree, config, count, &result);
+  Recorder recorder(config, agents, &result);
   if (recorder.Measure(0.0, pos, 0.0, true)) return result;
   for (std::int64_t k = 0; k < ticks; ++k) {
     for (auto& a : agents) a->Publish(k, kSimEpochNs);
