@@ -214,6 +214,40 @@ TEST(LaunchTest, KilledDroneIsNoticedWithinASecondAndTheRestCapture) {
     }
 }
 
+TEST(LaunchTest, FrozenDroneIsDroppedThenRejoinsWhenResumed) {
+  // GIVEN the default scenario with pursuer 2 frozen (SIGSTOP) 6 s after the start and thawed
+  // (SIGCONT) 3 s later, as a hung flight computer that recovers would be
+  // WHEN the launcher runs it
+  const LaunchRun run =
+      Launch("freeze", 224, "{}",
+             "[{at_s: 6.0, drone: 2, action: stop}, {at_s: 9.0, drone: 2, action: resume}]");
+  // THEN every peer dropped the frozen drone within 1 s and took it back within 1 s of the
+  // thaw; the thawed drone knew it had been away, threw away the samples that went stale
+  // while it slept (counted, not used), and the team still captured safely with every process
+  // exiting 0
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object());
+  ExpectSafeCapture(run);
+  EXPECT_EQ(run.exit_code, 0);
+  ASSERT_EQ(s["faults"].size(), 2u) << s["faults"].dump();
+  for (const auto& fault : s["faults"]) {
+    const auto& noticed = fault["noticed_by"];
+    for (int id : {0, 1, 3, 4}) {
+      const std::string k = std::to_string(id);
+      ASSERT_TRUE(noticed.contains(k) && noticed[k].is_number())
+          << "drone " << id << " never noticed the " << fault.value("action", "?") << ": "
+          << s["faults"].dump();
+      EXPECT_LE(noticed[k].get<double>(), 1.0) << "drone " << id << ", " << fault.dump();
+    }
+  }
+  const auto& thawed = s["drones"]["2"];
+  bool resumed = false;
+  for (const auto& e : thawed["peer_events"]) resumed |= e.value("kind", "") == "resumed";
+  EXPECT_TRUE(resumed) << thawed["peer_events"].dump();
+  EXPECT_GT(thawed["rejected_by_reason"].value("stale_stamp", 0), 0) << thawed.dump();
+  for (const auto& p : s["processes"]) EXPECT_EQ(p.value("exit_code", -1), 0) << p.dump();
+}
+
 TEST(LaunchTest, BadScenarioFailsAtStartNamingTheKey) {
   // GIVEN a scenario whose r_safe_m is negative
   const fs::path dir = fs::path(::testing::TempDir()) / "sprr_launch_bad";
