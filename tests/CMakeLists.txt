@@ -36,7 +36,7 @@ sprr_module_tests(planner sprr::planner)
 sprr_module_tests(dynamics sprr::dynamics)
 sprr_module_tests(agents sprr::agents_all)
 # The multi-process tests run the stack's binaries.
-add_dependencies(agents_launch_test sprr_launch sprr_agent sprr_referee sprr_rogue)
+add_dependencies(agents_launch_test sprr_launch sprr_agent sprr_referee sprr_rogue sprr_sim)
 add_dependencies(agents_experiment_test sprr_sim)
 
 add_subdirectory(bench)

@@ -4,7 +4,6 @@
 // at 500 Hz, its state published at 50 Hz, SPRR + strategy + Hybrid-A* + MINCO at 10 Hz. It
 // exits 0 when the mission ends (or on Ctrl-C), writing its logs into --out.
 
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +15,7 @@
 
 #include "sprr/agents/agent.h"
 #include "sprr/agents/app.h"
+#include "sprr/agents/cli.h"
 #include "sprr/agents/convert.h"
 #include "sprr/agents/dds.h"
 #include "sprr/agents/scenario.h"
@@ -28,7 +28,6 @@ constexpr double kWaitPublishPeriodS = 0.02;
 /// Without any word from the referee for this long (after the peer wait), the drone gives up.
 constexpr double kRefereeSilenceS = 5.0;
 constexpr int kExitOk = 0;
-constexpr int kExitBadInput = 2;
 constexpr int kExitNoReferee = 3;
 
 struct Options {
@@ -99,11 +98,7 @@ int Run(const Options& opt) {
                  opt.id, RoleName(role).c_str());
     return kExitBadInput;
   }
-  const int domain = opt.domain >= 0 ? opt.domain : scenario.network.domain_id;
-  if (domain < 0) {
-    std::fprintf(stderr, "sprr_agent: no DDS domain: pass --domain or set network.domain_id\n");
-    return kExitBadInput;
-  }
+  const int domain = DomainFor(scenario, opt.domain);
   const std::string name = "drone " + std::to_string(opt.id);
 
   const perception::World world = LoadScenarioMap(scenario);
@@ -289,20 +284,10 @@ int main(int argc, char** argv) {
   app.add_option("--role", opt.role, "pursuer or evader (must match the scenario's role for --id)")
       ->required()
       ->check(CLI::IsMember({"pursuer", "evader"}));
-  app.add_option("--scenario", opt.scenario, "scenario YAML file")->required();
-  app.add_option("--domain", opt.domain,
-                 "DDS domain id (default: the scenario's network.domain_id)")
-      ->check(CLI::Range(0, 232));
+  sprr::agents::AddScenarioOptions(app, &opt.scenario, &opt.domain);
   app.add_option("--out", opt.out, "run folder for this drone's logs (none if absent)");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = sprr::agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   sprr::agents::InstallStopHandlers();
-  try {
-    return sprr::agents::Run(opt);
-  } catch (const sprr::agents::ScenarioError& e) {
-    std::fprintf(stderr, "sprr_agent: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "sprr_agent (drone %d): %s\n", opt.id, e.what());
-    return 1;
-  }
+  return sprr::agents::RunTool("sprr_agent (drone " + std::to_string(opt.id) + ")",
+                               [&] { return sprr::agents::Run(opt); });
 }

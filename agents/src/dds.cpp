@@ -50,7 +50,6 @@ namespace dds = eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
 using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
 
-constexpr int kMaxDomainId = 232;
 /// RTPS well-known ports (RTPS 2.x section 9.6.1.1): metatraffic unicast port of participant
 /// pid on domain d is kPortBase + kDomainGain d + kMetaUnicastOffset + kParticipantGain pid.
 constexpr std::uint32_t kPortBase = 7400;

@@ -10,7 +10,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
@@ -31,6 +30,7 @@
 #include <system_error>
 #include <vector>
 
+#include "sprr/agents/cli.h"
 #include "sprr/agents/run_summary.h"
 #include "sprr/agents/scenario.h"
 
@@ -39,18 +39,19 @@ namespace {
 namespace fs = std::filesystem;
 using sprr::agents::FaultEvent;
 using sprr::agents::FaultRecord;
+using sprr::agents::kExitBadInput;
+using sprr::agents::kMaxDomainId;
+using sprr::agents::ParseCommandLine;
 using sprr::agents::ProcessOutcome;
 using sprr::agents::RunSummaryView;
 using sprr::agents::Scenario;
 
 constexpr int kExitCaptured = 0;
 constexpr int kExitNotCaptured = 1;
-constexpr int kExitBadInput = 2;
 constexpr int kExitCrashed = 3;
 
 constexpr int kMinFreshDomain = 1;  ///< a fresh domain is in [1, 200]
 constexpr int kFreshDomainCount = 200;
-constexpr int kMaxDomain = 232;          ///< Fast DDS's default port mapping allows 0..232
 constexpr double kPollPeriodS = 0.01;    ///< reaping and scheduling period
 constexpr double kTermToKillS = 3.0;     ///< SIGTERM, then SIGKILL this much later
 constexpr double kSafetyMarginS = 60.0;  ///< the overall timeout beyond peer_wait_s + t_limit_s
@@ -592,19 +593,14 @@ int main(int argc, char** argv) {
                  "the current directory");
   app.add_option("--domain", domain_arg,
                  "DDS domain id for every process; default network.domain_id, else a fresh one")
-      ->check(CLI::Range(0, kMaxDomain));
+      ->check(CLI::Range(0, kMaxDomainId));
   app.add_option("--bin-dir", bin_arg,
                  "folder holding sprr_agent and sprr_referee; default the folder of sprr_launch");
   app.add_flag("--quiet", quiet,
                "no progress lines; the referee's output goes to DIR/referee.log; the result "
                "table is still printed");
   app.footer(kFooter);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : kExitBadInput;
-  }
+  if (const int code = ParseCommandLine(app, argc, argv); code >= 0) return code;
 
   Scenario scenario;
   try {

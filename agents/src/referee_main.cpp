@@ -4,7 +4,6 @@
 // the mission status (reliable, transient-local), prints a progress line each second and
 // records the run into --out. It ends the run on capture, on the time limit or on Ctrl-C.
 
-#include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -15,6 +14,7 @@
 #include <string>
 
 #include "sprr/agents/app.h"
+#include "sprr/agents/cli.h"
 #include "sprr/agents/convert.h"
 #include "sprr/agents/dds.h"
 #include "sprr/agents/referee.h"
@@ -48,11 +48,7 @@ void WriteMapPoints(const std::string& path, const perception::PointCloud& point
 
 int Run(const Options& opt) {
   const Scenario scenario = LoadScenario(opt.scenario);
-  const int domain = opt.domain >= 0 ? opt.domain : scenario.network.domain_id;
-  if (domain < 0) {
-    std::fprintf(stderr, "sprr_referee: no DDS domain: pass --domain or set network.domain_id\n");
-    return 2;
-  }
+  const int domain = DomainFor(scenario, opt.domain);
   const perception::World world = LoadScenarioMap(scenario);
   const perception::KdTree tree(world.points);
 
@@ -194,21 +190,10 @@ int main(int argc, char** argv) {
       "sprr_referee: judges a run of the SPRR capture stack: starts the mission, detects capture "
       "and safety breaches, publishes the mission status, records the run.\nExit codes: 0 the "
       "run was judged (whatever its outcome), 2 bad input, 1 any other error."};
-  app.add_option("--scenario", opt.scenario, "scenario YAML file")->required();
-  app.add_option("--domain", opt.domain,
-                 "DDS domain id (default: the scenario's network.domain_id)")
-      ->check(CLI::Range(0, 232));
+  sprr::agents::AddScenarioOptions(app, &opt.scenario, &opt.domain);
   app.add_option("--out", opt.out, "run folder for referee.csv, events.csv, referee.json");
   app.add_flag("--quiet", opt.quiet, "no progress lines");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = sprr::agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   sprr::agents::InstallStopHandlers();
-  try {
-    return sprr::agents::Run(opt);
-  } catch (const sprr::agents::ScenarioError& e) {
-    std::fprintf(stderr, "sprr_referee: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "sprr_referee: %s\n", e.what());
-    return 1;
-  }
+  return sprr::agents::RunTool("sprr_referee", [&] { return sprr::agents::Run(opt); });
 }

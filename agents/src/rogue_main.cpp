@@ -5,7 +5,6 @@
 // than any region has. Every receiver must
 // drop and count each of them and fly on.
 
-#include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -13,6 +12,7 @@
 #include <string>
 
 #include "sprr/agents/app.h"
+#include "sprr/agents/cli.h"
 #include "sprr/agents/convert.h"
 #include "sprr/agents/dds.h"
 #include "sprr/agents/scenario.h"
@@ -71,14 +71,10 @@ const char* Name(Kind k) {
 
 int Run(const Options& opt) {
   const Scenario scenario = LoadScenario(opt.scenario);
-  const int domain = opt.domain >= 0 ? opt.domain : scenario.network.domain_id;
-  if (domain < 0) {
-    std::fprintf(stderr, "sprr_rogue: no DDS domain: pass --domain or set network.domain_id\n");
-    return 2;
-  }
+  const int domain = DomainFor(scenario, opt.domain);
   if (opt.target < 0 || opt.target >= scenario.num_drones()) {
     std::fprintf(stderr, "sprr_rogue: --target %d is not a drone of the scenario\n", opt.target);
-    return 2;
+    return kExitBadInput;
   }
   DdsOptions options = DdsOptionsFor(scenario, domain, kToolParticipantId, "rogue");
   options.publish_state = true;
@@ -158,20 +154,12 @@ int main(int argc, char** argv) {
   CLI::App app{
       "sprr_rogue: publishes malformed samples into a run's DDS domain, in turn, to check that "
       "every process drops and counts them and flies on. For fault-injection tests only."};
-  app.add_option("--scenario", opt.scenario, "the run's scenario YAML file")->required();
-  app.add_option("--domain", opt.domain,
-                 "DDS domain id (default: the scenario's network.domain_id)")
-      ->check(CLI::Range(0, 232));
+  sprr::agents::AddScenarioOptions(app, &opt.scenario, &opt.domain, "the run's scenario YAML file");
   app.add_option("--duration", opt.duration_s, "seconds to keep publishing")
       ->check(CLI::Range(0.1, 3600.0));
   app.add_option("--rate", opt.rate_hz, "samples per second")->check(CLI::Range(0.1, 1000.0));
   app.add_option("--target", opt.target, "the drone whose id the spoofed samples claim");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = sprr::agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   sprr::agents::InstallStopHandlers();
-  try {
-    return sprr::agents::Run(opt);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "sprr_rogue: %s\n", e.what());
-    return 1;
-  }
+  return sprr::agents::RunTool("sprr_rogue", [&] { return sprr::agents::Run(opt); });
 }

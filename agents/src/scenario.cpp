@@ -47,7 +47,6 @@ constexpr double kMaxReplanHz = 50.0;
 constexpr double kMinLostAfterS = 0.05;
 constexpr double kMaxLostAfterS = 1.0;
 constexpr double kMaxWaitS = 600.0;
-constexpr int kMaxDomainId = 232;  // the largest domain whose RTPS ports fit in 16 bits
 constexpr double kMinParticipantLeaseS = 0.1;
 constexpr double kMaxParticipantLeaseS = 60.0;
 constexpr double kMinAnnouncementS = 0.01;

@@ -6,7 +6,6 @@
 
 #include <unistd.h>
 
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -21,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "sprr/agents/cli.h"
 #include "sprr/agents/closed_loop.h"
 #include "sprr/perception/map_io.h"
 #include "sprr/perception/world.h"
@@ -291,7 +291,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--out", opt.out, "output folder")->required();
   app.add_flag("--quiet", opt.quiet, "no progress line");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = sprr::agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   try {
     return sprr::agents::Run(opt);
   } catch (const std::exception& e) {

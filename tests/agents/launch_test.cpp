@@ -273,5 +273,26 @@ TEST(LaunchTest, BadScenarioFailsAtStartNamingTheKey) {
   }
 }
 
+TEST(LaunchTest, EveryToolAnswersABadCommandLineWithCodeTwoAndHelpWithZero) {
+  // GIVEN each of the stack's tools
+  const fs::path dir = fs::path(::testing::TempDir()) / "sprr_cli";
+  fs::create_directories(dir);
+  for (const char* tool : {"sprr_agent", "sprr_referee", "sprr_rogue", "sprr_launch", "sprr_sim"}) {
+    const std::string bin = (BinDir() / tool).string();
+    // WHEN it is given an option it does not know, and then --help
+    const int bad = RunCommand({bin, "--no-such-option"}, dir / (std::string(tool) + ".bad.log"));
+    const int help = RunCommand({bin, "--help"}, dir / (std::string(tool) + ".help.log"));
+    // THEN it exits 2 saying what is wrong (here: a required option is missing) and pointing
+    // at --help, and 0 with a usage text
+    EXPECT_EQ(bad, 2) << tool;
+    const std::string said = ReadFile(dir / (std::string(tool) + ".bad.log"));
+    EXPECT_NE(said.find("is required"), std::string::npos) << tool << ": " << said;
+    EXPECT_NE(said.find("--help"), std::string::npos) << tool << ": " << said;
+    EXPECT_EQ(help, 0) << tool;
+    EXPECT_NE(ReadFile(dir / (std::string(tool) + ".help.log")).find("Usage"), std::string::npos)
+        << tool;
+  }
+}
+
 }  // namespace
 }  // namespace sprr::agents

@@ -25,6 +25,9 @@ class ScenarioError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The largest DDS domain id whose RTPS ports (default port mapping) fit in 16 bits.
+inline constexpr int kMaxDomainId = 232;
+
 struct NetworkConfig {
   enum class Transport : std::uint8_t {
     kUdp,      ///< UDPv4 only (no shared memory): what multi-host and fault runs need
