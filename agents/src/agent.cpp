@@ -1,19 +1,17 @@
 #include "sprr/agents/agent.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 
+#include "sprr/planner/stopwatch.h"
+
 namespace sprr::agents {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double MsSince(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
+using Clock = planner::StageClock;
+using planner::MsSince;
 
 constexpr double kNsPerS = 1e9;
 
@@ -133,15 +131,18 @@ void Agent::ResetAt(std::int64_t tick, const Eigen::Vector3d& position) {
   state_msg_.q.setIdentity();
 }
 
+dynamics::Reference ReferenceOf(const planner::TrajectoryState& s) {
+  dynamics::Reference r;
+  r.p_world = s.p;
+  r.v_world = s.v;
+  r.a_world = s.a;
+  r.j_world = s.j;
+  return r;
+}
+
 dynamics::Reference Agent::ReferenceAt(double t_s) const {
   if (flying_.empty()) return dynamics::Reference::Hold(hold_, 0.0);
-  const planner::TrajectoryState ts = flying_.Evaluate(t_s - flying_since_s_);
-  dynamics::Reference r;
-  r.p_world = ts.p;
-  r.v_world = ts.v;
-  r.a_world = ts.a;
-  r.j_world = ts.j;
-  return r;
+  return ReferenceOf(flying_.Evaluate(t_s - flying_since_s_));
 }
 
 void Agent::PublishWaiting(std::int64_t now_ns) {

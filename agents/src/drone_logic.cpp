@@ -1,18 +1,16 @@
 #include "sprr/agents/drone_logic.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <stdexcept>
+
+#include "sprr/planner/stopwatch.h"
 
 namespace sprr::agents {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double MsSince(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
+using Clock = planner::StageClock;
+using planner::MsSince;
 
 }  // namespace
 

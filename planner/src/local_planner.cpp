@@ -1,21 +1,18 @@
 #include "sprr/planner/local_planner.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <stdexcept>
+
+#include "sprr/planner/stopwatch.h"
 
 namespace sprr::planner {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using Clock = StageClock;
 
 // A drone that starts outside its region may stray this much farther while it comes back.
 constexpr double kStartSlackM = 1e-3;
-
-double MsSince(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
 
 }  // namespace
 

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string>
 
+#include "sprr/agents/agent.h"
 #include "sprr/dynamics/controller.h"
 #include "sprr/dynamics/figure_eight.h"
 #include "sprr/dynamics/params.h"
@@ -71,13 +72,7 @@ std::string Sci(double x) {
 }
 
 dynamics::Reference ReferenceAt(const planner::Trajectory& traj, double t_s) {
-  const planner::TrajectoryState s = traj.Evaluate(t_s);
-  dynamics::Reference ref;
-  ref.p_world = s.p;
-  ref.v_world = s.v;
-  ref.a_world = s.a;
-  ref.j_world = s.j;
-  return ref;
+  return agents::ReferenceOf(traj.Evaluate(t_s));
 }
 
 // At rest at p with every rotor at hover speed.

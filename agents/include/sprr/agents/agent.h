@@ -90,6 +90,9 @@ struct AgentStats {
   double min_obstacle_clearance_m = 0.0;  ///< of the model, every control tick
 };
 
+/// The controller's reference at a point of a planned trajectory (yaw held at 0).
+dynamics::Reference ReferenceOf(const planner::TrajectoryState& s);
+
 class Agent {
  public:
   /// map and exchange must outlive the agent. Throws std::invalid_argument on a bad config.
