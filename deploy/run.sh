@@ -10,7 +10,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then
-  sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'
   exit 0
 fi
 scenario=$root/deploy/scenarios/default.yaml
@@ -40,6 +40,7 @@ while (($#)); do
       ;;
     --out=*)
       out=${1#--out=}
+      [[ -n "$out" ]] || { echo "run.sh: --out needs a folder" >&2; exit 2; }
       shift
       ;;
     *)
@@ -57,7 +58,8 @@ if [[ -z "$out" ]]; then
 fi
 status=0
 "$bin/sprr_launch" "$scenario" --out "$out" ${launch_args[@]+"${launch_args[@]}"} || status=$?
-if [[ -d "$out" ]]; then
+# Exit code 2 is a refusal before anything ran: a folder given with --out may hold an older run.
+if [[ "$status" -ne 2 && -d "$out" ]]; then
   if ((in_runs)); then
     ln -sfn "$(basename "$out")" "$root/runs/latest"
   fi

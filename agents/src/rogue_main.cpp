@@ -153,7 +153,8 @@ int main(int argc, char** argv) {
   sprr::agents::Options opt;
   CLI::App app{
       "sprr_rogue: publishes malformed samples into a run's DDS domain, in turn, to check that "
-      "every process drops and counts them and flies on. For fault-injection tests only."};
+      "every process drops and counts them and flies on. For fault-injection tests only.\nExit "
+      "codes: 0 done, 2 bad input, 1 any other error."};
   sprr::agents::AddScenarioOptions(app, &opt.scenario, &opt.domain, "the run's scenario YAML file");
   app.add_option("--duration", opt.duration_s, "seconds to keep publishing")
       ->check(CLI::Range(0.1, 3600.0));

@@ -16,6 +16,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace sprr::agents {
@@ -240,6 +241,7 @@ TEST(LaunchTest, FrozenDroneIsDroppedThenRejoinsWhenResumed) {
       EXPECT_LE(noticed[k].get<double>(), 1.0) << "drone " << id << ", " << fault.dump();
     }
   }
+  ASSERT_TRUE(s["drones"].contains("2")) << "no record of the frozen drone: " << s.dump();
   const auto& thawed = s["drones"]["2"];
   bool resumed = false;
   for (const auto& e : thawed["peer_events"]) resumed |= e.value("kind", "") == "resumed";
@@ -274,23 +276,40 @@ TEST(LaunchTest, BadScenarioFailsAtStartNamingTheKey) {
 }
 
 TEST(LaunchTest, EveryToolAnswersABadCommandLineWithCodeTwoAndHelpWithZero) {
-  // GIVEN each of the stack's tools
+  // GIVEN each of the stack's tools with the options it requires (the scenario need not exist:
+  // the command line is judged before any file is read)
   const fs::path dir = fs::path(::testing::TempDir()) / "sprr_cli";
   fs::create_directories(dir);
-  for (const char* tool : {"sprr_agent", "sprr_referee", "sprr_rogue", "sprr_launch", "sprr_sim"}) {
+  const std::string scenario = (dir / "never_read.yaml").string();
+  const std::vector<std::pair<std::string, std::vector<std::string>>> tools = {
+      {"sprr_agent", {"--id", "0", "--role", "pursuer", "--scenario", scenario}},
+      {"sprr_referee", {"--scenario", scenario}},
+      {"sprr_rogue", {"--scenario", scenario}},
+      {"sprr_launch", {scenario}},
+      {"sprr_sim", {"--out", (dir / "sim").string()}},
+  };
+  for (const auto& [tool, required] : tools) {
     const std::string bin = (BinDir() / tool).string();
-    // WHEN it is given an option it does not know, and then --help
-    const int bad = RunCommand({bin, "--no-such-option"}, dir / (std::string(tool) + ".bad.log"));
-    const int help = RunCommand({bin, "--help"}, dir / (std::string(tool) + ".help.log"));
-    // THEN it exits 2 saying what is wrong (here: a required option is missing) and pointing
-    // at --help, and 0 with a usage text
-    EXPECT_EQ(bad, 2) << tool;
-    const std::string said = ReadFile(dir / (std::string(tool) + ".bad.log"));
-    EXPECT_NE(said.find("is required"), std::string::npos) << tool << ": " << said;
-    EXPECT_NE(said.find("--help"), std::string::npos) << tool << ": " << said;
-    EXPECT_EQ(help, 0) << tool;
-    EXPECT_NE(ReadFile(dir / (std::string(tool) + ".help.log")).find("Usage"), std::string::npos)
-        << tool;
+    const fs::path log = dir / (tool + ".log");
+    // WHEN it is given an option it does not know
+    std::vector<std::string> args = {bin};
+    args.insert(args.end(), required.begin(), required.end());
+    args.push_back("--no-such-option");
+    const int unknown = RunCommand(args, log);
+    const std::string said_unknown = ReadFile(log);
+    // THEN it exits 2 naming the option
+    EXPECT_EQ(unknown, 2) << tool << ": " << said_unknown;
+    EXPECT_NE(said_unknown.find("--no-such-option"), std::string::npos)
+        << tool << ": " << said_unknown;
+    // WHEN a required option is missing THEN it exits 2 saying so and pointing at --help
+    const int missing = RunCommand({bin}, log);
+    const std::string said_missing = ReadFile(log);
+    EXPECT_EQ(missing, 2) << tool << ": " << said_missing;
+    EXPECT_NE(said_missing.find("is required"), std::string::npos) << tool << ": " << said_missing;
+    EXPECT_NE(said_missing.find("--help"), std::string::npos) << tool << ": " << said_missing;
+    // WHEN it is asked for --help THEN it exits 0 with a usage text
+    EXPECT_EQ(RunCommand({bin, "--help"}, log), 0) << tool;
+    EXPECT_NE(ReadFile(log).find("Usage"), std::string::npos) << tool;
   }
 }
 
