@@ -27,8 +27,8 @@ double Separation(const std::vector<Eigen::Vector3d>& positions, std::size_t n) 
 }
 
 // Safety and capture bookkeeping, shared by every fidelity. Positions: pursuers, then evader.
-// Obstacle clearance is the agents' own: each keeps its exact minimum and measures its
-// clearance now when asked (Agent::clearance_m), so it is read only for kept samples.
+// Obstacle clearance is the agents' own (each keeps its exact minimum, and measures its
+// clearance now only when asked), so it is read only for kept samples and at the end.
 class Recorder {
  public:
   Recorder(const TrialConfig& config, const std::vector<std::unique_ptr<Agent>>& agents,
@@ -51,12 +51,8 @@ class Recorder {
     s.evader_volume_m3 = evader_volume;
     result_->min_pursuer_separation_m =
         std::min(result_->min_pursuer_separation_m, s.min_pursuer_separation_m);
-    result_->min_obstacle_clearance_m = std::numeric_limits<double>::infinity();
-    s.min_obstacle_clearance_m = std::numeric_limits<double>::infinity();
-    for (const auto& a : agents_)
-      result_->min_obstacle_clearance_m =
-          std::min(result_->min_obstacle_clearance_m, a->stats().min_obstacle_clearance_m);
     if (config_.record_history && (keep || captured)) {
+      s.min_obstacle_clearance_m = std::numeric_limits<double>::infinity();
       for (const auto& a : agents_)
         s.min_obstacle_clearance_m = std::min(s.min_obstacle_clearance_m, a->clearance_m());
       result_->history.push_back(s);
@@ -100,19 +96,21 @@ TrialResult RunAgents(const PlanningMap& map, const TrialConfig& config, const S
 
   TrialResult result;
   Recorder recorder(config, agents, &result);
-  if (recorder.Measure(0.0, pos, 0.0, true)) return result;
-  for (std::int64_t k = 0; k < ticks; ++k) {
+  bool captured = recorder.Measure(0.0, pos, 0.0, true);
+  for (std::int64_t k = 0; k < ticks && !captured; ++k) {
     for (auto& a : agents) a->Publish(k, kSimEpochNs);
     for (auto& a : agents) a->Advance(k, kSimEpochNs);
     for (std::size_t id = 0; id < count; ++id) pos[id] = agents[id]->position();
     result.steps = static_cast<int>(k + 1);
     const double evader_volume = agents.back()->decision().evader_volume_m3;
-    if (recorder.Measure(static_cast<double>(k + 1) * dt_s, pos, evader_volume,
-                         (k + 1) % keep_every == 0))
-      break;
+    captured = recorder.Measure(static_cast<double>(k + 1) * dt_s, pos, evader_volume,
+                                (k + 1) % keep_every == 0);
   }
+  result.min_obstacle_clearance_m = std::numeric_limits<double>::infinity();
   for (const auto& a : agents) {
     const AgentStats& st = a->stats();
+    result.min_obstacle_clearance_m =
+        std::min(result.min_obstacle_clearance_m, st.min_obstacle_clearance_m);
     result.unusable_regions += st.unusable_regions;
     result.failed_plans += st.failed_plans;
     result.braking_plans += st.braking_plans;
@@ -176,12 +174,9 @@ DroneConfig DroneConfigFor(const TrialConfig& config, int id) {
     dc.sprr.outside_tolerance_m = 0.5 * config.planning_margin_m;
   dc.evasion.v_max_mps = config.v_max_mps;
   dc.goal_lookahead_m = config.goal_lookahead_m;
-  // The closing rule (planner/strategy.h) is for rings that cannot close: four pursuers
-  // 2 r_plan apart come no nearer to the evader than sqrt(6) / 4 x 2 r_plan. Where that is
-  // inside r_c (the kinematic planning radius) eq. 13 alone closes, and backing off would only
-  // open the ring (a GP evader then escaped in a kinematic trial).
-  constexpr double kTetrahedronCircumradiusPerEdge = 0.61237243569579452;
-  if (kTetrahedronCircumradiusPerEdge * 2.0 * config.r_plan_m() < config.r_capture_m)
+  // The closing rule is for rings that cannot close; where eq. 13 alone closes (the kinematic
+  // planning radius) backing off would only open the ring (a GP evader then escaped).
+  if (planner::EvenRingCaptures(config.r_plan_m(), config.r_capture_m))
     dc.pursuit.closing_radius_m = 0.0;
   return dc;
 }

@@ -211,6 +211,11 @@ Goal BEcbvcGoal(const PursuerView& view, const PursuitParams& params) {
   return Hold(view.self);  // self is not in the team list
 }
 
+bool EvenRingCaptures(double r_plan_m, double r_capture_m) {
+  const double circumradius_per_edge = std::sqrt(6.0) / 4.0;
+  return circumradius_per_edge * 2.0 * r_plan_m < r_capture_m;
+}
+
 Goal PursuerGoal(PursuerMethod method, const PursuerView& view, const PursuitParams& params) {
   switch (method) {
     case PursuerMethod::kSprr:

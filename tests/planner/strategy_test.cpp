@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "sprr/perception/kdtree.h"
@@ -114,6 +115,17 @@ TEST(StrategyTest, SprrClosingRuleLeavesFarPursuersToEq13) {
   // WHEN both apply the capture law THEN the near one strikes and the far one keeps eq. 13
   EXPECT_EQ(SprrPursuerGoal(s.View(0, &team)).kind, GoalKind::kStrike);
   EXPECT_EQ(SprrPursuerGoal(s.View(1, &team)).kind, GoalKind::kSharedFace);
+}
+
+TEST(StrategyTest, EvenRingCapturesOnlyWhereTheTetrahedronFitsInsideTheCaptureRadius) {
+  // GIVEN r_c = 0.4 m WHEN the planning radius is the kinematic one (0.31 m: circumradius
+  // 0.38 m) or the full-fidelity one (0.36 m: 0.44 m) THEN only the first ring closes alone
+  EXPECT_TRUE(EvenRingCaptures(0.31, 0.4));
+  EXPECT_FALSE(EvenRingCaptures(0.36, 0.4));
+  // AND the bound is the tetrahedron's: edge 2 r_plan, circumradius sqrt(6)/4 of it
+  const double r_plan_at_bound = 0.4 / (2.0 * std::sqrt(6.0) / 4.0);
+  EXPECT_TRUE(EvenRingCaptures(r_plan_at_bound - 1e-9, 0.4));
+  EXPECT_FALSE(EvenRingCaptures(r_plan_at_bound + 1e-9, 0.4));
 }
 
 TEST(StrategyTest, BvcGreedyGoesToOwnCellPointClosestToEvader) {

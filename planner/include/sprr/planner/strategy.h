@@ -90,6 +90,11 @@ struct PursuerView {
 /// others at 0.5 m, a pursuer 2 r_plan from each of them reaches 0.38 m of the evader.
 Goal SprrPursuerGoal(const PursuerView& view, const PursuitParams& params = {});
 
+/// Whether eq. 13 alone can bring a pursuer within r_capture_m of the evader: four pursuers
+/// whose buffered cells keep them 2 r_plan_m apart come no nearer to it than the circumradius
+/// of a regular tetrahedron of that edge. Where it cannot, the closing rule is needed.
+bool EvenRingCaptures(double r_plan_m, double r_capture_m);
+
 /// BVC-G (our reading of Wang et al. 2023, paper ref. [13]): the point of the pursuer's own
 /// buffered cell with obstacle halfspaces that is closest to the evader.
 Goal BvcGreedyGoal(const PursuerView& view);
