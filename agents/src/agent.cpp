@@ -198,6 +198,7 @@ void Agent::UpdatePeers(double t_s, std::int64_t now_ns) {
     p.role = m.role;
     p.position = m.p;
     p.uncertainty_m = config_.v_max_mps * age_s;
+    p.velocity = m.v;
     peers_.push_back(p);
   }
 }
@@ -207,8 +208,9 @@ void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
   const double t_s = static_cast<double>(tick) * config_.control_dt_s;
   const std::int64_t now_ns = StampNs(epoch_ns, t_s);
   UpdatePeers(t_s, now_ns);
-  const Decision& d = logic_.Decide(position(), peers_);
-  const planner::Region& region = logic_.own_region();
+  const Decision& d = logic_.Decide(position(), peers_, velocity());
+  const planner::Region& region = logic_.motion_region();
+  const planner::Region& sprr = logic_.own_region();
   ++stats_.replans;
 
   ReplanTiming timing;
@@ -218,7 +220,7 @@ void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
   timing.strategy_ms = d.timing.strategy_ms;
   timing.route_ms = d.timing.route_ms;
 
-  region_volume_m3_ = region.polytope.empty() ? 0.0 : region.polytope.Volume();
+  region_volume_m3_ = sprr.polytope.empty() ? 0.0 : sprr.polytope.Volume();
   bool new_trajectory = false;
   if (!region.usable()) {
     ++stats_.unusable_regions;
@@ -266,11 +268,11 @@ void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
   region_msg_.role = config_.drone.role;
   region_msg_.seq++;
   region_msg_.stamp_ns = now_ns;
-  region_msg_.status = region.status;
+  region_msg_.status = sprr.status;
   region_msg_.halfspaces.assign(
-      region.halfspaces.begin(),
-      region.halfspaces.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(
-                                      region.halfspaces.size(), kMaxRegionHalfspaces)));
+      sprr.halfspaces.begin(),
+      sprr.halfspaces.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(
+                                    sprr.halfspaces.size(), kMaxRegionHalfspaces)));
   region_msg_.volume_m3 = region_volume_m3_;
   region_msg_.evader_volume_m3 = d.evader_volume_m3;
   // Eq. 13's lookahead may point beyond Q; the planner clamps it into the region anyway.

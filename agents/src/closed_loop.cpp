@@ -174,10 +174,10 @@ DroneConfig DroneConfigFor(const TrialConfig& config, int id) {
     dc.sprr.outside_tolerance_m = 0.5 * config.planning_margin_m;
   dc.evasion.v_max_mps = config.v_max_mps;
   dc.goal_lookahead_m = config.goal_lookahead_m;
-  // The closing rule is for rings that cannot close; where eq. 13 alone closes (the kinematic
-  // planning radius) backing off would only open the ring (a GP evader then escaped).
-  if (planner::EvenRingCaptures(config.r_plan_m(), config.r_capture_m))
-    dc.pursuit.closing_radius_m = 0.0;
+  dc.plan_past_evader = config.plan_past_evader;
+  // The endgame is for rings that cannot close; where they close alone (the kinematic planning
+  // radius) holding back would only open the ring (a GP evader then escaped).
+  dc.pursuit = planner::EndgameParams(config.r_plan_m(), config.r_capture_m, dc.pursuit);
   return dc;
 }
 
@@ -206,11 +206,9 @@ TrialConfig TrialConfig::ForFidelity(dynamics::Fidelity fidelity) {
       break;
     case dynamics::Fidelity::kTrajectory:
       c.planning_margin_m = 0.03;  // > the 1 cm residual a checked trajectory may have
-      c.goal_lookahead_m = 2.0;    // two seconds at v_max along eq. 13
       break;
     case dynamics::Fidelity::kFull:
       c.planning_margin_m = 0.06;  // plus tracking error, a few centimetres at 1 m/s
-      c.goal_lookahead_m = 2.0;
       c.sim_dt_s = 0.002;  // one controller tick per step, fresh reference each tick
       break;
   }

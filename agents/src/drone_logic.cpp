@@ -70,7 +70,8 @@ void DroneLogic::FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal) {
 }
 
 const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
-                                   const std::vector<planner::AgentPosition>& peers) {
+                                   const std::vector<planner::AgentPosition>& peers,
+                                   const Eigen::Vector3d& self_velocity) {
   using planner::Role;
   Decision& d = decision_;
   d.timing = {};
@@ -80,15 +81,27 @@ const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
 
   auto t0 = Clock::now();
   d.own_status = builder_.Build(me, peers, &own_);
+  use_corridor_ = false;
+  if (config_.plan_past_evader && config_.role == Role::kPursuer) {
+    mates_.clear();
+    for (const auto& p : peers)
+      if (p.role != Role::kEvader) mates_.push_back(p);
+    if (mates_.size() != peers.size()) {
+      builder_.Build(me, mates_, &corridor_);
+      use_corridor_ = true;
+    }
+  }
   d.timing.own_region_ms = MsSince(t0);
 
   if (config_.role == Role::kEvader) {
     t0 = Clock::now();
     planner::EvaderView view;
     view.self = self;
+    view.self_velocity = self_velocity;
     view.own = &own_;
     view.pursuers = &peers;
     view.world = config_.sprr.world;
+    view.voxels = voxels_;
     d.goal = planner::EvaderGoal(config_.policy, view, config_.evasion);
     d.evader_volume_m3 = own_.polytope.empty() ? 0.0 : own_.polytope.Volume();
     d.timing.strategy_ms = MsSince(t0);
@@ -113,6 +126,7 @@ const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
   planner::PursuerView view;
   view.self_id = config_.id;
   view.self = self;
+  view.world = config_.sprr.world;
   view.own = &own_;
   view.team = &team_;
   if (evader == nullptr) {
@@ -133,7 +147,11 @@ const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
   d.goal = planner::PursuerGoal(config_.method, view, config_.pursuit);
   d.timing.strategy_ms = MsSince(t0);
   FollowRoute(self, &d.goal);
-  if (config_.goal_lookahead_m > 0.0 && d.goal.kind == planner::GoalKind::kSharedFace &&
+  // The motion layer is the same for every method: a goal nearer than the lookahead moves out
+  // along its direction (the endgame's points are meant exactly and stay).
+  const bool endgame =
+      d.goal.kind == planner::GoalKind::kStrike || d.goal.kind == planner::GoalKind::kMakeRoom;
+  if (config_.goal_lookahead_m > 0.0 && d.goal.kind != planner::GoalKind::kHold && !endgame &&
       !d.routed) {
     const Eigen::Vector3d delta = d.goal.point - self;
     const double dist = delta.norm();

@@ -316,7 +316,7 @@ void ReadTeam(const Reader& r, const YAML::Node& root, Scenario* s) {
   if (Reader::Present(team, "evader_policy")) {
     const std::string text = r.String(team["evader_policy"], "team.evader_policy");
     if (!planner::Parse(text, &s->policy))
-      r.Fail("team.evader_policy", "unknown policy '" + text + "' (expected gp, mcp or pfp)");
+      r.Fail("team.evader_policy", "unknown policy '" + text + "' (expected gp, mcp, pfp, lookahead or cover)");
   }
 }
 

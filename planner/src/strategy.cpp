@@ -1,6 +1,7 @@
 #include "sprr/planner/strategy.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <cctype>
 #include <cmath>
@@ -39,6 +40,57 @@ Eigen::Vector3d FibonacciDirection(int k, int n) {
   return {r * std::cos(phi), r * std::sin(phi), z};
 }
 
+// Whether p lies strictly inside the convex hull of the n points at(0..n-1): every supporting
+// plane through three of them has p strictly on the inner side (O(n^4), n <= 22 here).
+template <typename At>
+bool InsideHull(int n, const At& at, const Eigen::Vector3d& p) {
+  if (n < 4) return false;
+  bool any_facet = false;
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      for (int k = j + 1; k < n; ++k) {
+        const Eigen::Vector3d& a = at(i);
+        Eigen::Vector3d normal = (at(j) - a).cross(at(k) - a);
+        const double norm = normal.norm();
+        if (!(norm > kHullTolM)) continue;
+        normal /= norm;
+        // A supporting plane has every point on one side; orient it outward.
+        int above = 0, below = 0;
+        for (int q = 0; q < n; ++q) {
+          const double s = normal.dot(at(q) - a);
+          if (s > kHullTolM) ++above;
+          if (s < -kHullTolM) ++below;
+        }
+        if (above > 0 && below > 0) continue;
+        if (above == 0 && below == 0) return false;  // every point on one plane: flat hull
+        if (above > 0) normal = -normal;
+        any_facet = true;
+        if (normal.dot(p - a) >= -kHullTolM) return false;
+      }
+    }
+  }
+  return any_facet;
+}
+
+// B-ECBVC's encirclement test: the evader inside the hull of the pursuers and of its own
+// projections onto the walls of Q nearer than radius_m.
+bool Enclosed(const PursuerView& view, const std::vector<AgentPosition>& team, double radius_m) {
+  std::array<Eigen::Vector3d, kMaxTeam + 6> points;
+  int n = 0;
+  for (const AgentPosition& p : team) points[static_cast<std::size_t>(n++)] = p.position;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (const double wall : {view.world.min[axis], view.world.max[axis]}) {
+      if (!(std::abs(view.evader[axis] - wall) < radius_m)) continue;
+      Eigen::Vector3d on_wall = view.evader;
+      on_wall[axis] = wall;
+      points[static_cast<std::size_t>(n++)] = on_wall;
+    }
+  }
+  return InsideHull(
+      n, [&](int i) -> const Eigen::Vector3d& { return points[static_cast<std::size_t>(i)]; },
+      view.evader);
+}
+
 }  // namespace
 
 const char* ToString(PursuerMethod method) {
@@ -61,6 +113,10 @@ const char* ToString(EvaderPolicy policy) {
       return "mcp";
     case EvaderPolicy::kPotentialField:
       return "pfp";
+    case EvaderPolicy::kLookahead:
+      return "lookahead";
+    case EvaderPolicy::kCover:
+      return "cover";
   }
   return "unknown";
 }
@@ -86,6 +142,10 @@ bool Parse(const std::string& text, EvaderPolicy* out) {
     *out = EvaderPolicy::kMoveToCentroid;
   else if (t == "pfp" || t == "potential")
     *out = EvaderPolicy::kPotentialField;
+  else if (t == "lookahead" || t == "la")
+    *out = EvaderPolicy::kLookahead;
+  else if (t == "cover")
+    *out = EvaderPolicy::kCover;
   else
     return false;
   return true;
@@ -111,23 +171,58 @@ Eigen::Vector3d VolumeGradient(const SharedFace& face, const Eigen::Vector3d& x_
   return face.area_m2 * (x_i - face.centroid) / d;
 }
 
-Goal SprrPursuerGoal(const PursuerView& view, const PursuitParams& params) {
-  if (!OwnUsable(view)) return Hold(view.self);
+bool EndgameGoal(const PursuerView& view, const PursuitParams& params, Goal* out) {
+  if (!(params.closing_radius_m > 0.0) || view.team == nullptr) return false;
   const Eigen::Vector3d offset = view.self - view.evader;
   const double distance = offset.norm();
-  if (view.team != nullptr && distance < params.closing_radius_m && distance > 0.0) {
-    bool nearest = true;
-    for (const AgentPosition& mate : *view.team) {
-      if (mate.id == view.self_id) continue;
-      const double d = (mate.position - view.evader).norm();
-      if (d < distance || (d == distance && mate.id < view.self_id)) nearest = false;
-    }
-    if (nearest) return Make(view.evader, GoalKind::kStrike);
-    return Make(view.evader + offset * (params.closing_radius_m / distance), GoalKind::kMakeRoom);
+  if (!(distance < params.closing_radius_m && distance > 0.0)) return false;
+  const AgentPosition* striker = nullptr;
+  double striker_d = distance;
+  for (const AgentPosition& mate : *view.team) {
+    if (mate.id == view.self_id) continue;
+    const double d = (mate.position - view.evader).norm();
+    if (d < striker_d || (d == striker_d && mate.id < view.self_id)) striker = &mate, striker_d = d;
   }
+  if (striker == nullptr) {
+    *out = Make(view.evader, GoalKind::kStrike);
+    return true;
+  }
+  const Eigen::Vector3d u = offset / distance;
+  const Eigen::Vector3d to_striker = striker->position - view.evader;
+  const double cos_theta =
+      striker_d > 0.0 ? std::clamp(u.dot(to_striker) / striker_d, -1.0, 1.0) : 0.0;
+  *out = Make(view.evader + u * EndgameHoldDistance(cos_theta, params.strike_m, params.gap_m),
+              GoalKind::kMakeRoom);
+  return true;
+}
+
+double EndgameHoldDistance(double cos_theta, double strike_m, double gap_m) {
+  const double sin2 = std::max(0.0, 1.0 - cos_theta * cos_theta);
+  return strike_m * cos_theta + std::sqrt(std::max(0.0, gap_m * gap_m - strike_m * strike_m * sin2));
+}
+
+PursuitParams EndgameParams(double r_plan_m, double r_capture_m, PursuitParams base) {
+  base.strike_m = kStrikeShare * r_capture_m;
+  base.gap_m = 2.0 * r_plan_m;
+  // Take part from the hold distance of an even four-ring (the tetrahedron's angle): just
+  // outside the radius where such a ring stalls (EvenRingCaptures).
+  constexpr double kCosTetrahedronAngle = -1.0 / 3.0;
+  base.closing_radius_m =
+      EvenRingCaptures(r_plan_m, r_capture_m)
+          ? 0.0
+          : EndgameHoldDistance(kCosTetrahedronAngle, base.strike_m, base.gap_m);
+  return base;
+}
+
+Goal SprrPursuerGoal(const PursuerView& view, const PursuitParams& params) {
+  if (!OwnUsable(view)) return Hold(view.self);
   if (view.evader_region != nullptr) {
     const SharedFace face = FindSharedFace(*view.evader_region, view.self_id);
-    if (face.exists) return Make(face.centroid, GoalKind::kSharedFace);
+    if (face.exists) {
+      const bool press = (view.self - view.evader).norm() < params.press_radius_m;
+      const double share = press ? params.press_share : 0.0;
+      return Make(face.centroid + share * (view.evader - face.centroid), GoalKind::kSharedFace);
+    }
   }
   return Make(view.evader, GoalKind::kChaseEvader);
 }
@@ -138,34 +233,11 @@ Goal BvcGreedyGoal(const PursuerView& view) {
 }
 
 bool InsideConvexHull(const std::vector<AgentPosition>& points, const Eigen::Vector3d& p) {
-  const int n = static_cast<int>(points.size());
-  if (n < 4) return false;
-  bool any_facet = false;
-  for (int i = 0; i < n; ++i) {
-    for (int j = i + 1; j < n; ++j) {
-      for (int k = j + 1; k < n; ++k) {
-        const Eigen::Vector3d& a = points[static_cast<std::size_t>(i)].position;
-        Eigen::Vector3d normal = (points[static_cast<std::size_t>(j)].position - a)
-                                     .cross(points[static_cast<std::size_t>(k)].position - a);
-        const double norm = normal.norm();
-        if (!(norm > kHullTolM)) continue;
-        normal /= norm;
-        // A supporting plane has every point on one side; orient it outward.
-        int above = 0, below = 0;
-        for (const auto& q : points) {
-          const double s = normal.dot(q.position - a);
-          if (s > kHullTolM) ++above;
-          if (s < -kHullTolM) ++below;
-        }
-        if (above > 0 && below > 0) continue;
-        if (above == 0 && below == 0) return false;  // every point on one plane: flat hull
-        if (above > 0) normal = -normal;
-        any_facet = true;
-        if (normal.dot(p - a) >= -kHullTolM) return false;
-      }
-    }
-  }
-  return any_facet;
+  return InsideHull(static_cast<int>(points.size()),
+                    [&](int i) -> const Eigen::Vector3d& {
+                      return points[static_cast<std::size_t>(i)].position;
+                    },
+                    p);
 }
 
 Goal BEcbvcGoal(const PursuerView& view, const PursuitParams& params) {
@@ -174,7 +246,7 @@ Goal BEcbvcGoal(const PursuerView& view, const PursuitParams& params) {
   const int n = static_cast<int>(team.size());
   if (n < 1 || n > kMaxTeam) return Hold(view.self);
   const Polytope& cell = view.own->polytope;
-  if (InsideConvexHull(team, view.evader)) {
+  if (Enclosed(view, team, params.encircle_radius_m)) {
     return Projected(cell, view.evader, GoalKind::kClosestToEvader);
   }
 
@@ -203,8 +275,10 @@ Goal BEcbvcGoal(const PursuerView& view, const PursuitParams& params) {
     pursuer_done[static_cast<std::size_t>(best_i)] = true;
     slot_done[static_cast<std::size_t>(best_k)] = true;
     if (team[static_cast<std::size_t>(best_i)].id == view.self_id) {
-      const Eigen::Vector3d slot =
-          view.evader + params.encircle_radius_m * FibonacciDirection(best_k, n);
+      // Encircling never takes a pursuer farther out than it is: the slot sphere is R or the
+      // pursuer's own distance, whichever is smaller.
+      const double radius_m = std::min(params.encircle_radius_m, (view.self - view.evader).norm());
+      const Eigen::Vector3d slot = view.evader + radius_m * FibonacciDirection(best_k, n);
       return Projected(cell, slot, GoalKind::kEncircleSlot);
     }
   }
@@ -217,6 +291,9 @@ bool EvenRingCaptures(double r_plan_m, double r_capture_m) {
 }
 
 Goal PursuerGoal(PursuerMethod method, const PursuerView& view, const PursuitParams& params) {
+  if (!OwnUsable(view)) return Hold(view.self);
+  Goal endgame;
+  if (EndgameGoal(view, params, &endgame)) return endgame;
   switch (method) {
     case PursuerMethod::kSprr:
       return SprrPursuerGoal(view, params);
@@ -274,6 +351,78 @@ Goal PotentialFieldEvaderGoal(const EvaderView& view, const EvasionParams& param
   return Make(view.self + params.v_max_mps * params.lookahead_s * force / norm, GoalKind::kEvasion);
 }
 
+namespace {
+
+// Clearance of p from Q's walls and from the obstacle points that bound the region (m).
+double Room(const EvaderView& view, const Eigen::Vector3d& p) {
+  double room = std::numeric_limits<double>::infinity();
+  for (int axis = 0; axis < 3; ++axis)
+    room = std::min({room, p[axis] - view.world.min[axis], view.world.max[axis] - p[axis]});
+  if (view.own != nullptr)
+    for (const Eigen::Vector3d& o : view.own->obstacles.support_points)
+      room = std::min(room, (p - o).norm());
+  return room;
+}
+
+// The look-ahead policies' search (strategy.h); `cover` adds occlusion and room.
+Goal PredictiveEscape(const EvaderView& view, const EvasionParams& params, bool cover) {
+  if (view.own == nullptr || !view.own->usable() || view.pursuers == nullptr ||
+      view.pursuers->empty() || params.escape_directions < 1 || params.predict_steps < 1 ||
+      !(params.predict_horizon_s > 0.0))
+    return Hold(view.self);
+  const double v = params.v_max_mps;
+  const double reach_m = v * params.predict_horizon_s;
+  const double speed = view.self_velocity.norm();
+  const Eigen::Vector3d heading =
+      speed > 1e-6 ? Eigen::Vector3d(view.self_velocity / speed) : Eigen::Vector3d::Zero();
+  const perception::VoxelMap* voxels = cover ? view.voxels : nullptr;
+
+  const auto score = [&](const Eigen::Vector3d& g) {
+    const Eigen::Vector3d step = g - view.self;
+    const double length = step.norm();
+    double worst = std::numeric_limits<double>::infinity();
+    for (int k = 1; k <= params.predict_steps; ++k) {
+      const double t = params.predict_horizon_s * k / params.predict_steps;
+      const double along = length > 0.0 ? std::min(1.0, v * t / length) : 0.0;
+      const Eigen::Vector3d x = view.self + along * step;
+      for (const AgentPosition& p : *view.pursuers) {
+        Eigen::Vector3d vel = p.velocity;
+        const double vn = vel.norm();
+        if (vn > v) vel *= v / vn;
+        double gap = (x - (p.position + vel * t)).norm();
+        if (voxels != nullptr && !voxels->IsSegmentFree(p.position, x))
+          gap *= params.cover_occlusion_factor;
+        worst = std::min(worst, gap - params.pursuer_turn_share * v * t);
+      }
+    }
+    if (cover) worst -= params.cover_room_weight * std::max(0.0, params.cover_room_m - Room(view, g));
+    if (length > 0.0) worst += params.keep_heading_bonus_m * heading.dot(step / length);
+    return worst;
+  };
+
+  const Polytope& cell = view.own->polytope;
+  Eigen::Vector3d best_point = view.self;
+  double best = score(view.self);
+  for (int k = 0; k < params.escape_directions; ++k) {
+    const Eigen::Vector3d g =
+        cell.ClosestPoint(view.self + reach_m * FibonacciDirection(k, params.escape_directions));
+    if (!g.allFinite()) continue;
+    const double s = score(g);
+    if (s > best) best = s, best_point = g;
+  }
+  return Make(best_point, GoalKind::kEvasion);
+}
+
+}  // namespace
+
+Goal LookaheadEvaderGoal(const EvaderView& view, const EvasionParams& params) {
+  return PredictiveEscape(view, params, false);
+}
+
+Goal CoverEvaderGoal(const EvaderView& view, const EvasionParams& params) {
+  return PredictiveEscape(view, params, true);
+}
+
 Goal EvaderGoal(EvaderPolicy policy, const EvaderView& view, const EvasionParams& params) {
   switch (policy) {
     case EvaderPolicy::kGreedy:
@@ -282,6 +431,10 @@ Goal EvaderGoal(EvaderPolicy policy, const EvaderView& view, const EvasionParams
       return CentroidEvaderGoal(view);
     case EvaderPolicy::kPotentialField:
       return PotentialFieldEvaderGoal(view, params);
+    case EvaderPolicy::kLookahead:
+      return LookaheadEvaderGoal(view, params);
+    case EvaderPolicy::kCover:
+      return CoverEvaderGoal(view, params);
   }
   return Hold(view.self);
 }

@@ -78,7 +78,7 @@ TEST_F(ScenarioTest, DefaultFileLoadsWithTheDocumentedValues) {
   EXPECT_DOUBLE_EQ(s.a_max_mps2, 2.0);
   EXPECT_DOUBLE_EQ(s.sensing_range_m, 6.0);
   EXPECT_DOUBLE_EQ(s.t_limit_s, 120.0);
-  EXPECT_DOUBLE_EQ(s.goal_lookahead_m, 2.0);
+  EXPECT_DOUBLE_EQ(s.goal_lookahead_m, 1.0);
   EXPECT_DOUBLE_EQ(s.control_rate_hz, 500.0);
   EXPECT_DOUBLE_EQ(s.state_rate_hz, 50.0);
   EXPECT_DOUBLE_EQ(s.replan_rate_hz, 10.0);

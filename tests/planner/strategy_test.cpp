@@ -60,6 +60,24 @@ TEST(StrategyTest, SprrPursuerHeadsForSharedFaceCentroid) {
   EXPECT_NEAR(face.area_m2, 25.0 * 5.0, 1e-9);
 }
 
+TEST(StrategyTest, SprrPursuerNearTheEvaderPressesPartOfTheWayToIt) {
+  // GIVEN a pursuer 2 m from the evader, inside the pressing radius
+  Scene s({{0, Role::kPursuer, {10, 12.5, 2.5}}, {1, Role::kEvader, {12, 12.5, 2.5}}});
+  const PursuitParams params;
+  ASSERT_LT(2.0, params.press_radius_m);
+  // WHEN it applies SPRR THEN its goal lies press_share of the way from C_si to the evader
+  const SharedFace face = FindSharedFace(s.evader_region, 0);
+  const Goal g = SprrPursuerGoal(s.View(0, nullptr), params);
+  EXPECT_EQ(g.kind, GoalKind::kSharedFace);
+  EXPECT_NEAR((g.point - (face.centroid + params.press_share * (s.all[1].position - face.centroid)))
+                  .norm(),
+              0.0, 1e-12);
+  // AND with pressing off it is eq. 13's face centroid itself
+  PursuitParams plain = params;
+  plain.press_share = 0.0;
+  EXPECT_NEAR((SprrPursuerGoal(s.View(0, nullptr), plain).point - face.centroid).norm(), 0.0, 1e-12);
+}
+
 TEST(StrategyTest, SprrPursuerWithoutSharedFaceChasesEvader) {
   // GIVEN pursuer 0 hidden behind pursuer 1 from the evader's point of view
   Scene s({{0, Role::kPursuer, {2, 12.5, 2.5}},
@@ -71,10 +89,8 @@ TEST(StrategyTest, SprrPursuerWithoutSharedFaceChasesEvader) {
   EXPECT_EQ(g.point, s.all[2].position);
 }
 
-TEST(StrategyTest, SprrClosingRuleSendsTheNearestInAndMakesRoom) {
-  // GIVEN four pursuers closed evenly around the evader on a regular tetrahedron (edge
-  // 0.73 m, so two buffered cells of r_plan 0.36 m touch), pursuer 2 a little nearer
-  const Eigen::Vector3d e(12.5, 12.5, 2.5);
+// Four pursuers closed evenly around e on a regular tetrahedron, pursuer 2 a little nearer.
+std::vector<AgentPosition> TetrahedronRing(const Eigen::Vector3d& e) {
   const Eigen::Vector3d corners[4] = {{1, 1, 1}, {1, -1, -1}, {-1, 1, -1}, {-1, -1, 1}};
   std::vector<AgentPosition> agents;
   for (int k = 0; k < 4; ++k) {
@@ -82,39 +98,110 @@ TEST(StrategyTest, SprrClosingRuleSendsTheNearestInAndMakesRoom) {
     agents.push_back({k, Role::kPursuer, e + corners[k].normalized() * radius});
   }
   agents.push_back({4, Role::kEvader, e});
-  const Scene s(agents);
-  const std::vector<AgentPosition> team = s.Team();
-  // WHEN each applies the capture law
-  PursuitParams params;
-  ASSERT_GT(params.closing_radius_m, 0.45);
-  for (std::size_t k = 0; k < 4; ++k) {
-    const Goal g = SprrPursuerGoal(s.View(k, &team), params);
-    if (k == 2) {
-      // THEN the nearest heads for the evader itself
-      EXPECT_EQ(g.kind, GoalKind::kStrike);
-      EXPECT_EQ(g.point, e);
-    } else {
-      // AND the others back off to closing_radius_m along their bearing from the evader
-      EXPECT_EQ(g.kind, GoalKind::kMakeRoom);
-      EXPECT_NEAR((g.point - e).norm(), params.closing_radius_m, 1e-12);
-      EXPECT_NEAR((g.point - e).normalized().dot(corners[k].normalized()), 1.0, 1e-12);
-    }
-  }
-  // AND with the rule off every pursuer follows eq. 13 to its shared face
-  params.closing_radius_m = 0.0;
-  for (std::size_t k = 0; k < 4; ++k)
-    EXPECT_EQ(SprrPursuerGoal(s.View(k, &team), params).kind, GoalKind::kSharedFace);
+  return agents;
 }
 
-TEST(StrategyTest, SprrClosingRuleLeavesFarPursuersToEq13) {
-  // GIVEN one pursuer within closing_radius_m of the evader and one 3 m away
+TEST(StrategyTest, EndgameSendsTheNearestInAndHoldsTheOthersClearOfItsWay) {
+  // GIVEN four pursuers closed evenly around the evader (edge 0.73 m, so two buffered cells
+  // of r_plan 0.36 m touch), pursuer 2 a little nearer, and the full-fidelity endgame
+  const Eigen::Vector3d e(12.5, 12.5, 2.5);
+  const Scene s(TetrahedronRing(e));
+  const std::vector<AgentPosition> team = s.Team();
+  const PursuitParams params = EndgameParams(0.36, 0.4);
+  ASSERT_GT(params.closing_radius_m, 0.45);
+  const Eigen::Vector3d strike_point =
+      e + (s.all[2].position - e).normalized() * params.strike_m;
+  for (PursuerMethod method : {PursuerMethod::kSprr, PursuerMethod::kBvcG, PursuerMethod::kBEcbvc}) {
+    for (std::size_t k = 0; k < 4; ++k) {
+      // WHEN each applies its method
+      const Goal g = PursuerGoal(method, s.View(k, &team), params);
+      if (k == 2) {
+        // THEN whatever the method, the nearest heads for the evader itself
+        EXPECT_EQ(g.kind, GoalKind::kStrike);
+        EXPECT_EQ(g.point, e);
+      } else {
+        // AND the others hold on their bearing, exactly 2 r_plan from where the striker is
+        // going, so that their buffered cells leave it the way in
+        EXPECT_EQ(g.kind, GoalKind::kMakeRoom);
+        EXPECT_NEAR((g.point - e).normalized().dot(s.all[k].position - e) /
+                        (s.all[k].position - e).norm(),
+                    1.0, 1e-12);
+        EXPECT_NEAR((g.point - strike_point).norm(), params.gap_m, 1e-9);
+      }
+    }
+  }
+  // AND with the endgame off every SPRR pursuer follows eq. 13 to its shared face
+  PursuitParams off = params;
+  off.closing_radius_m = 0.0;
+  for (std::size_t k = 0; k < 4; ++k)
+    EXPECT_EQ(PursuerGoal(PursuerMethod::kSprr, s.View(k, &team), off).kind,
+              GoalKind::kSharedFace);
+}
+
+TEST(StrategyTest, EndgameHoldDistanceKeepsTwoPlanningRadiiFromTheStrikerAtAnyAngle) {
+  // GIVEN the full-fidelity strike (0.38 m) and gap (0.72 m)
+  const double r = 0.38, gap = 0.72;
+  // THEN at the tetrahedron's angle the hold is the old 0.5 m, at 90 degrees sqrt(gap^2 -
+  // r^2), opposite the striker gap - r
+  EXPECT_NEAR(EndgameHoldDistance(-1.0 / 3.0, r, gap), 0.4979, 1e-4);
+  EXPECT_NEAR(EndgameHoldDistance(0.0, r, gap), std::sqrt(gap * gap - r * r), 1e-12);
+  EXPECT_NEAR(EndgameHoldDistance(-1.0, r, gap), gap - r, 1e-12);
+  // AND for random bearings the striker at r and the holder at R(theta) are exactly gap apart
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    const Eigen::Vector3d us = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    const Eigen::Vector3d uh = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    const double hold = EndgameHoldDistance(us.dot(uh), r, gap);
+    EXPECT_NEAR((us * r - uh * hold).norm(), gap, 1e-9);
+  }
+}
+
+TEST(StrategyTest, EndgameWorksForATeamOfSixteen) {
+  // GIVEN sixteen pursuers: four closed evenly around the evader (pursuer 2 nearest), twelve
+  // more on a shell 1.2 m out
+  const Eigen::Vector3d e(12.5, 12.5, 2.5);
+  const PursuitParams params = EndgameParams(0.36, 0.4);
+  std::vector<AgentPosition> agents = TetrahedronRing(e);
+  agents.pop_back();
+  for (int k = 4; k < 16; ++k) {
+    const double z = 1.0 - 2.0 * ((k - 4) + 0.5) / 12.0, phi = 2.399963 * k;
+    const double rho = std::sqrt(1.0 - z * z);
+    agents.push_back(
+        {k, Role::kPursuer, e + 1.2 * Eigen::Vector3d(rho * std::cos(phi), rho * std::sin(phi), z)});
+  }
+  agents.push_back({16, Role::kEvader, e});
+  const Scene s(agents);
+  const std::vector<AgentPosition> team = s.Team();
+  // WHEN each applies SPRR THEN exactly one strikes (the nearest), the other three of the
+  // ring hold 2 r_plan from its strike point, and the outer twelve keep eq. 13
+  const Eigen::Vector3d strike_point = e + (s.all[2].position - e).normalized() * params.strike_m;
+  for (std::size_t k = 0; k < 16; ++k) {
+    const Goal g = PursuerGoal(PursuerMethod::kSprr, s.View(k, &team), params);
+    if (k == 2) {
+      EXPECT_EQ(g.kind, GoalKind::kStrike);
+    } else if (k < 4) {
+      EXPECT_EQ(g.kind, GoalKind::kMakeRoom);
+      EXPECT_NEAR((g.point - strike_point).norm(), params.gap_m, 1e-9);
+    } else {
+      EXPECT_TRUE(g.kind == GoalKind::kSharedFace || g.kind == GoalKind::kChaseEvader) << k;
+    }
+  }
+}
+
+TEST(StrategyTest, EndgameLeavesFarPursuersToTheirMethod) {
+  // GIVEN one pursuer within the endgame's reach of the evader and one 3 m away
   Scene s({{0, Role::kPursuer, {12.1, 12.5, 2.5}},
            {1, Role::kPursuer, {12.5, 15.5, 2.5}},
            {2, Role::kEvader, {12.5, 12.5, 2.5}}});
   const std::vector<AgentPosition> team = s.Team();
-  // WHEN both apply the capture law THEN the near one strikes and the far one keeps eq. 13
-  EXPECT_EQ(SprrPursuerGoal(s.View(0, &team)).kind, GoalKind::kStrike);
-  EXPECT_EQ(SprrPursuerGoal(s.View(1, &team)).kind, GoalKind::kSharedFace);
+  const PursuitParams params = EndgameParams(0.36, 0.4);
+  // WHEN both apply SPRR THEN the near one strikes and the far one keeps eq. 13
+  EXPECT_EQ(PursuerGoal(PursuerMethod::kSprr, s.View(0, &team), params).kind, GoalKind::kStrike);
+  EXPECT_EQ(PursuerGoal(PursuerMethod::kSprr, s.View(1, &team), params).kind,
+            GoalKind::kSharedFace);
+  // AND where an even ring closes alone (the kinematic planning radius) the endgame is off
+  EXPECT_EQ(EndgameParams(0.31, 0.4).closing_radius_m, 0.0);
 }
 
 TEST(StrategyTest, EvenRingCapturesOnlyWhereTheTetrahedronFitsInsideTheCaptureRadius) {
@@ -185,6 +272,80 @@ TEST(StrategyTest, BEcbvcEncirclesWithDistinctSlotsThenCaptures) {
   }
 }
 
+TEST(StrategyTest, BEcbvcCountsNearWallsInTheEncirclement) {
+  // GIVEN three pursuers in a triangle 0.8 m above an evader that is 0.8 m above the floor
+  const auto scene_at = [](double z) {
+    return Scene({{0, Role::kPursuer, {11, 11, z + 0.8}},
+                  {1, Role::kPursuer, {13, 11, z + 0.8}},
+                  {2, Role::kPursuer, {12, 13, z + 0.8}},
+                  {3, Role::kEvader, {12, 11.7, z}}});
+  };
+  const Scene low = scene_at(0.8);
+  const auto team = low.Team();
+  PursuitParams params;
+  // WHEN B-ECBVC decides THEN the floor closes the ring below: every pursuer closes in
+  for (std::size_t i = 0; i < team.size(); ++i)
+    EXPECT_EQ(BEcbvcGoal(low.View(i, &team), params).kind, GoalKind::kClosestToEvader);
+  // AND the same triangle with the evader 2.5 m up (no wall within R) only encircles
+  const Scene high = scene_at(2.5);
+  const auto team_high = high.Team();
+  for (std::size_t i = 0; i < team_high.size(); ++i)
+    EXPECT_EQ(BEcbvcGoal(high.View(i, &team_high), params).kind, GoalKind::kEncircleSlot);
+}
+
+TEST(StrategyTest, LookaheadEvaderEscapesAnApproachingPursuerInsideItsRegion) {
+  // GIVEN a pursuer 2 m on the evader's -x side flying at it at v_max, one idle far away
+  std::vector<AgentPosition> agents = {{0, Role::kPursuer, {10, 12.5, 2.5}},
+                                       {1, Role::kPursuer, {20, 20, 2.5}},
+                                       {2, Role::kEvader, {12, 12.5, 2.5}}};
+  agents[0].velocity = {1, 0, 0};
+  const Scene s(agents);
+  const auto pursuers = s.Team();
+  EvaderView view;
+  view.self = s.all.back().position;
+  view.own = &s.regions.back();
+  view.pursuers = &pursuers;
+  const EvasionParams params;
+  for (const EvaderPolicy policy : {EvaderPolicy::kLookahead, EvaderPolicy::kCover}) {
+    // WHEN the look-ahead policies choose
+    const Goal g = EvaderGoal(policy, view, params);
+    // THEN the goal is a point of the evader's own region (a safe straight flight) ...
+    EXPECT_EQ(g.kind, GoalKind::kEvasion);
+    EXPECT_TRUE(s.regions.back().polytope.Contains(g.point, 1e-9)) << ToString(policy);
+    // ... that opens the gap to the chasing pursuer and does not run at the idle one
+    const Eigen::Vector3d dir = (g.point - view.self).normalized();
+    EXPECT_GT(dir.x(), 0.3) << ToString(policy);
+    EXPECT_GT((g.point - s.all[0].position).norm(), 2.0) << ToString(policy);
+    EXPECT_GT((g.point - s.all[1].position).norm(), 2.0) << ToString(policy);
+  }
+  // AND with nobody to flee from the evader holds
+  const std::vector<AgentPosition> none;
+  view.pursuers = &none;
+  EXPECT_EQ(LookaheadEvaderGoal(view, params).kind, GoalKind::kHold);
+}
+
+TEST(StrategyTest, CoverEvaderShunsCornersThatTheLookaheadOneRunsInto) {
+  // GIVEN an evader 1 m from the floor and a wall, a pursuer chasing it into that corner
+  std::vector<AgentPosition> agents = {{0, Role::kPursuer, {3.5, 12.5, 3.0}},
+                                       {1, Role::kEvader, {1.0, 12.5, 1.0}}};
+  agents[0].velocity = {-1, 0, -0.8};
+  const Scene s(agents);
+  const auto pursuers = s.Team();
+  EvaderView view;
+  view.self = s.all.back().position;
+  view.own = &s.regions.back();
+  view.pursuers = &pursuers;
+  const EvasionParams params;
+  // WHEN both look-ahead policies choose THEN the cover evader keeps more room around its goal
+  const auto room = [](const Eigen::Vector3d& p) {
+    return std::min({p.x(), p.z(), 25.0 - p.x(), 5.0 - p.z(), p.y(), 25.0 - p.y()});
+  };
+  const Goal plain = LookaheadEvaderGoal(view, params);
+  const Goal cover = CoverEvaderGoal(view, params);
+  EXPECT_GE(room(cover.point), room(plain.point));
+  EXPECT_GT(room(cover.point), 1.0);
+}
+
 TEST(StrategyTest, EvaderPolicies) {
   Scene s({{0, Role::kPursuer, {10, 12.5, 2.5}},
            {1, Role::kPursuer, {20, 20, 2.5}},
@@ -238,6 +399,16 @@ TEST(StrategyTest, ParsesNames) {
   EXPECT_EQ(m, PursuerMethod::kBEcbvc);
   EXPECT_TRUE(Parse("mcp", &p));
   EXPECT_EQ(p, EvaderPolicy::kMoveToCentroid);
+  EXPECT_TRUE(Parse("Lookahead", &p));
+  EXPECT_EQ(p, EvaderPolicy::kLookahead);
+  EXPECT_TRUE(Parse("cover", &p));
+  EXPECT_EQ(p, EvaderPolicy::kCover);
+  for (EvaderPolicy q : {EvaderPolicy::kGreedy, EvaderPolicy::kMoveToCentroid,
+                         EvaderPolicy::kPotentialField, EvaderPolicy::kLookahead,
+                         EvaderPolicy::kCover}) {
+    EXPECT_TRUE(Parse(ToString(q), &p));
+    EXPECT_EQ(p, q);
+  }
   EXPECT_FALSE(Parse("nope", &m));
   EXPECT_FALSE(Parse("", &p));
 }

@@ -40,8 +40,10 @@ struct TrialConfig {
   /// full: a replan starts from the reference being flown while the measured position is
   /// within this of it, from the measured state otherwise.
   double replan_from_measured_m = 0.1;
-  /// trajectory and full: DroneConfig::goal_lookahead_m of the pursuers.
-  double goal_lookahead_m = 0.0;
+  /// The motion layer of the pursuers, every method alike: DroneConfig::goal_lookahead_m and
+  /// DroneConfig::plan_past_evader.
+  double goal_lookahead_m = 1.0;
+  bool plan_past_evader = true;
   double t_limit_s = 120.0;
   double r_capture_m = 0.4;  ///< r_c
   double r_safe_m = 0.3;     ///< r_s, what safety is measured against

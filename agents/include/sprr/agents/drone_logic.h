@@ -30,11 +30,18 @@ struct DroneConfig {
   planner::RouteConfig route;
   /// A cached route is planned anew once its target has moved this far.
   double route_replan_m = 0.5;
-  /// Eq. 13 is a direction to fly at v_max, not a place to stop. For a trajectory layer that
-  /// plans to rest at its goal, a pursuer's shared-face goal is moved this far along that
-  /// direction (when nearer), so that it does not brake short of the face; the planner then
-  /// clamps it into the region. 0 keeps the face centroid itself (kinematic fidelity).
+  /// Motion layer, the same for every pursuer method: a goal nearer than this (m) is moved out
+  /// to it along its direction (not the endgame's points, not a routed goal), so that a
+  /// trajectory layer planning to rest at its goal does not brake short; the planner clamps
+  /// it into the region. 0 keeps the method's goal as it is. TrialConfig and the scenario use
+  /// 1 m (README, "A fair comparison": 2 m hurt SPRR against the look-ahead evaders, 0 m left
+  /// BVC-G's goal on the bisector, where it brakes).
   double goal_lookahead_m = 0.0;
+  /// Motion layer, every pursuer method alike: plan and fly in the own region without the
+  /// bisector against the evader (motion_region()). That bisector is no safety constraint
+  /// (safety is between pursuers and against the map, paper eq. 3) and capture needs crossing
+  /// it, but a trajectory planned to rest inside it brakes at half the distance to the evader.
+  bool plan_past_evader = false;
 };
 
 /// Wall-clock cost of the stages of one Decide() call, in milliseconds.
@@ -65,16 +72,21 @@ class DroneLogic {
 
   const DroneConfig& config() const { return config_; }
 
-  /// peers: every other drone's latest position (the evader among them for a pursuer).
+  /// peers: every other drone's latest position (the evader among them for a pursuer);
+  /// self_velocity: the drone's own (look-ahead evaders keep their heading with it).
   /// Never throws; a drone that cannot build a usable region gets a kHold goal.
   const Decision& Decide(const Eigen::Vector3d& self,
-                         const std::vector<planner::AgentPosition>& peers);
+                         const std::vector<planner::AgentPosition>& peers,
+                         const Eigen::Vector3d& self_velocity = Eigen::Vector3d::Zero());
 
   /// The last Decide()'s result.
   const Decision& decision() const { return decision_; }
   /// The regions of the last Decide(), valid until the next one.
   const planner::Region& own_region() const { return own_; }
   const planner::Region& evader_region() const { return evader_; }
+  /// The region the drone plans and flies in: own_region(), or for a pursuer with
+  /// plan_past_evader the same cell without the bisector against the evader.
+  const planner::Region& motion_region() const { return use_corridor_ ? corridor_ : own_; }
   /// The route of the last routed Decide() (empty if none).
   const std::vector<Eigen::Vector3d>& route() const { return route_; }
 
@@ -83,6 +95,8 @@ class DroneLogic {
   planner::SprrBuilder builder_;
   planner::Region own_;
   planner::Region evader_;
+  planner::Region corridor_;
+  bool use_corridor_ = false;
   Decision decision_;
   const perception::VoxelMap* voxels_;
   std::unique_ptr<planner::GridRouter> router_;  // pursuers with a voxel map only
@@ -93,8 +107,9 @@ class DroneLogic {
 
   bool Blocked(const Eigen::Vector3d& self, const Eigen::Vector3d& aim) const;
   void FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal);
-  // Working list, kept to avoid allocating per cycle.
+  // Working lists, kept to avoid allocating per cycle.
   std::vector<planner::AgentPosition> team_;
+  std::vector<planner::AgentPosition> mates_;  // the peers but the evader
 };
 
 }  // namespace sprr::agents

@@ -94,7 +94,7 @@ struct Scenario {
   double a_max_mps2 = 2.0;
   double sensing_range_m = 6.0;
   double t_limit_s = 120.0;
-  double goal_lookahead_m = 2.0;
+  double goal_lookahead_m = 1.0;  ///< the pursuers' motion layer (DroneConfig)
 
   double control_rate_hz = 500.0;  ///< the drone's own model and controller
   double state_rate_hz = 50.0;     ///< AgentState publication

@@ -35,6 +35,9 @@ struct AgentPosition {
   /// (DESIGN.md section 7). A peer's bisector moves this much further toward the builder, so
   /// the region excludes every place the peer may be. 0 for a fresh sample.
   double uncertainty_m = 0.0;
+  /// The drone's velocity as it last reported it (m/s, world frame); zero when unknown. Regions
+  /// ignore it; predictive policies (lookahead_evader.h) extrapolate with it.
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
 };
 
 struct SprrParams {

@@ -10,16 +10,24 @@
 #include <string>
 #include <vector>
 
+#include "sprr/perception/voxel_map.h"
 #include "sprr/planner/sprr.h"
 
 namespace sprr::planner {
 
 enum class PursuerMethod : std::uint8_t { kSprr, kBvcG, kBEcbvc };
-enum class EvaderPolicy : std::uint8_t { kGreedy, kMoveToCentroid, kPotentialField };
+enum class EvaderPolicy : std::uint8_t {
+  kGreedy,          ///< GP, paper Exp1
+  kMoveToCentroid,  ///< MCP, paper Exp1
+  kPotentialField,  ///< PFP, paper Exp1
+  kLookahead,       ///< ours: predicts the pursuers, keeps the largest predicted distance
+  kCover,           ///< ours: kLookahead that also hides behind obstacles and shuns corners
+};
 
 const char* ToString(PursuerMethod method);
 const char* ToString(EvaderPolicy policy);
-/// Parses "sprr", "bvc-g", "b-ecbvc" / "gp", "mcp", "pfp" (case-insensitive); false if unknown.
+/// Parses "sprr", "bvc-g", "b-ecbvc" / "gp", "mcp", "pfp", "lookahead", "cover"
+/// (case-insensitive); false if unknown.
 bool Parse(const std::string& text, PursuerMethod* out);
 bool Parse(const std::string& text, EvaderPolicy* out);
 
@@ -27,8 +35,8 @@ bool Parse(const std::string& text, EvaderPolicy* out);
 enum class GoalKind : std::uint8_t {
   kSharedFace,       ///< SPRR: centroid of the face shared with the evader's region (eq. 13)
   kChaseEvader,      ///< no shared face: head for the evader itself
-  kStrike,           ///< SPRR closing rule: the nearest pursuer heads for the evader
-  kMakeRoom,         ///< SPRR closing rule: another close pursuer backs off to closing_radius_m
+  kStrike,           ///< endgame: the nearest pursuer heads for the evader
+  kMakeRoom,         ///< endgame: another close pursuer holds at closing_radius_m
   kClosestToEvader,  ///< BVC-G: point of the own region closest to the evader
   kEncircleSlot,     ///< B-ECBVC: slot on the sphere around the evader, projected
   kEvasion,          ///< an evader policy's goal
@@ -61,15 +69,24 @@ Eigen::Vector3d VolumeGradient(const SharedFace& face, const Eigen::Vector3d& x_
 
 struct PursuitParams {
   double encircle_radius_m = 2.0;  ///< B-ECBVC: radius R of the encirclement sphere
-  /// SPRR's closing rule (0 turns it off): see SprrPursuerGoal. The default suits r_c = 0.4 m
-  /// and planning radii up to 0.36 m.
-  double closing_radius_m = 0.5;
+  /// The endgame (EndgameGoal): pursuers within closing_radius_m of the evader take part (0
+  /// turns it off); the striker aims to come within strike_m of it, and no holder's buffered
+  /// cell may stand in its way: pursuers keep gap_m = 2 r_plan apart. DroneConfigFor sets
+  /// them from the planning radius (EndgameParams).
+  double closing_radius_m = 0.0;
+  double strike_m = 0.38;
+  double gap_m = 0.72;
+  /// SPRR's pressing (SprrPursuerGoal): within this of the evader (m) ...
+  double press_radius_m = 3.0;
+  /// ... the goal moves this share of the way from C_si to the evader (0 is eq. 13 alone).
+  double press_share = 0.5;
 };
 
 /// Everything a pursuer's method looks at. Positions in the world frame, m.
 struct PursuerView {
   int self_id = 0;
   Eigen::Vector3d self = Eigen::Vector3d::Zero();
+  Box world = Box::DefaultWorld();  ///< Q: B-ECBVC counts its walls in the encirclement
   const Region* own = nullptr;            ///< the pursuer's own (buffered) SPRR
   const Region* evader_region = nullptr;  ///< the evader's SPRR as this pursuer computes it
   Eigen::Vector3d evader = Eigen::Vector3d::Zero();
@@ -80,33 +97,65 @@ struct PursuerView {
 /// Eq. 13: head for C_si; when no face is shared, head for the evader (DESIGN.md s.4). The goal
 /// is not clipped: the trajectory layer keeps the drone in its region.
 ///
-/// Closing rule (ours, not the paper's): eq. 13 closes the ring evenly, and pursuers kept
-/// 2 r_plan apart by their buffered cells cannot all come nearer to a point than the
-/// circumradius of a regular tetrahedron of that edge, 0.612 x 2 r_plan (0.44 m for
-/// r_plan = 0.36 m, above r_c = 0.4 m): an evenly closed ring can hold the evader just outside
-/// capture for the rest of the mission. So once pursuers are within closing_radius_m of the
-/// evader, the nearest of them (ties to the lower id) heads for the evader itself and every
-/// other one within that radius backs off to it along its bearing from the evader. With the
-/// others at 0.5 m, a pursuer 2 r_plan from each of them reaches 0.38 m of the evader.
+/// Pressing (ours, not the paper's): within params.press_radius_m of the evader the goal is
+///   C_si + s (x_e - C_si),      s = params.press_share,
+/// part of the way from the face centroid to the evader. Eq. 13 alone shrinks the evader's
+/// region, and an evader that plans slides along the faces of a ring that only shrinks it
+/// (full fidelity, 4 pursuers, 10 starts: look-ahead evaders caught in 57 and 49 s on
+/// average, uncaught counted at t_limit); pressing halfway took that to 39 and 30 s, while
+/// against MCP, which sits at its region's centroid, it cost 28 -> 37 s (README, "Capture
+/// against evaders that plan").
 Goal SprrPursuerGoal(const PursuerView& view, const PursuitParams& params = {});
 
-/// Whether eq. 13 alone can bring a pursuer within r_capture_m of the evader: four pursuers
-/// whose buffered cells keep them 2 r_plan_m apart come no nearer to it than the circumradius
-/// of a regular tetrahedron of that edge. Where it cannot, the closing rule is needed.
+/// Whether four pursuers closing evenly can capture: pursuers whose buffered cells keep them
+/// 2 r_plan_m apart come no nearer to a point than the circumradius of a regular tetrahedron
+/// of that edge, 0.612 x 2 r_plan. Where this is false the endgame is needed.
 bool EvenRingCaptures(double r_plan_m, double r_capture_m);
+
+/// Where a holder stands in the endgame (ours). With the striker's bearing from the evader u_s
+/// and the holder's u_h at angle theta, a striker at distance r on u_s and a holder at R on
+/// u_h are sqrt(r^2 + R^2 - 2 r R cos(theta)) apart; the holder keeps its buffered cell out of
+/// the striker's way to r = strike_m when that is at least gap_m = 2 r_plan:
+///   R(theta) = r cos(theta) + sqrt(gap^2 - r^2 sin(theta)^2).
+/// R is 0.50 m at the tetrahedron's 109.5 degrees (r_plan = 0.36 m, r = 0.38 m), 0.61 m at 90
+/// degrees and 0.34 m opposite the striker: holders on the far side close in as far as they
+/// can, and that is where the evader flees. It depends only on the two bearings, so the rule
+/// holds for any team size.
+double EndgameHoldDistance(double cos_theta, double strike_m, double gap_m);
+
+/// The endgame's parameters for a planning radius: strike to kStrikeShare r_c, pursuers within
+/// R(90 degrees) of the evader take part. closing_radius_m is 0 (off) where four pursuers
+/// closing evenly capture anyway (EvenRingCaptures).
+PursuitParams EndgameParams(double r_plan_m, double r_capture_m, PursuitParams base = {});
+inline constexpr double kStrikeShare = 0.95;
+
+/// The endgame (ours, not the paper's; applied on top of every method by PursuerGoal, so
+/// that methods differ only in how they bring pursuers there). An evenly closed ring can hold
+/// the evader just outside r_c for the rest of the mission (EvenRingCaptures), so once a
+/// pursuer is within params.closing_radius_m of the evader the nearest pursuer (ties to the
+/// lower id) heads for the evader itself (kStrike) and every other one within that radius
+/// stands on its bearing at EndgameHoldDistance (kMakeRoom). Returns false (and leaves *out
+/// alone) when the rule does not apply.
+bool EndgameGoal(const PursuerView& view, const PursuitParams& params, Goal* out);
 
 /// BVC-G (our reading of Wang et al. 2023, paper ref. [13]): the point of the pursuer's own
 /// buffered cell with obstacle halfspaces that is closest to the evader.
 Goal BvcGreedyGoal(const PursuerView& view);
 
 /// B-ECBVC (our reading of Tian et al. 2021, paper ref. [12]): encircle, then capture. While the
-/// evader lies outside the convex hull of the pursuers, each pursuer heads for its slot on a
-/// sphere of radius R around the evader (slots spread by a Fibonacci lattice, assigned to
-/// pursuers by bearing, greedily on the smallest angle first, ties by id); once the evader is
-/// inside the hull, every pursuer heads for the evader. Every goal is projected onto the
-/// pursuer's own buffered cell.
+/// evader is not enclosed, each pursuer heads for its slot on a sphere around the evader of
+/// radius R, or of its own distance to the evader when that is smaller, so that encircling
+/// never backs a pursuer off (slots spread by a Fibonacci lattice, assigned to pursuers by
+/// bearing, greedily on the smallest angle first, ties by id); once it is enclosed, every pursuer heads for the
+/// evader. Every goal is projected onto the pursuer's own buffered cell. The method was
+/// published in the plane, where the walls of the arena take part in the encirclement; our 3-D
+/// reading keeps that: the evader is enclosed when it lies inside the convex hull of the
+/// pursuers together with its own projections onto the walls of Q nearer than R (a wall
+/// blocks every escape through it). Counting only the pursuers, four of them in a 5 m tall box
+/// almost never hold the evader inside their tetrahedron, and the method then never captures.
 Goal BEcbvcGoal(const PursuerView& view, const PursuitParams& params);
 
+/// The method's goal, or the endgame's where it applies (EndgameGoal).
 Goal PursuerGoal(PursuerMethod method, const PursuerView& view, const PursuitParams& params);
 
 /// True if p lies strictly inside the convex hull of points (false for a flat or tiny hull).
@@ -119,14 +168,30 @@ struct EvasionParams {
   double pfp_obstacle_gain = 0.3;  ///< k_o
   double pfp_wall_gain = 0.3;      ///< k_w
   double pfp_range_m = 2.0;        ///< walls and obstacle points farther than this are ignored
+  /// Look-ahead policies (lookahead_evader.h).
+  double predict_horizon_s = 3.0;   ///< how far ahead the pursuers are predicted
+  int predict_steps = 6;            ///< instants sampled over the horizon
+  int escape_directions = 64;       ///< candidate escape directions (Fibonacci lattice)
+  /// Each pursuer may close up to this share of v_max t beyond its extrapolated motion: it may
+  /// turn toward the evader at any moment.
+  double pursuer_turn_share = 0.5;
+  double keep_heading_bonus_m = 0.05;  ///< tie-breaker for the current heading (no dithering)
+  /// kCover: a pursuer whose straight line to the evader's predicted point crosses an obstacle
+  /// counts as this much farther (it must fly around).
+  double cover_occlusion_factor = 1.5;
+  double cover_room_m = 1.5;        ///< kCover: escape room wanted around the end point
+  double cover_room_weight = 0.5;   ///< kCover: score lost per metre of room missing
 };
 
 /// Everything the evader's policy looks at.
 struct EvaderView {
   Eigen::Vector3d self = Eigen::Vector3d::Zero();
+  Eigen::Vector3d self_velocity = Eigen::Vector3d::Zero();  ///< look-ahead policies' heading
   const Region* own = nullptr;  ///< the evader's SPRR
   const std::vector<AgentPosition>* pursuers = nullptr;
   Box world = Box::DefaultWorld();
+  /// kCover: the occupancy grid it checks lines of sight on; without it nothing is occluded.
+  const perception::VoxelMap* voxels = nullptr;
 };
 
 /// GP: away from the nearest pursuer, (x_e - x_n) / ||x_e - x_n||.
@@ -141,6 +206,27 @@ Goal CentroidEvaderGoal(const EvaderView& view);
 /// where o_k are the support points of the evader's obstacle halfspaces (Alg. 1): one point per
 /// obstacle direction, so a dense cloud does not outweigh the pursuers by its point count.
 Goal PotentialFieldEvaderGoal(const EvaderView& view, const EvasionParams& params);
+
+/// Look-ahead evasion (ours; an evader that plans, to test the pursuit beyond the paper's
+/// scripted policies). Candidate escapes are the own region's points nearest to
+/// x_e + v_max H u for `escape_directions` unit vectors u spread evenly on the sphere, and
+/// staying put. The evader flies to a candidate g in a straight line at v_max,
+///   x(t) = x_e + (g - x_e) min(1, v_max t / ||g - x_e||),
+/// and each pursuer i is extrapolated from its reported velocity (capped at v_max),
+///   p_i(t) = x_i + v_i t,
+/// with the pessimism that it may turn toward the evader at any moment: the predicted gap is
+///   d_i(t) = ||x(t) - p_i(t)|| - s v_max t            (s = pursuer_turn_share).
+/// The score of g is min over i and over `predict_steps` instants t in (0, H] of d_i(t), plus
+/// keep_heading_bonus_m times the cosine between g - x_e and the evader's velocity; the
+/// policy picks the best score (ties to the earlier candidate). The candidates lie in the
+/// region, so every goal is a safe straight flight. O(directions x steps x pursuers).
+Goal LookaheadEvaderGoal(const EvaderView& view, const EvasionParams& params);
+/// kLookahead plus the map: d_i is multiplied by cover_occlusion_factor while the straight
+/// line from pursuer i's position to x(t) crosses an occupied voxel of view.voxels (the
+/// pursuer must fly around the obstacle), and the score loses cover_room_weight per metre by
+/// which the clearance of g from Q's walls and the region's obstacle support points falls
+/// short of cover_room_m (a cornered evader is a caught evader).
+Goal CoverEvaderGoal(const EvaderView& view, const EvasionParams& params);
 
 Goal EvaderGoal(EvaderPolicy policy, const EvaderView& view, const EvasionParams& params);
 
