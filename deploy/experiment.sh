@@ -3,8 +3,9 @@
 #
 # Runs one experiment of the paper's section V with the batch runner build/bin/sprr_sim, then
 # deploy/experiment_report.py on its output: summary.json, the figures and a Markdown table.
-#   exp1  SPRR pursuers against the GP, MCP and PFP evaders (Fig. 4)
-#         sprr_sim --method sprr --policy gp,mcp,pfp
+#   exp1  SPRR pursuers against the GP, MCP and PFP evaders and our two look-ahead evaders
+#         (Fig. 4)
+#         sprr_sim --method sprr --policy gp,mcp,pfp,lookahead,cover
 #   exp2  SPRR, B-ECBVC and BVC-G against the MCP evader, same seeded starts (Figs. 5 and 6)
 #         sprr_sim --method sprr,b_ecbvc,bvc_g --policy mcp
 #
@@ -12,7 +13,12 @@
 #   --trials N      trials per (method, policy) pair; default 20 for exp1, 100 for exp2
 #   --fidelity F    kinematic, trajectory or full; default full
 #   --map FILE      a .pcd map; default sprr_sim's own
-#   --pursuers N    default sprr_sim's own
+#   --pursuers N[,N...]  team sizes, e.g. 4,8,12,16 (a table per size); default sprr_sim's own
+#   --policy LIST   evader policies instead of the experiment's (gp,mcp,pfp,lookahead,cover)
+#   --method LIST   pursuer methods instead of the experiment's (sprr,b_ecbvc,bvc_g)
+#   --map-seed S    seed of the generated map; default sprr_sim's own (1)
+#   --pillars N, --boxes N, --walls N
+#                   obstacle counts of the generated map; default sprr_sim's own
 #   --threads T     default sprr_sim's own
 #   --seed0 S       start seed of trial 0 (trial k uses S + k); default sprr_sim's own
 #   --t-limit S     time limit of a trial (s); default sprr_sim's own
@@ -51,7 +57,7 @@ done
 experiment=$1
 shift
 case "$experiment" in
-  exp1) methods=sprr; policies=gp,mcp,pfp; trials=20 ;;
+  exp1) methods=sprr; policies=gp,mcp,pfp,lookahead,cover; trials=20 ;;
   exp2) methods=sprr,b_ecbvc,bvc_g; policies=mcp; trials=100 ;;
   *) fail_usage "unknown experiment '$experiment', expected exp1 or exp2" ;;
 esac
@@ -70,7 +76,8 @@ while [[ $# -gt 0 ]]; do
     has_value=true
   fi
   case "$option" in
-    --trials | --fidelity | --map | --pursuers | --threads | --seed0 | --t-limit | --out) ;;
+    --trials | --fidelity | --map | --pursuers | --threads | --seed0 | --t-limit | --out | \
+      --policy | --method | --map-seed | --pillars | --boxes | --walls) ;;
     *) fail_usage "unknown option or argument '$option'" ;;
   esac
   if ! $has_value; then
@@ -91,9 +98,22 @@ while [[ $# -gt 0 ]]; do
     --map)
       [[ -f "$value" ]] || fail_usage "--map '$value': no such file"
       passthrough+=(--map "$(cd "$(dirname "$value")" && pwd)/$(basename "$value")") ;;
-    --pursuers | --threads)
+    --pursuers)
+      [[ "$value" =~ ^[1-9][0-9]*(,[1-9][0-9]*)*$ ]] ||
+        fail_usage "--pursuers '$value' is not a comma-separated list of positive integers"
+      passthrough+=("$option" "$value") ;;
+    --threads)
       [[ "$value" =~ ^[1-9][0-9]*$ ]] || fail_usage "$option '$value' is not a positive integer"
       passthrough+=("$option" "$value") ;;
+    --map-seed | --pillars | --boxes | --walls)
+      [[ "$value" =~ ^[0-9]+$ ]] || fail_usage "$option '$value' is not a non-negative integer"
+      passthrough+=("$option" "$value") ;;
+    --policy)
+      [[ "$value" =~ ^[a-z_]+(,[a-z_]+)*$ ]] || fail_usage "--policy '$value' is not a list of names"
+      policies=$value ;;
+    --method)
+      [[ "$value" =~ ^[a-z_]+(,[a-z_]+)*$ ]] || fail_usage "--method '$value' is not a list of names"
+      methods=$value ;;
     --seed0)
       [[ "$value" =~ ^[0-9]+$ ]] || fail_usage "--seed0 '$value' is not a non-negative integer"
       passthrough+=(--seed0 "$value") ;;

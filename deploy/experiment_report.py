@@ -3,10 +3,13 @@
 
 Usage: deploy/experiment_report.py OUT exp1|exp2
 
-  exp1  SPRR against the GP, MCP and PFP evaders; one group per evader policy (rows of
-        trials.csv with method sprr)
-  exp2  SPRR, B-ECBVC and BVC-G against the MCP evader; one group per method (rows with
-        policy mcp), paired by trial: trial k of every method starts from seed seed0 + k
+  exp1  SPRR against the evader policies (GP, MCP, PFP and the look-ahead ones); one group
+        per evader policy (rows of trials.csv with method sprr)
+  exp2  SPRR, B-ECBVC and BVC-G; one group per method, one section per evader policy (MCP
+        first, as in the paper), paired by trial: trial k of every method starts from seed
+        seed0 + k
+  Both make one section per team size when trials.csv holds several (sprr_sim --pursuers
+  4,8,12,16); the first section is also the summary's top-level "groups" and "paired".
 
 Reads from OUT (written by build/bin/sprr_sim):
 
@@ -14,8 +17,9 @@ Reads from OUT (written by build/bin/sprr_sim):
                 seed, captured (0/1), capture_time_s (t_limit when not captured),
                 min_pursuer_separation_m, min_obstacle_clearance_m, unusable_regions,
                 failed_plans, braking_plans, vehicle_faults, replan_p50_ms, replan_p99_ms,
-                wall_s. Column order does not matter, extra columns are ignored.
-  history/<method>_<policy>_<trial>.csv
+                wall_s, and pursuers (optional; sim.json's first team size when absent).
+                Column order does not matter, extra columns are ignored.
+  history/<method>_<policy>_<pursuers>p_<trial>.csv (or <method>_<policy>_<trial>.csv)
                 10 Hz samples: t_s, capture_distance_m, min_obstacle_clearance_m,
                 min_pursuer_separation_m, evader_volume_m3 (only the figures read them)
   sim.json      fidelity, pursuers, trials, seed0, threads, wall_s, map, r_capture_m,
@@ -23,7 +27,8 @@ Reads from OUT (written by build/bin/sprr_sim):
 
 Writes into OUT:
 
-  summary.json  per group: trials, captured, capture rate, capture-time statistics (over
+  summary.json  "sections" (one per team size, and per policy for exp2: pursuers, policy,
+                groups, paired, the table's Markdown) and per group: trials, captured, capture rate, capture-time statistics (over
                 captured trials only), the smallest clearance and separation over all trials
                 and whether they respect r_s and 2 r_s, summed counters; exp1 adds the
                 representative trial of each group, exp2 the paired comparison of every
@@ -87,13 +92,16 @@ HISTORY_COLUMNS = ("t_s", "capture_distance_m", "min_obstacle_clearance_m",
 
 EXPERIMENTS = {
     # group key in trials.csv, the rows kept (column, value), the preferred order of groups
-    "exp1": {"group_by": "policy", "keep": ("method", "sprr"), "order": ("gp", "mcp", "pfp")},
-    "exp2": {"group_by": "method", "keep": ("policy", "mcp"),
+    "exp1": {"group_by": "policy", "keep": ("method", "sprr"), "section_by": None,
+             "order": ("gp", "mcp", "pfp", "lookahead", "cover")},
+    "exp2": {"group_by": "method", "keep": None, "section_by": "policy",
              "order": ("sprr", "b_ecbvc", "bvc_g")},
 }
+SECTION_ORDER = ("mcp", "gp", "pfp", "lookahead", "cover")
 REFERENCE_METHOD = "sprr"
 DISPLAY = {"sprr": "SPRR", "b_ecbvc": "B-ECBVC", "bvc_g": "BVC-G",
-           "gp": "GP", "mcp": "MCP", "pfp": "PFP"}
+           "gp": "GP", "mcp": "MCP", "pfp": "PFP", "lookahead": "look-ahead",
+           "cover": "look-ahead + cover"}
 METHOD_COLOURS = {"sprr": "tab:red", "b_ecbvc": "tab:blue", "bvc_g": "tab:green"}
 
 CAPTURE_TIME_NOTE = ("capture_time_* are over captured trials only (null when none was "
@@ -153,6 +161,7 @@ def read_trials(path):
             raise InputError(f"{path}: wrong header, no column {', '.join(missing)} "
                              f"(expected {','.join(TRIAL_COLUMNS)})")
         index = {c: header.index(c) for c in TRIAL_COLUMNS}
+        pursuers_index = header.index("pursuers") if "pursuers" in header else None
         for row in reader:
             if not row or all(not field.strip() for field in row):
                 continue
@@ -162,6 +171,8 @@ def read_trials(path):
                 values = {c: row[index[c]].strip() for c in TRIAL_TEXT_COLUMNS}
                 values.update({c: int(row[index[c]]) for c in TRIAL_INT_COLUMNS})
                 values.update({c: float(row[index[c]]) for c in TRIAL_FLOAT_COLUMNS})
+                values["pursuers"] = (int(row[pursuers_index]) if pursuers_index is not None
+                                      else None)
                 if values["captured"] not in (0, 1):
                     raise ValueError("captured is not 0 or 1")
                 if not math.isfinite(values["capture_time_s"]):
@@ -199,10 +210,20 @@ def number(sim, key):
     return value
 
 
-def read_history(out_dir, method, policy, trial):
+def history_path(out_dir, method, policy, trial, pursuers):
+    """history/<method>_<policy>_<pursuers>p_<trial>.csv, or the name without the team size
+    that older sprr_sim runs wrote."""
+    if pursuers is not None:
+        path = os.path.join(out_dir, "history", f"{method}_{policy}_{pursuers}p_{trial}.csv")
+        if os.path.isfile(path):
+            return path
+    return os.path.join(out_dir, "history", f"{method}_{policy}_{trial}.csv")
+
+
+def read_history(out_dir, method, policy, trial, pursuers=None):
     """A trial's history as dict column -> list of floats (non-finite values as NaN, so they
     leave gaps), or None when the file is absent or has no usable header."""
-    path = os.path.join(out_dir, "history", f"{method}_{policy}_{trial}.csv")
+    path = history_path(out_dir, method, policy, trial, pursuers)
     if not os.path.isfile(path):
         warn(f"history/{os.path.basename(path)}: missing; its panels say no data")
         return None
@@ -239,30 +260,49 @@ def read_history(out_dir, method, policy, trial):
     return columns
 
 
-def select_groups(rows, experiment):
-    """The experiment's rows grouped: {group: {trial: row}} in the preferred order."""
+def ordered(names, preferred):
+    return [n for n in preferred if n in names] + sorted(n for n in names if n not in preferred)
+
+
+def select_sections(rows, experiment, default_pursuers):
+    """The experiment's rows as sections, one per team size (and per policy for exp2), each
+    {"pursuers", "policy", "groups": {group: {trial: row}}}, in the preferred order."""
     spec = EXPERIMENTS[experiment]
-    keep_column, keep_value = spec["keep"]
-    kept = [r for r in rows if r[keep_column] == keep_value]
-    dropped = len(rows) - len(kept)
-    if dropped:
-        warn(f"trials.csv: ignored {dropped} row(s) with {keep_column} other than {keep_value}")
-    groups = {}
+    kept = rows
+    if spec["keep"] is not None:
+        keep_column, keep_value = spec["keep"]
+        kept = [r for r in rows if r[keep_column] == keep_value]
+        dropped = len(rows) - len(kept)
+        if dropped:
+            warn(f"trials.csv: ignored {dropped} row(s) with {keep_column} other than "
+                 f"{keep_value}")
+    by_section = {}
     duplicates = 0
     for r in kept:
+        pursuers = r["pursuers"] if r["pursuers"] is not None else default_pursuers
+        policy = r[spec["section_by"]] if spec["section_by"] else None
+        groups = by_section.setdefault((pursuers, policy), {})
         trials = groups.setdefault(r[spec["group_by"]], {})
         if r["trial"] in trials:
             duplicates += 1
             continue
         trials[r["trial"]] = r
     if duplicates:
-        warn(f"trials.csv: {duplicates} duplicate (group, trial) row(s); the first kept")
-    order = [g for g in spec["order"] if g in groups] + sorted(g for g in groups
-                                                               if g not in spec["order"])
-    missing = [g for g in spec["order"] if g not in groups]
-    if missing and groups:
-        warn(f"trials.csv: no rows for {', '.join(missing)}")
-    return {g: dict(sorted(groups[g].items())) for g in order}
+        warn(f"trials.csv: {duplicates} duplicate (section, group, trial) row(s); the first "
+             "kept")
+    sizes = sorted({k[0] for k in by_section}, key=lambda n: (n is None, n))
+    sections = []
+    for n in sizes:
+        policies = ordered({k[1] for k in by_section if k[0] == n}, SECTION_ORDER)
+        for policy in policies:
+            groups = by_section[(n, policy)]
+            order = ordered(set(groups), spec["order"])
+            missing = [g for g in spec["order"] if g not in groups]
+            if missing and experiment == "exp2":
+                warn(f"trials.csv: {n} pursuers, {policy}: no rows for {', '.join(missing)}")
+            sections.append({"pursuers": n, "policy": policy,
+                             "groups": {g: dict(sorted(groups[g].items())) for g in order}})
+    return sections
 
 
 def effective_time(row, t_limit_s):
@@ -369,8 +409,8 @@ def fmt_ok(value, ok):
     return f"{value:.2f}" + ("" if ok is None else (" ok" if ok else " **VIOLATED**"))
 
 
-def markdown_table(summary):
-    groups = summary["groups"]
+def section_table(summary, section):
+    groups = section["groups"]
     if summary["experiment"] == "exp1":
         lines = ["| evader | captured | capture time mean (s) | median (s) | max (s) | "
                  "min obstacle clearance (m) | min pursuer separation (m) | failed plans | "
@@ -385,7 +425,7 @@ def markdown_table(summary):
                 f"{fmt_ok(g['min_pursuer_separation_m'], g['separation_ok'])} | "
                 f"{g['failed_plans']} | {g['braking_plans']} | {g['vehicle_faults']} |")
         return "\n".join(lines)
-    paired = summary.get("paired", {})
+    paired = section.get("paired", {})
     lines = ["| method | captured | capture time mean (s) | median (s) | max (s) | std (s) | "
              "SPRR faster (paired trials) | time / SPRR's (median) | "
              "min pursuer separation (m) |",
@@ -407,6 +447,21 @@ def markdown_table(summary):
     return "\n".join(lines)
 
 
+def section_heading(summary, section):
+    against = (f", against the {display(section['policy'])} evader"
+               if section["policy"] is not None else "")
+    return f"{section['pursuers']} pursuers{against}:"
+
+
+def markdown_table(summary):
+    """One table per section; a heading line before each when there are several."""
+    sections = summary["sections"]
+    if len(sections) == 1:
+        return section_table(summary, sections[0])
+    return "\n\n".join(f"{section_heading(summary, sec)}\n\n{section_table(summary, sec)}"
+                        for sec in sections)
+
+
 def describe_machine(machine):
     if not isinstance(machine, dict):
         return "unknown"
@@ -426,6 +481,8 @@ def description_line(summary):
     if wall is not None and wall >= 120.0:
         wall_text += f" ({wall / 60.0:.1f} min)"
     pursuers = summary["pursuers"]
+    if isinstance(pursuers, list):
+        pursuers = ", ".join(str(n) for n in pursuers)
     t_limit = summary["t_limit_s"]
     return (f"Fidelity {summary['fidelity']}, {summary['trials_per_group']} trials per group, "
             f"{pursuers if pursuers is not None else 'unknown number of'} pursuers, "
@@ -457,7 +514,7 @@ def plot_series(ax, history, column, colour, label=None):
     return True
 
 
-def fig4(out_dir, summary, groups, path):
+def fig4(out_dir, summary, groups, path, pursuers):
     r_c = summary["r_capture_m"]
     r_s = summary["r_safe_m"]
     two_r_s = 2.0 * r_s if r_s is not None else None
@@ -479,7 +536,7 @@ def fig4(out_dir, summary, groups, path):
         if trial is None:
             trial = min(trials)
         row = trials[trial]
-        history = read_history(out_dir, REFERENCE_METHOD, name, trial)
+        history = read_history(out_dir, REFERENCE_METHOD, name, trial, pursuers)
         if captured:
             outcome = f"captured at {row['capture_time_s']:.1f} s"
         else:
@@ -506,7 +563,7 @@ def fig4(out_dir, summary, groups, path):
             ax.grid(True, alpha=0.3)
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(loc="best", fontsize="small", framealpha=0.9)
-    fig.suptitle(f"Exp1: SPRR pursuers against three evader policies, fidelity "
+    fig.suptitle(f"Exp1: {pursuers} SPRR pursuers against {len(names)} evader policies, fidelity "
                  f"{summary['fidelity']}, representative trial (median capture time) per policy",
                  fontsize="large")
     fig.tight_layout()
@@ -514,7 +571,7 @@ def fig4(out_dir, summary, groups, path):
     plt.close(fig)
 
 
-def fig5(out_dir, summary, groups, trial, path):
+def fig5(out_dir, summary, groups, trial, path, policy, pursuers):
     fig, ax = plt.subplots(figsize=FIG5_SIZE_IN)
     r_c = summary["r_capture_m"]
     drawn_any = False
@@ -524,7 +581,7 @@ def fig5(out_dir, summary, groups, trial, path):
         if row is None:
             continue
         seed = row["seed"]
-        history = read_history(out_dir, name, "mcp", trial)
+        history = read_history(out_dir, name, policy, trial, pursuers)
         colour = METHOD_COLOURS.get(name)
         outcome = (f"captured at {row['capture_time_s']:.1f} s" if row["captured"]
                    else "not captured")
@@ -545,7 +602,7 @@ def fig5(out_dir, summary, groups, trial, path):
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("capture distance: nearest pursuer to evader (m)")
     seed_text = f" (seed {seed})" if seed is not None else ""
-    ax.set_title(f"Exp2: single trial {trial}{seed_text}, MCP evader, fidelity "
+    ax.set_title(f"Exp2: single trial {trial}{seed_text}, {display(policy)} evader, fidelity "
                  f"{summary['fidelity']}")
     ax.grid(True, alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
@@ -555,7 +612,7 @@ def fig5(out_dir, summary, groups, trial, path):
     plt.close(fig)
 
 
-def fig6(summary, groups, path):
+def fig6(summary, groups, path, policy):
     rng = np.random.default_rng(JITTER_SEED)
     fig, ax = plt.subplots(figsize=FIG6_SIZE_IN)
     names = list(groups)
@@ -592,7 +649,7 @@ def fig6(summary, groups, path):
     ax.set_xlim(0.4, len(names) + 0.6)
     ax.set_ylim(bottom=0.0, top=(t_limit * 1.06 if t_limit is not None else None))
     ax.set_ylabel("capture time (s)")
-    ax.set_xlabel("pursuit method (against the MCP evader)")
+    ax.set_xlabel(f"pursuit method (against the {display(policy)} evader)")
     ax.set_title(f"Exp2: capture time over {summary['trials_per_group']} seeded starts, "
                  f"fidelity {summary['fidelity']}")
     limit_text = f"t_limit = {t_limit:g} s" if t_limit is not None else "t_limit"
@@ -615,22 +672,59 @@ def fig6(summary, groups, path):
     plt.close(fig)
 
 
-def build_summary(experiment, groups, sim, rows):
+def sim_pursuers(sim):
+    """sim.json's team sizes as a list (older runs wrote one number), or None."""
+    value = sim.get("pursuers")
+    if isinstance(value, list) and all(isinstance(n, int) for n in value) and value:
+        return value
+    if isinstance(value, int) and not isinstance(value, bool):
+        return [value]
+    return None
+
+
+def summarise_section(experiment, section, r_safe_m, t_limit_s):
+    groups = section["groups"]
+    out = {"pursuers": section["pursuers"], "policy": section["policy"],
+           "groups": {name: group_summary(trials, r_safe_m) for name, trials in groups.items()}}
+    if experiment == "exp1":
+        for name, trials in groups.items():
+            out["groups"][name]["representative_trial"] = representative_trial(trials)
+        return out
+    reference = groups.get(REFERENCE_METHOD)
+    out["paired"] = {}
+    if reference is None:
+        warn(f"{section['pursuers']} pursuers, {section['policy']}: no sprr rows, no paired "
+             "comparison")
+        return out
+    for name, trials in groups.items():
+        if name == REFERENCE_METHOD:
+            continue
+        paired = paired_summary(reference, trials, t_limit_s)
+        out["paired"][name] = paired
+        out["groups"][name]["sprr_faster_fraction"] = paired["sprr_faster_fraction"]
+    out["fig5_trial"] = fig5_trial(groups)
+    return out
+
+
+def build_summary(experiment, sections, sim, rows):
     r_safe_m = number(sim, "r_safe_m")
     t_limit_s = number(sim, "t_limit_s")
-    counts = sorted(set(len(t) for t in groups.values()))
+    counts = sorted(set(len(t) for sec in sections for t in sec["groups"].values()))
     if len(counts) > 1:
         warn(f"groups hold different numbers of trials: {counts}")
-    fidelities = sorted(set(r["fidelity"] for g in groups.values() for r in g.values()))
+    fidelities = sorted(set(r["fidelity"] for r in rows))
     fidelity = sim.get("fidelity") or ",".join(fidelities)
     if sim.get("fidelity") and fidelities and fidelities != [sim["fidelity"]]:
         warn(f"sim.json says fidelity {sim['fidelity']}, trials.csv {','.join(fidelities)}")
+    summarised = [summarise_section(experiment, sec, r_safe_m, t_limit_s) for sec in sections]
+    first = summarised[0]
+    sizes = sorted({sec["pursuers"] for sec in sections if sec["pursuers"] is not None})
     summary = {
         "experiment": experiment,
         "fidelity": fidelity,
         "trials_per_group": (number(sim, "trials") if number(sim, "trials") is not None
                              else (counts[-1] if counts else 0)),
-        "pursuers": number(sim, "pursuers"),
+        "pursuers": (sizes[0] if len(sizes) == 1 else sizes) if sizes else None,
         "map": sim.get("map"),
         "t_limit_s": t_limit_s,
         "r_capture_m": number(sim, "r_capture_m"),
@@ -639,26 +733,15 @@ def build_summary(experiment, groups, sim, rows):
         "machine": sim.get("machine"),
         "seed0": number(sim, "seed0"),
         "note": CAPTURE_TIME_NOTE,
-        "groups": {name: group_summary(trials, r_safe_m) for name, trials in groups.items()},
+        "groups": first["groups"],
+        "sections": summarised,
     }
     if experiment == "exp1":
         summary["representative_note"] = REPRESENTATIVE_NOTE
-        for name, trials in groups.items():
-            summary["groups"][name]["representative_trial"] = representative_trial(trials)
     else:
-        reference = groups.get(REFERENCE_METHOD)
-        summary["paired"] = {}
-        if reference is None:
-            warn("no sprr rows: no paired comparison")
-        else:
-            for name, trials in groups.items():
-                if name == REFERENCE_METHOD:
-                    continue
-                paired = paired_summary(reference, trials, t_limit_s)
-                summary["paired"][name] = paired
-                summary["groups"][name]["sprr_faster_fraction"] = paired["sprr_faster_fraction"]
+        summary["paired"] = first["paired"]
         summary["paired_note"] = PAIRED_NOTE
-        summary["fig5_trial"] = fig5_trial(groups)
+        summary["fig5_trial"] = first["fig5_trial"]
         summary["fig5_note"] = FIG5_NOTE
     return summary
 
@@ -681,28 +764,34 @@ def main(argv=None):
     except (InputError, OSError) as e:
         print(f"experiment_report: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    groups = select_groups(rows, args.experiment)
-    if not groups:
-        spec = EXPERIMENTS[args.experiment]
-        print(f"experiment_report: {os.path.join(out_dir, 'trials.csv')}: no readable row with "
-              f"{spec['keep'][0]} {spec['keep'][1]}, nothing to report for "
-              f"{args.experiment}", file=sys.stderr)
-        return EXIT_BAD_INPUT
     sim = read_sim(os.path.join(out_dir, "sim.json"))
-    summary = build_summary(args.experiment, groups, sim, rows)
+    sizes = sim_pursuers(sim)
+    sections = select_sections(rows, args.experiment, sizes[0] if sizes else None)
+    if not sections:
+        spec = EXPERIMENTS[args.experiment]
+        what = (f"with {spec['keep'][0]} {spec['keep'][1]}" if spec["keep"] is not None
+                else "")
+        print(f"experiment_report: {os.path.join(out_dir, 'trials.csv')}: no readable row "
+              f"{what}, nothing to report for {args.experiment}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    summary = build_summary(args.experiment, sections, sim, rows)
+    first = sections[0]
+    groups = first["groups"]
 
     figures = os.path.join(out_dir, "figures")
     os.makedirs(figures, exist_ok=True)
     if args.experiment == "exp1":
         written = ["fig4_exp1.png"]
-        fig4(out_dir, summary, groups, os.path.join(figures, written[0]))
+        fig4(out_dir, summary, groups, os.path.join(figures, written[0]), first["pursuers"])
     else:
         written = ["fig5_exp2.png", "fig6_exp2.png"]
         if summary["fig5_trial"] is not None:
             fig5(out_dir, summary, groups, summary["fig5_trial"],
-                 os.path.join(figures, written[0]))
-        fig6(summary, groups, os.path.join(figures, written[1]))
+                 os.path.join(figures, written[0]), first["policy"], first["pursuers"])
+        fig6(summary, groups, os.path.join(figures, written[1]), first["policy"])
 
+    for sec in summary["sections"]:
+        sec["table_md"] = section_table(summary, sec)
     with open(os.path.join(out_dir, "summary.json"), "w", encoding="utf-8") as f:
         json.dump(summary, f, indent=2, allow_nan=False)
         f.write("\n")

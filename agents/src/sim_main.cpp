@@ -37,9 +37,10 @@ struct Options {
   std::vector<std::string> policies = {"mcp"};
   int trials = 10;
   std::uint64_t seed0 = 1;
-  int pursuers = 4;
+  std::vector<int> pursuers = {4};
   std::string map_pcd;
   std::uint64_t map_seed = 1;
+  perception::WorldConfig map_config;  // the generated map's obstacle counts
   int threads = 0;
   double t_limit_s = 120.0;
   std::string out;
@@ -47,9 +48,11 @@ struct Options {
 };
 
 struct Job {
+  int pursuers;
   planner::PursuerMethod method;
   planner::EvaderPolicy policy;
   int trial;
+  std::size_t start;  // index into the starts of (pursuers, trial)
 };
 
 struct Outcome {
@@ -90,6 +93,12 @@ std::string Slug(const std::string& s) {
   return out;
 }
 
+// history/<method>_<policy>_<pursuers>p_<trial>.csv
+std::string HistoryName(const Job& job) {
+  return Slug(planner::ToString(job.method)) + "_" + Slug(planner::ToString(job.policy)) + "_" +
+         std::to_string(job.pursuers) + "p_" + std::to_string(job.trial) + ".csv";
+}
+
 void WriteHistory(const fs::path& path, const TrialResult& r) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) return;
@@ -122,7 +131,7 @@ int Run(const Options& opt) {
   for (const std::string& p : opt.policies) {
     planner::EvaderPolicy ep;
     if (!planner::Parse(Dashed(p), &ep)) {
-      std::fprintf(stderr, "sprr_sim: --policy %s: expected gp, mcp or pfp\n", p.c_str());
+      std::fprintf(stderr, "sprr_sim: --policy %s: expected gp, mcp, pfp, lookahead or cover\n", p.c_str());
       return 2;
     }
     policies.push_back(ep);
@@ -131,25 +140,34 @@ int Run(const Options& opt) {
   perception::World world;
   std::string map_name;
   if (opt.map_pcd.empty()) {
-    perception::WorldConfig wc;
+    perception::WorldConfig wc = opt.map_config;
     wc.seed = opt.map_seed;
     world = perception::GenerateWorld(wc);
     map_name = "seed " + std::to_string(opt.map_seed);
+    const perception::WorldConfig defaults;
+    if (wc.num_pillars != defaults.num_pillars || wc.num_boxes != defaults.num_boxes ||
+        wc.num_walls != defaults.num_walls)
+      map_name += " (" + std::to_string(wc.num_pillars) + " pillars, " +
+                  std::to_string(wc.num_boxes) + " boxes, " + std::to_string(wc.num_walls) +
+                  " walls)";
   } else {
     world.bounds = Box::DefaultWorld();
     world.points = perception::LoadPcd(opt.map_pcd, world.bounds);  // MapError names the file
     map_name = opt.map_pcd;
   }
   const PlanningMap map(world.points, world.bounds);
+  // Every (method, policy) pair of a team size meets the same starts.
   std::vector<StartConfig> starts;
-  for (int t = 0; t < opt.trials; ++t)
-    starts.push_back(
-        SampleStart(world, map.tree, opt.pursuers, opt.seed0 + static_cast<std::uint64_t>(t)));
-
   std::vector<Job> jobs;
-  for (auto m : methods)
-    for (auto p : policies)
-      for (int t = 0; t < opt.trials; ++t) jobs.push_back({m, p, t});
+  for (const int n : opt.pursuers) {
+    const std::size_t first = starts.size();
+    for (int t = 0; t < opt.trials; ++t)
+      starts.push_back(SampleStart(world, map.tree, n, opt.seed0 + static_cast<std::uint64_t>(t)));
+    for (auto m : methods)
+      for (auto p : policies)
+        for (int t = 0; t < opt.trials; ++t)
+          jobs.push_back({n, m, p, t, first + static_cast<std::size_t>(t)});
+  }
   std::vector<Outcome> outcomes(jobs.size());
 
   const fs::path out(opt.out);
@@ -163,23 +181,19 @@ int Run(const Options& opt) {
     for (std::size_t i = next++; i < jobs.size(); i = next++) {
       const Job& job = jobs[i];
       TrialConfig config = TrialConfig::ForFidelity(fidelity);
-      config.num_pursuers = opt.pursuers;
+      config.num_pursuers = job.pursuers;
       config.method = job.method;
       config.policy = job.policy;
       config.world = world.bounds;
       config.t_limit_s = opt.t_limit_s;
       const auto t0 = Clock::now();
       try {
-        outcomes[i].result = RunTrial(map, config, starts[static_cast<std::size_t>(job.trial)]);
+        outcomes[i].result = RunTrial(map, config, starts[job.start]);
       } catch (const std::exception& e) {
         outcomes[i].error = e.what();
       }
       outcomes[i].wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
-      WriteHistory(
-          out / "history" /
-              (Slug(planner::ToString(job.method)) + "_" + Slug(planner::ToString(job.policy)) +
-               "_" + std::to_string(job.trial) + ".csv"),
-          outcomes[i].result);
+      WriteHistory(out / "history" / HistoryName(job), outcomes[i].result);
       ++done;
     }
   };
@@ -208,7 +222,7 @@ int Run(const Options& opt) {
   std::ofstream csv(out / "trials.csv");
   csv << "method,policy,fidelity,trial,seed,captured,capture_time_s,min_pursuer_separation_m,"
          "min_obstacle_clearance_m,unusable_regions,failed_plans,braking_plans,vehicle_faults,"
-         "replan_p50_ms,replan_p99_ms,wall_s\n";
+         "replan_p50_ms,replan_p99_ms,wall_s,pursuers\n";
   int errors = 0;
   char line[512];
   for (std::size_t i = 0; i < jobs.size(); ++i) {
@@ -216,24 +230,26 @@ int Run(const Options& opt) {
     const Outcome& o = outcomes[i];
     if (!o.error.empty()) {
       ++errors;
-      std::fprintf(stderr, "sprr_sim: %s vs %s, trial %d: %s\n", planner::ToString(job.method),
-                   planner::ToString(job.policy), job.trial, o.error.c_str());
+      std::fprintf(stderr, "sprr_sim: %s vs %s, %d pursuers, trial %d: %s\n",
+                   planner::ToString(job.method), planner::ToString(job.policy), job.pursuers,
+                   job.trial, o.error.c_str());
       continue;
     }
     const TrialResult& r = o.result;
     std::snprintf(
-        line, sizeof(line), "%s,%s,%s,%d,%llu,%d,%.17g,%.17g,%.17g,%d,%d,%d,%d,%.4g,%.4g,%.3f\n",
+        line, sizeof(line), "%s,%s,%s,%d,%llu,%d,%.17g,%.17g,%.17g,%d,%d,%d,%d,%.4g,%.4g,%.3f,%d\n",
         Slug(planner::ToString(job.method)).c_str(), Slug(planner::ToString(job.policy)).c_str(),
         dynamics::ToString(fidelity), job.trial,
         static_cast<unsigned long long>(opt.seed0 + static_cast<std::uint64_t>(job.trial)),
         r.captured ? 1 : 0, r.capture_time_s, r.min_pursuer_separation_m,
         r.min_obstacle_clearance_m, r.unusable_regions, r.failed_plans, r.braking_plans,
-        r.vehicle_faults, Percentile(r.plan_ms, 0.50), Percentile(r.plan_ms, 0.99), o.wall_s);
+        r.vehicle_faults, Percentile(r.plan_ms, 0.50), Percentile(r.plan_ms, 0.99), o.wall_s,
+        job.pursuers);
     csv << line;
   }
   nlohmann::json meta;
   meta["fidelity"] = dynamics::ToString(fidelity);
-  meta["pursuers"] = opt.pursuers;
+  meta["pursuers"] = opt.pursuers;  // a list: the team sizes played
   meta["trials"] = opt.trials;
   meta["seed0"] = opt.seed0;
   meta["threads"] = threads;
@@ -264,14 +280,14 @@ int main(int argc, char** argv) {
   CLI::App app{
       "sprr_sim: plays seeded capture trials in lockstep, in parallel, with the same agent, "
       "planner and dynamics code as the per-drone processes. Writes OUT/trials.csv, "
-      "OUT/history/<method>_<policy>_<trial>.csv (10 Hz) and OUT/sim.json.\nExit codes: 0 ok, "
+      "OUT/history/<method>_<policy>_<pursuers>p_<trial>.csv (10 Hz) and OUT/sim.json.\nExit codes: 0 ok, "
       "1 a trial failed to run, 2 bad arguments."};
   app.add_option("--fidelity", opt.fidelity, "kinematic, trajectory or full")
       ->capture_default_str();
   app.add_option("--method", opt.methods, "pursuer methods: sprr, bvc_g, b_ecbvc")
       ->delimiter(',')
       ->capture_default_str();
-  app.add_option("--policy", opt.policies, "evader policies: gp, mcp, pfp")
+  app.add_option("--policy", opt.policies, "evader policies: gp, mcp, pfp, lookahead, cover")
       ->delimiter(',')
       ->capture_default_str();
   app.add_option("--trials", opt.trials, "trials per (method, policy)")
@@ -279,12 +295,23 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--seed0", opt.seed0, "start seed of trial 0 (trial i: seed0 + i)")
       ->capture_default_str();
-  app.add_option("--pursuers", opt.pursuers, "pursuers per trial")
+  app.add_option("--pursuers", opt.pursuers,
+                 "pursuers per trial; a list (4,8,12,16) plays every team size")
+      ->delimiter(',')
       ->check(CLI::Range(1, 16))
       ->capture_default_str();
   app.add_option("--map", opt.map_pcd, "a PCD map file inside the default Q (else a generated map)")
       ->check(CLI::ExistingFile);
   app.add_option("--map-seed", opt.map_seed, "seed of the generated map")->capture_default_str();
+  app.add_option("--pillars", opt.map_config.num_pillars, "generated map: floor-to-ceiling columns")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  app.add_option("--boxes", opt.map_config.num_boxes, "generated map: boxes on the floor")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  app.add_option("--walls", opt.map_config.num_walls, "generated map: thin vertical walls")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
   app.add_option("--threads", opt.threads, "worker threads (default: one per core)");
   app.add_option("--t-limit", opt.t_limit_s, "seconds before a trial counts as not captured")
       ->check(CLI::Range(1.0, 3600.0))
