@@ -6,6 +6,7 @@ find_package(PCL 1.12 REQUIRED COMPONENTS common io)
 add_library(sprr_perception
   src/world.cpp
   src/map_io.cpp
+  src/pcd_reader.cpp
   src/kdtree.cpp
   src/obstacle_halfspaces.cpp
   src/voxel_map.cpp

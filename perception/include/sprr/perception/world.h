@@ -14,6 +14,12 @@ namespace sprr::perception {
 /// Obstacle points, world frame, metres. float storage: 0.1 m voxels need no more.
 using PointCloud = std::vector<Eigen::Vector3f>;
 
+/// float32 has a 24-bit significand: below 2^14 m its spacing is at most 2^-9 m, so a
+/// coordinate rounds by at most 0.98 mm. Q (and so every map point) must lie within +-this of
+/// the origin; a map at UTM-like coordinates must be shifted near Q's origin first (at
+/// 4e6 m float32 rounds by up to 0.25 m, more than the planning margin).
+inline constexpr double kMaxExactCoordinateM = 16384.0;
+
 /// Parameters of a generated world. Sizes are in metres.
 struct WorldConfig {
   Box bounds = Box::DefaultWorld();  ///< Q
