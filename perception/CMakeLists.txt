@@ -10,6 +10,7 @@ add_library(sprr_perception
   src/kdtree.cpp
   src/obstacle_halfspaces.cpp
   src/voxel_map.cpp
+  src/free_space.cpp
 )
 add_library(sprr::perception ALIAS sprr_perception)
 target_include_directories(sprr_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -6,6 +6,7 @@
 #include <limits>
 #include <memory>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -128,7 +129,13 @@ StartConfig SampleStart(const perception::World& world, const perception::KdTree
   if (num_pursuers < 1) throw std::invalid_argument("SampleStart: need at least one pursuer");
   std::mt19937_64 rng(seed);
   const Box inner = world.bounds.Inflated(-sampling.min_clearance_m);
-  if (!inner.Valid()) throw std::invalid_argument("SampleStart: Q is too small for the clearance");
+  if (!inner.Valid()) {
+    std::ostringstream out;
+    out << "no start exists: Q (" << world.bounds.Size().transpose()
+        << ") m is too small for drones " << sampling.min_clearance_m
+        << " m from each of its walls";
+    throw std::invalid_argument(out.str());
+  }
   std::uniform_real_distribution<double> ux(inner.min.x(), inner.max.x());
   std::uniform_real_distribution<double> uy(inner.min.y(), inner.max.y());
   std::uniform_real_distribution<double> uz(inner.min.z(), inner.max.z());
@@ -138,12 +145,19 @@ StartConfig SampleStart(const perception::World& world, const perception::KdTree
   int attempts = 0;
   const int wanted = num_pursuers + 1;
   while (static_cast<int>(placed.size()) < wanted) {
-    if (++attempts > sampling.max_attempts)
-      throw std::runtime_error("SampleStart: no free start found for " + std::to_string(wanted) +
-                               " drones after " + std::to_string(sampling.max_attempts) +
-                               " draws (seed " + std::to_string(seed) + ")");
+    if (++attempts > sampling.max_attempts) {
+      std::ostringstream out;
+      out << "no start found for " << wanted << " drones: " << placed.size()
+          << " placed after " << sampling.max_attempts << " draws (seed " << seed << ") with "
+          << sampling.min_clearance_m << " m from the map and Q's walls, pursuers "
+          << sampling.min_pursuer_gap_m << " m apart, the evader " << sampling.min_evader_gap_m
+          << " m from every pursuer; fewer pursuers, smaller radii or explicit start.positions "
+             "may fit";
+      throw std::runtime_error(out.str());
+    }
     const Eigen::Vector3d p(ux(rng), uy(rng), uz(rng));
     if (map.NearestDistance(p) < sampling.min_clearance_m || world.InsideObstacle(p)) continue;
+    if (sampling.free_space != nullptr && !sampling.free_space->InMain(p)) continue;
     const bool is_evader = static_cast<int>(placed.size()) == num_pursuers;
     bool ok = true;
     for (std::size_t k = 0; k < placed.size() && ok; ++k) {

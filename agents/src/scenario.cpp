@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstddef>
 #include <exception>
@@ -13,11 +14,15 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <system_error>
+#include <utility>
 #include <vector>
 
 #include "sprr/dynamics/params.h"
 #include "sprr/dynamics/vehicle.h"
+#include "sprr/perception/free_space.h"
 #include "sprr/perception/map_io.h"
+#include "sprr/perception/voxel_map.h"
 
 namespace sprr::agents {
 namespace {
@@ -55,6 +60,15 @@ constexpr double kMaxLivelinessLeaseS = 1.0;  // DESIGN.md s.7: loss seen within
 constexpr double kMaxLaunchTimeS = 3600.0;
 constexpr std::size_t kMaxNameLength = 64;
 constexpr std::size_t kMaxInitialPeers = 256;
+// A scenario is a few kilobytes; a larger file is refused before YAML parses it (a 100 MB file
+// took 67 s and 3.3 GB to parse before a list bound refused it).
+constexpr std::uintmax_t kMaxScenarioBytes = 1024 * 1024;
+// Echoed values are cut to this many characters, paths to kMaxEchoPathChars; the message then
+// says how long the value was, so that one error stays one readable line.
+constexpr std::size_t kMaxEchoChars = 64;
+constexpr std::size_t kMaxEchoPathChars = 512;
+// A sampled evader starts at least this many capture radii from every pursuer.
+constexpr double kStartEvaderGapPerCapture = 2.0;
 // Two rates count as integer multiples when their ratio is this close to an integer.
 constexpr double kRatioTolerance = 1e-9;
 
@@ -108,11 +122,29 @@ std::size_t EditDistance(const std::string& a, const std::string& b) {
   return row[b.size()];
 }
 
+/// text cut to max characters (control bytes shown as '?'), with its length when it was cut.
+std::string Cut(const std::string& text, std::size_t max = kMaxEchoChars) {
+  std::string out = text.substr(0, max);
+  for (char& c : out) {
+    if (static_cast<unsigned char>(c) < 0x20) c = '?';
+  }
+  if (text.size() > max) out += "... (" + std::to_string(text.size()) + " bytes)";
+  return out;
+}
+
 std::string Quoted(const YAML::Node& node) {
-  if (node.IsScalar()) return "'" + node.Scalar() + "'";
+  if (node.IsScalar()) return "'" + Cut(node.Scalar()) + "'";
   if (node.IsSequence()) return "a list";
   if (node.IsMap()) return "a map";
   return "nothing";
+}
+
+bool PlainDecimal(const std::string& text, long long* value) {
+  const std::size_t digits_at = !text.empty() && text[0] == '-' ? 1 : 0;
+  const std::size_t digits = text.size() - digits_at;
+  if (digits == 0 || (digits > 1 && text[digits_at] == '0')) return false;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), *value);
+  return ec == std::errc() && end == text.data() + text.size();
 }
 
 /// Reads one scenario file; every error names the file and the dotted key.
@@ -134,8 +166,8 @@ class Reader {
       if (!entry.first.IsScalar()) Fail(prefix, "keys must be plain names");
       const std::string key = entry.first.Scalar();
       if (std::find(known.begin(), known.end(), key) == known.end())
-        Fail(Join(prefix, key), "unknown key" + Suggestion(key, known));
-      if (!seen.insert(key).second) Fail(Join(prefix, key), "duplicate key");
+        Fail(Join(prefix, Cut(key)), "unknown key" + Suggestion(key, known));
+      if (!seen.insert(key).second) Fail(Join(prefix, Cut(key)), "duplicate key");
     }
   }
 
@@ -165,19 +197,16 @@ class Reader {
     return Number(parent[name], Join(prefix, name), range);
   }
 
+  /// A plain decimal integer: an optional '-', then digits without a leading zero. YAML 1.1
+  /// forms (010 octal, 0x10, 1_000, +5) are refused rather than read by a rule that differs
+  /// from one key to the next (yaml-cpp read "pursuers: 010" as 8, a seed 010 as 10).
   long long Integer(const YAML::Node& node, const std::string& key, long long lo,
                     long long hi) const {
     long long value = 0;
-    bool ok = node.IsScalar();
-    if (ok) {
-      try {
-        value = node.as<long long>();
-      } catch (const YAML::Exception&) {
-        ok = false;
-      }
-    }
+    const bool ok = node.IsScalar() && PlainDecimal(node.Scalar(), &value);
     const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
-    if (!ok) Fail(key, "must be an integer in " + range + ", got " + Quoted(node));
+    if (!ok)
+      Fail(key, "must be a plain decimal integer in " + range + ", got " + Quoted(node));
     if (value < lo || value > hi)
       Fail(key, "must be in " + range + ", got " + std::to_string(value));
     return value;
@@ -192,7 +221,7 @@ class Reader {
   std::uint64_t Seed(const YAML::Node& node, const std::string& key) const {
     const std::string text = node.IsScalar() ? node.Scalar() : std::string();
     const bool digits =
-        !text.empty() && text.size() <= 20 &&
+        !text.empty() && text.size() <= 20 && (text.size() == 1 || text[0] != '0') &&
         std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
     std::uint64_t value = 0;
     bool ok = digits;
@@ -203,7 +232,9 @@ class Reader {
         ok = false;
       }
     }
-    if (!ok) Fail(key, "must be an integer in [0, 2^64), got " + Quoted(node));
+    if (!ok)
+      Fail(key, "must be a plain decimal integer in [0, 2^64) (no leading zero), got " +
+                    Quoted(node));
     return value;
   }
 
@@ -271,10 +302,22 @@ class Reader {
 YAML::Node ParseFile(const std::string& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw ScenarioError(path + ": cannot open scenario file");
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw ScenarioError(path + ": cannot open scenario file");
+  if (size > kMaxScenarioBytes)
+    throw ScenarioError(path + ": scenario file is " + std::to_string(size) +
+                        " bytes, more than the " + std::to_string(kMaxScenarioBytes) +
+                        " a scenario may be");
   std::ifstream in(path);
   if (!in) throw ScenarioError(path + ": cannot open scenario file");
   try {
-    return YAML::Load(in);
+    const std::vector<YAML::Node> documents = YAML::LoadAll(in);
+    // A second document would be ignored by every reader: say so instead.
+    if (documents.size() > 1)
+      throw ScenarioError(path + ":" + std::to_string(documents[1].Mark().line + 1) +
+                          ": a scenario file holds one YAML document, this one has " +
+                          std::to_string(documents.size()));
+    return documents.empty() ? YAML::Node() : documents.front();
   } catch (const YAML::ParserException& e) {
     throw ScenarioError(path + ":" + std::to_string(e.mark.line + 1) + ":" +
                         std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
@@ -311,12 +354,12 @@ void ReadTeam(const Reader& r, const YAML::Node& root, Scenario* s) {
   if (Reader::Present(team, "method")) {
     const std::string text = r.String(team["method"], "team.method");
     if (!planner::Parse(text, &s->method))
-      r.Fail("team.method", "unknown method '" + text + "' (expected sprr, bvc-g or b-ecbvc)");
+      r.Fail("team.method", "unknown method '" + Cut(text) + "' (expected sprr, bvc-g or b-ecbvc)");
   }
   if (Reader::Present(team, "evader_policy")) {
     const std::string text = r.String(team["evader_policy"], "team.evader_policy");
     if (!planner::Parse(text, &s->policy))
-      r.Fail("team.evader_policy", "unknown policy '" + text + "' (expected gp, mcp or pfp)");
+      r.Fail("team.evader_policy", "unknown policy '" + Cut(text) + "' (expected gp, mcp or pfp)");
   }
 }
 
@@ -325,6 +368,16 @@ void ReadWorld(const Reader& r, const YAML::Node& root, Scenario* s) {
   Box& q = s->world.bounds;
   if (Reader::Present(world, "min_m")) q.min = r.Point(world["min_m"], "world.min_m");
   if (Reader::Present(world, "max_m")) q.max = r.Point(world["max_m"], "world.max_m");
+  for (const auto& [key, corner] : {std::pair{"world.min_m", q.min}, std::pair{"world.max_m", q.max}}) {
+    if ((corner.array().abs() > perception::kMaxExactCoordinateM).any()) {
+      std::ostringstream out;
+      out << "every coordinate must be within +-" << perception::kMaxExactCoordinateM
+          << " m (map points are float32, which rounds by more than 1 mm beyond; shift the map "
+             "near the origin), got ["
+          << corner.transpose() << "] m";
+      r.Fail(key, out.str());
+    }
+  }
   for (int axis = 0; axis < 3; ++axis) {
     const double side_m = q.max[axis] - q.min[axis];
     if (!(side_m > 0.0 && side_m <= kMaxWorldSideM)) {
@@ -334,6 +387,17 @@ void ReadWorld(const Reader& r, const YAML::Node& root, Scenario* s) {
           << "xyz"[axis];
       r.Fail("world.max_m", out.str());
     }
+  }
+  // Every process grids Q at 0.1 m (the route and free-space grid); Q must fit in one grid.
+  double voxels = 1.0;
+  for (int axis = 0; axis < 3; ++axis)
+    voxels *= std::ceil((q.max[axis] - q.min[axis]) / perception::VoxelMap::kDefaultResolutionM);
+  if (voxels > static_cast<double>(perception::VoxelMap::kMaxVoxels)) {
+    std::ostringstream out;
+    out << "Q of " << q.Size().transpose() << " m needs " << voxels << " voxels of "
+        << perception::VoxelMap::kDefaultResolutionM << " m, more than the "
+        << perception::VoxelMap::kMaxVoxels << " an occupancy grid may hold";
+    r.Fail("world.max_m", out.str());
   }
   if (!Reader::Present(world, "map"))
     r.Fail("world.map",
@@ -354,7 +418,7 @@ void ReadWorld(const Reader& r, const YAML::Node& root, Scenario* s) {
     s->map_pcd = r.Resolve(given);
     std::error_code ec;
     if (!fs::is_regular_file(s->map_pcd, ec))
-      r.Fail("world.map.pcd", "map file '" + s->map_pcd + "' does not exist");
+      r.Fail("world.map.pcd", "map file '" + Cut(s->map_pcd, kMaxEchoPathChars) + "' does not exist");
     return;
   }
   perception::WorldConfig& w = s->world;
@@ -450,7 +514,7 @@ void ReadAirframe(const Reader& r, const YAML::Node& root, Scenario* s) {
   s->airframe_path = r.Resolve(given);
   std::error_code ec;
   if (!fs::is_regular_file(s->airframe_path, ec))
-    r.Fail("airframe", "airframe file '" + s->airframe_path + "' does not exist");
+    r.Fail("airframe", "airframe file '" + Cut(s->airframe_path, kMaxEchoPathChars) + "' does not exist");
   try {
     dynamics::LoadQuadrotorParams(s->airframe_path);
   } catch (const std::exception& e) {
@@ -475,14 +539,14 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
       net.transport = NetworkConfig::Transport::kBuiltin;
     else
       r.Fail("network.transport",
-             "unknown transport '" + text + "' (expected udp, shm or builtin)");
+             "unknown transport '" + Cut(text) + "' (expected udp, shm or builtin)");
   }
   if (n.IsDefined() && n.IsMap() && n["interface"].IsDefined()) {
     net.interface =
         n["interface"].IsNull() ? std::string() : r.String(n["interface"], "network.interface");
     if (!net.interface.empty() && !ValidIpv4(net.interface))
       r.Fail("network.interface",
-             "must be an IPv4 address (or empty for every interface), got '" + net.interface + "'");
+             "must be an IPv4 address (or empty for every interface), got '" + Cut(net.interface) + "'");
   }
   if (n.IsDefined() && n.IsMap() && n["initial_peers"].IsDefined()) {
     const YAML::Node peers = n["initial_peers"];
@@ -495,7 +559,7 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
       for (std::size_t i = 0; i < peers.size(); ++i) {
         const std::string key = Indexed("network.initial_peers", i);
         const std::string address = r.String(peers[i], key);
-        if (!ValidIpv4(address)) r.Fail(key, "must be an IPv4 address, got '" + address + "'");
+        if (!ValidIpv4(address)) r.Fail(key, "must be an IPv4 address, got '" + Cut(address) + "'");
         net.initial_peers.push_back(address);
       }
     }
@@ -535,7 +599,7 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
     std::set<int> seen;
     for (const auto& entry : delays) {
       const std::string key =
-          "launch.start_delay_s." + (entry.first.IsScalar() ? entry.first.Scalar() : "?");
+          "launch.start_delay_s." + (entry.first.IsScalar() ? Cut(entry.first.Scalar()) : "?");
       const int id = DroneId(r, entry.first, key, *s);
       if (!seen.insert(id).second) r.Fail(key, "duplicate drone id");
       launch.start_delay_s[static_cast<std::size_t>(id)] =
@@ -568,7 +632,7 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
       event.action = FaultEvent::Action::kResume;
     else
       r.Fail(Join(prefix, "action"),
-             "unknown action '" + action + "' (expected kill, stop or resume)");
+             "unknown action '" + Cut(action) + "' (expected kill, stop or resume)");
     launch.faults.push_back(event);
   }
 }
@@ -624,7 +688,7 @@ Scenario ReadScenario(const std::string& path) {
     s.name = r.String(root["name"], "name");
     if (!ValidName(s.name))
       r.Fail("name", "must be 1.." + std::to_string(kMaxNameLength) +
-                         " characters of A-Z a-z 0-9 _ -, got '" + s.name + "'");
+                         " characters of A-Z a-z 0-9 _ -, got '" + Cut(s.name) + "'");
   }
   ReadTeam(r, root, &s);
   ReadWorld(r, root, &s);
@@ -701,12 +765,26 @@ perception::World LoadScenarioMap(const Scenario& scenario) {
   return world;
 }
 
+StartSampling StartSamplingFor(const Scenario& scenario) {
+  const double r_plan_m = scenario.r_safe_m + scenario.planning_margin_m;
+  StartSampling sampling;
+  sampling.min_clearance_m = std::max(sampling.min_clearance_m, r_plan_m);
+  sampling.min_pursuer_gap_m = std::max(sampling.min_pursuer_gap_m, 2.0 * r_plan_m);
+  sampling.min_evader_gap_m =
+      std::max(sampling.min_evader_gap_m, kStartEvaderGapPerCapture * scenario.r_capture_m);
+  return sampling;
+}
+
 StartConfig ScenarioStart(const Scenario& scenario, const perception::World& world,
                           const perception::KdTree& tree) {
   const Reader r(scenario.source_path);
+  perception::VoxelMap occupancy(world.points, world.bounds, 0.0);
+  const perception::FreeSpace free_space(occupancy);
   if (scenario.start_positions.empty()) {
+    StartSampling sampling = StartSamplingFor(scenario);
+    sampling.free_space = &free_space;
     try {
-      return SampleStart(world, tree, scenario.num_pursuers, scenario.start_seed);
+      return SampleStart(world, tree, scenario.num_pursuers, scenario.start_seed, sampling);
     } catch (const std::exception& e) {
       r.Fail("start.seed", e.what());
     }
@@ -717,16 +795,27 @@ StartConfig ScenarioStart(const Scenario& scenario, const perception::World& wor
                " points, got " + std::to_string(scenario.start_positions.size()));
   CheckStartGeometry(r, scenario);
   const double r_plan_m = scenario.r_safe_m + scenario.planning_margin_m;
+  const Box& q = world.bounds;
   for (std::size_t i = 0; i < scenario.start_positions.size(); ++i) {
     const Eigen::Vector3d& p = scenario.start_positions[i];
-    const double clearance_m = tree.NearestDistance(p);
-    if (clearance_m < r_plan_m || world.InsideObstacle(p)) {
+    const std::string key = Indexed("start.positions", i);
+    const double map_m = tree.NearestDistance(p);
+    // Q's walls bound a drone like obstacles do.
+    const double wall_m = std::min((p - q.min).minCoeff(), (q.max - p).minCoeff());
+    if (map_m < r_plan_m || wall_m < r_plan_m || world.InsideObstacle(p)) {
       std::ostringstream out;
-      out << "point (" << p.transpose() << ") m is " << clearance_m
-          << " m from the nearest obstacle point"
+      out << "point (" << p.transpose() << ") m is " << map_m
+          << " m from the nearest obstacle point and " << wall_m << " m from a wall of Q"
           << (world.InsideObstacle(p) ? " (inside an obstacle)" : "")
-          << ", need at least r_safe_m + planning_margin_m = " << r_plan_m << " m";
-      r.Fail(Indexed("start.positions", i), out.str());
+          << ", need at least r_safe_m + planning_margin_m = " << r_plan_m << " m from both";
+      r.Fail(key, out.str());
+    }
+    if (!free_space.InMain(p)) {
+      std::ostringstream out;
+      out << "point (" << p.transpose()
+          << ") m lies in free space that the map's surfaces close off from the rest of Q (the "
+             "inside of an obstacle, or a sealed pocket): no drone can reach or leave it";
+      r.Fail(key, out.str());
     }
   }
   StartConfig start;

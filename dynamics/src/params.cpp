@@ -5,6 +5,8 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 namespace sprr::dynamics {
 namespace {
@@ -113,16 +115,28 @@ const std::vector<ParamInfo>& QuadrotorParamTable() {
 }
 
 QuadrotorParams LoadQuadrotorParams(const std::string& path) {
-  YAML::Node root;
+  std::vector<YAML::Node> documents;
   try {
-    root = YAML::LoadFile(path);
+    documents = YAML::LoadAllFromFile(path);
   } catch (const YAML::BadFile&) {
     throw std::runtime_error("airframe file '" + path + "': cannot be opened");
   } catch (const YAML::Exception& e) {
     throw std::runtime_error("airframe file '" + path + "': YAML parse error: " + e.what());
   }
   QuadrotorParams params;
-  if (root.IsNull()) return params;  // an empty file keeps every default
+  // An empty file is more likely a mistake (a wrong or truncated file) than a wish for the
+  // defaults, which a scenario gets by naming no airframe at all.
+  if (documents.empty() || documents.front().IsNull()) {
+    throw std::runtime_error("airframe file '" + path +
+                             "': is empty (give at least one key, or name no airframe in the "
+                             "scenario for the built-in defaults)");
+  }
+  if (documents.size() > 1) {
+    throw std::runtime_error("airframe file '" + path + "': holds " +
+                             std::to_string(documents.size()) +
+                             " YAML documents, an airframe is one");
+  }
+  const YAML::Node& root = documents.front();
   if (!root.IsMap()) {
     throw std::runtime_error("airframe file '" + path +
                              "': top level must be a map of key: number");

@@ -68,9 +68,9 @@ constexpr std::array<KeyInfo, 10> kKeys = {{{"VERSION", false},
 
 struct Field {
   std::string name;
-  char type = 'F';          // I, U or F
-  std::uint64_t size = 4;   // bytes of one value
-  std::uint64_t count = 1;  // values
+  char type = 'F';           // I, U or F
+  std::uint64_t size = 4;    // bytes of one value
+  std::uint64_t count = 1;   // values
   std::uint64_t offset = 0;  // bytes into a binary record
 };
 
@@ -191,8 +191,8 @@ class Reader {
   // --- header ---
 
   void ReadHeader() {
-    const std::size_t scan = static_cast<std::size_t>(
-        std::min<std::uint64_t>(size_, PcdLimits::kMaxHeaderBytes));
+    const std::size_t scan =
+        static_cast<std::size_t>(std::min<std::uint64_t>(size_, PcdLimits::kMaxHeaderBytes));
     std::string text(scan, '\0');
     in_.read(text.data(), static_cast<std::streamsize>(scan));
     if (static_cast<std::size_t>(in_.gcount()) != scan) Fail("cannot be read");
@@ -217,7 +217,8 @@ class Reader {
                               Echo(line) + (any_key ? "" : ")"));
       }
       any_key = true;
-      if (k < next_key) FailLine(line_no, std::string(kKeys[k].name) + " given twice or out of order");
+      if (k < next_key)
+        FailLine(line_no, std::string(kKeys[k].name) + " given twice or out of order");
       for (std::size_t j = next_key; j < k; ++j) {
         if (kKeys[j].required)
           FailLine(line_no, std::string("expected ") + kKeys[j].name + " before " + kKeys[k].name);
@@ -322,8 +323,9 @@ class Reader {
       case Key::kPoints: {
         if (values.size() != 1) FailLine(line, std::string(name) + " must be one integer");
         const std::uint64_t v = Unsigned(values[0], line, name);
-        (key == Key::kWidth ? header_.width : key == Key::kHeight ? header_.height
-                                                                  : header_.points) = v;
+        (key == Key::kWidth    ? header_.width
+         : key == Key::kHeight ? header_.height
+                               : header_.points) = v;
         if (key == Key::kPoints) CheckPointCount(line);
         return;
       }
@@ -361,8 +363,8 @@ class Reader {
                          " overflows 64 bits");
     if (w * h != header_.points)
       FailLine(line, "WIDTH x HEIGHT = " + std::to_string(w) + " x " + std::to_string(h) + " = " +
-                         std::to_string(w * h) + ", but POINTS = " +
-                         std::to_string(header_.points));
+                         std::to_string(w * h) +
+                         ", but POINTS = " + std::to_string(header_.points));
     if (header_.points == 0) FailLine(line, "holds no points (POINTS 0)");
     if (header_.points > PcdLimits::kMaxPoints)
       FailLine(line, "POINTS " + std::to_string(header_.points) + " is more than the " +
@@ -471,8 +473,8 @@ class Reader {
       any = true;
       if (c == '\n') break;
       if (line->size() >= PcdLimits::kMaxLineBytes)
-        FailLine(line_no_ + 1, "data line longer than " +
-                                   std::to_string(PcdLimits::kMaxLineBytes) + " bytes");
+        FailLine(line_no_ + 1,
+                 "data line longer than " + std::to_string(PcdLimits::kMaxLineBytes) + " bytes");
       line->push_back(static_cast<char>(c));
     }
     if (!any) return false;
@@ -490,7 +492,8 @@ class Reader {
     std::array<std::size_t, 3> xyz_column{};
     for (int axis = 0; axis < 3; ++axis) {
       const auto i = static_cast<std::size_t>(h.xyz[axis]);
-      for (std::size_t j = 0; j < i; ++j) xyz_column[static_cast<std::size_t>(axis)] += static_cast<std::size_t>(h.fields[j].count);
+      for (std::size_t j = 0; j < i; ++j)
+        xyz_column[static_cast<std::size_t>(axis)] += static_cast<std::size_t>(h.fields[j].count);
     }
     in_.clear();
     in_.seekg(static_cast<std::streamoff>(h.data_offset));

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -384,6 +385,186 @@ TEST_F(ScenarioTest, TrialConfigCarriesTheScenario) {
   EXPECT_DOUBLE_EQ(c.local.front_end.a_max_mps2, 3.0);
   EXPECT_DOUBLE_EQ(c.local.back_end.a_max_mps2, 3.0);
   EXPECT_DOUBLE_EQ(LocalPlannerFor(c).back_end.v_max_mps, 1.5);
+}
+
+
+// The side of a hollow trunk (vertical cylinder) floor to ceiling of a Q of height_m, sampled
+// every 0.1 m, as a mapping system would report it.
+perception::PointCloud HollowTrunk(const Eigen::Vector2d& centre, double radius_m,
+                                   double height_m) {
+  perception::PointCloud points;
+  constexpr double kStepM = 0.1;
+  const int around = static_cast<int>(std::ceil(2.0 * M_PI * radius_m / kStepM));
+  for (double z = 0.0; z <= height_m + 1e-9; z += kStepM)
+    for (int k = 0; k < around; ++k) {
+      const double a = 2.0 * M_PI * k / around;
+      points.emplace_back(static_cast<float>(centre.x() + radius_m * std::cos(a)),
+                          static_cast<float>(centre.y() + radius_m * std::sin(a)),
+                          static_cast<float>(z));
+    }
+  return points;
+}
+
+// ScenarioStart's error for a scenario file text ("" if it gives a start).
+std::string StartError(const Scenario& s) {
+  const perception::World world = LoadScenarioMap(s);
+  const perception::KdTree tree(world.points);
+  try {
+    ScenarioStart(s, world, tree);
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST_F(ScenarioTest, StartInsideAClosedObstacleIsRefused) {
+  // GIVEN a PCD map of one hollow trunk and an evader started at its centre, 0.8 m from its
+  // surface (clear by distance alone)
+  perception::SavePcd((dir_ / "trunk.pcd").string(), HollowTrunk({12, 12}, 0.8, 5.0));
+  const Scenario s = LoadScenario(Write("s.yaml",
+                                        "team: {pursuers: 1}\n"
+                                        "world: {map: {pcd: trunk.pcd}}\n"
+                                        "start: {positions: [[3, 3, 2], [12, 12, 2.5]]}\n"));
+  // THEN the start is refused, naming the point, and the same evader outside the trunk is not
+  const std::string message = StartError(s);
+  EXPECT_NE(message.find("s.yaml: start.positions[1]:"), std::string::npos) << message;
+  EXPECT_NE(message.find("close off"), std::string::npos) << message;
+  Scenario outside = s;
+  outside.start_positions.back() = Eigen::Vector3d(14, 14, 2.5);
+  EXPECT_EQ(StartError(outside), "");
+}
+
+TEST_F(ScenarioTest, SampledStartNeverLandsInsideAClosedObstacle) {
+  // GIVEN a 12 m x 12 m x 3 m Q around a hollow trunk of radius 3.5 m: a third of the places
+  // 1 m clear of the map and the walls lie inside it
+  perception::SavePcd((dir_ / "trunk.pcd").string(), HollowTrunk({6, 6}, 3.5, 3.0));
+  Scenario s = LoadScenario(Write("s.yaml",
+                                  "team: {pursuers: 2}\n"
+                                  "world: {max_m: [12, 12, 3], map: {pcd: trunk.pcd}}\n"));
+  const perception::World world = LoadScenarioMap(s);
+  const perception::KdTree tree(world.points);
+  // WHEN starts are sampled from ten seeds (without the free-space rule, about three in four
+  // seeds put a drone inside)
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    s.start_seed = seed;
+    const StartConfig start = ScenarioStart(s, world, tree);
+    // THEN every drone starts outside the trunk
+    std::vector<Eigen::Vector3d> all = start.pursuers;
+    all.push_back(start.evader);
+    for (const Eigen::Vector3d& p : all)
+      EXPECT_GT((p.head<2>() - Eigen::Vector2d(6, 6)).norm(), 3.5) << "seed " << seed;
+  }
+}
+
+TEST_F(ScenarioTest, WallsOfQCountForTheClearanceOfAnExplicitStart) {
+  // GIVEN a pursuer given 5 cm from the floor and from two walls of Q
+  const std::string message =
+      StartError(LoadScenario(Write("s.yaml", std::string(kMinimal) +
+                                                  "start: {positions: [[0.05, 0.05, 0.05], "
+                                                  "[5, 5, 2], [10, 10, 2]]}\n")));
+  // THEN it is refused like a start next to an obstacle
+  EXPECT_NE(message.find("start.positions[0]:"), std::string::npos) << message;
+  EXPECT_NE(message.find("0.05 m from a wall of Q"), std::string::npos) << message;
+}
+
+TEST_F(ScenarioTest, SampledStartHonoursTheScenarioRadii) {
+  // GIVEN 16 pursuers with r_safe_m 1.2 (r_s + margin = 1.26 m): the old sampler kept 2 m
+  // spacing and 1 m clearance whatever the radii, and the referee saw breaches from t = 0
+  const Scenario s = LoadScenario(Write(
+      "s.yaml", "team: {pursuers: 16}\nworld: {map: {seed: 1}}\nlimits: {r_safe_m: 1.2}\n"));
+  const perception::World world = LoadScenarioMap(s);
+  const perception::KdTree tree(world.points);
+  const StartConfig start = ScenarioStart(s, world, tree);
+  // THEN every drone keeps r_s + margin from the map and Q's walls, the pursuers 2 (r_s + margin)
+  const double r_plan_m = 1.26;
+  std::vector<Eigen::Vector3d> all = start.pursuers;
+  all.push_back(start.evader);
+  for (const Eigen::Vector3d& p : all) {
+    EXPECT_GE(tree.NearestDistance(p), r_plan_m);
+    EXPECT_GE(std::min((p - world.bounds.min).minCoeff(), (world.bounds.max - p).minCoeff()),
+              r_plan_m);
+  }
+  for (std::size_t i = 0; i < start.pursuers.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      EXPECT_GE((start.pursuers[i] - start.pursuers[j]).norm(), 2 * r_plan_m);
+  // AND the same points given explicitly pass the explicit checks
+  Scenario given = s;
+  given.start_positions = all;
+  EXPECT_EQ(StartError(given), "");
+}
+
+TEST_F(ScenarioTest, NoStartIsSaidPlainly) {
+  // GIVEN radii too large for Q's height
+  const std::string tall = StartError(LoadScenario(Write(
+      "tall.yaml", "team: {pursuers: 2}\nworld: {max_m: [25, 25, 2], map: {seed: 1}}\n"
+                   "limits: {r_safe_m: 1.0, sensing_range_m: 6}\n")));
+  EXPECT_NE(tall.find("start.seed: no start exists"), std::string::npos) << tall;
+  // GIVEN more pursuers than fit at their spacing
+  const std::string crowded = StartError(LoadScenario(Write(
+      "crowd.yaml", "team: {pursuers: 16}\nworld: {max_m: [6, 6, 3], map: {seed: 1}}\n"
+                    "limits: {r_safe_m: 0.9}\n")));
+  EXPECT_NE(crowded.find("start.seed: no start found for 17 drones"), std::string::npos)
+      << crowded;
+}
+
+TEST_F(ScenarioTest, IntegersArePlainDecimal) {
+  // yaml-cpp read 010 as octal 8 for one key and as 10 for another
+  EXPECT_NE(LoadError("a.yaml", "team: {pursuers: 010}\nworld: {map: {seed: 1}}\n")
+                .find("team.pursuers: must be a plain decimal integer"),
+            std::string::npos);
+  EXPECT_NE(LoadError("b.yaml", "team: {pursuers: 0x3}\nworld: {map: {seed: 1}}\n")
+                .find("team.pursuers: must be a plain decimal integer"),
+            std::string::npos);
+  EXPECT_NE(LoadError("c.yaml", "team: {pursuers: 2}\nworld: {map: {seed: 010}}\n")
+                .find("world.map.seed: must be a plain decimal integer"),
+            std::string::npos);
+  EXPECT_EQ(LoadError("d.yaml", "team: {pursuers: 10}\nworld: {map: {seed: 0}}\n"), "");
+}
+
+TEST_F(ScenarioTest, ErrorLinesStayShort) {
+  // GIVEN a 1 MB-long name (the loader echoed it whole)
+  const std::string name(1000000, 'n');
+  const std::string message = LoadError("s.yaml", std::string(kMinimal) + "name: " + name + "\n");
+  // THEN the error is one short line that says how long the value was
+  EXPECT_LT(message.size(), 400u) << message.substr(0, 400);
+  EXPECT_NE(message.find("(1000000 bytes)"), std::string::npos) << message.substr(0, 400);
+  EXPECT_EQ(message.find('\n'), std::string::npos);
+}
+
+TEST_F(ScenarioTest, OversizedFileIsRefusedBeforeParsing) {
+  std::string text = std::string(kMinimal) + "network: {initial_peers: [";
+  while (text.size() < 2 * 1024 * 1024) text += "127.0.0.1, ";
+  text += "127.0.0.1]}\n";
+  const std::string message = LoadError("big.yaml", text);
+  EXPECT_NE(message.find("more than the 1048576 a scenario may be"), std::string::npos) << message;
+}
+
+TEST_F(ScenarioTest, SecondYamlDocumentIsRefused) {
+  const std::string message =
+      LoadError("two.yaml", std::string(kMinimal) + "---\nteam: {pursuers: 9}\n");
+  EXPECT_NE(message.find("two.yaml:4: a scenario file holds one YAML document"),
+            std::string::npos)
+      << message;
+}
+
+TEST_F(ScenarioTest, EmptyAirframeFileIsAnError) {
+  Write("empty.yaml", "");
+  const std::string message = LoadError("s.yaml", std::string(kMinimal) + "airframe: empty.yaml\n");
+  EXPECT_NE(message.find("s.yaml: airframe:"), std::string::npos) << message;
+  EXPECT_NE(message.find("is empty"), std::string::npos) << message;
+}
+
+TEST_F(ScenarioTest, QFarFromTheOriginIsRefused) {
+  const std::string message = LoadError(
+      "utm.yaml", "team: {pursuers: 2}\nworld: {min_m: [500000, 4000000, 0], "
+                  "max_m: [500025, 4000025, 5], map: {seed: 1}}\n");
+  EXPECT_NE(message.find("world.min_m: every coordinate must be within +-16384 m"),
+            std::string::npos)
+      << message;
+  const std::string huge = LoadError(
+      "huge.yaml", "team: {pursuers: 2}\nworld: {max_m: [1000, 1000, 100], map: {seed: 1}}\n");
+  EXPECT_NE(huge.find("world.max_m: Q of"), std::string::npos) << huge;
+  EXPECT_NE(huge.find("voxels"), std::string::npos) << huge;
 }
 
 }  // namespace

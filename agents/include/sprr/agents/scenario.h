@@ -123,7 +123,17 @@ TrialConfig ToTrialConfig(const Scenario& scenario);
 /// scenario.world.bounds). Throws ScenarioError naming the file if it cannot be read.
 perception::World LoadScenarioMap(const Scenario& scenario);
 
-/// The start positions: scenario.start_positions, or SampleStart(seed). Throws ScenarioError.
+/// How a start is sampled for this scenario: StartSampling's defaults raised to what the
+/// scenario's radii need (clearance r_safe_m + planning_margin_m from the map and Q's walls,
+/// pursuers 2 (r_safe_m + planning_margin_m) apart, the evader 2 r_capture_m from every
+/// pursuer), so a larger r_safe_m never samples a start its own checks would refuse.
+StartSampling StartSamplingFor(const Scenario& scenario);
+
+/// The start positions: scenario.start_positions, or SampleStart(seed, StartSamplingFor).
+/// Either way every drone is r_safe_m + planning_margin_m from the map and from Q's walls, and
+/// in the map's main free space (free_space.h: never inside a closed obstacle). Throws
+/// ScenarioError naming start.positions[i] or start.seed, and saying plainly when no start
+/// exists.
 StartConfig ScenarioStart(const Scenario& scenario, const perception::World& world,
                           const perception::KdTree& tree);
 
