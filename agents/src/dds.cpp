@@ -99,6 +99,7 @@ struct LastTaken {
   std::uint32_t seq = 0;
   std::int64_t stamp_ns = 0;
   std::int64_t taken_ns = 0;  ///< receiver's clock when it was taken
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< state samples: where it was
 };
 
 /// A sender's slot passes to another writer (the drone or the referee restarted) only after
@@ -510,6 +511,10 @@ void DdsNode::Impl::Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const
     if (reason == Reject::kNone) {
       last = &box->last[static_cast<std::size_t>(SlotOf(box->plain))];
       reason = CheckOrder(*last, writer, box->plain.seq, box->plain.stamp_ns, now_ns, kBySeqOnly);
+      if constexpr (std::is_same_v<Plain, StateMsg>) {
+        if (reason == Reject::kNone && last->valid && last->writer == writer)
+          reason = validator.CheckMotion(last->position, last->stamp_ns, box->plain);
+      }
     }
     if (reason != Reject::kNone) {
       CountReject(reason, what, SenderOf(box->idl), now_ns);
@@ -520,6 +525,7 @@ void DdsNode::Impl::Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const
     last->seq = box->plain.seq;
     last->stamp_ns = box->plain.stamp_ns;
     last->taken_ns = now_ns;
+    if constexpr (std::is_same_v<Plain, StateMsg>) last->position = box->plain.p;
     if (handler) handler(box->plain, now_ns);
   }
 }

@@ -31,6 +31,8 @@ const char* ToString(Reject reason) {
       return "role_mismatch";
     case Reject::kMalformed:
       return "malformed";
+    case Reject::kMotion:
+      return "implausible_motion";
   }
   return "unknown";
 }

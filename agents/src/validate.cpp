@@ -7,6 +7,7 @@
 
 #include "sprr/agents/validate.h"
 
+#include <algorithm>
 #include <cinttypes>
 #include <cmath>
 #include <limits>
@@ -250,6 +251,15 @@ Reject Validator::Check(const MissionMsg& m, std::int64_t now_ns) const {
     return Reject::kMalformed;
   if (m.captured_by < -1 || m.captured_by >= kMaxDrones) return Reject::kMalformed;
   return Reject::kNone;
+}
+
+Reject Validator::CheckMotion(const Eigen::Vector3d& prev_p, std::int64_t prev_stamp_ns,
+                              const StateMsg& next) const {
+  // Both stamps passed CheckStamp, so their difference is within a few seconds.
+  const double elapsed_s =
+      std::max(0.0, static_cast<double>(next.stamp_ns - prev_stamp_ns) / kNsPerSecond);
+  const double reach_m = limits_.max_speed_mps * elapsed_s + limits_.motion_tolerance_m;
+  return Within((next.p - prev_p).norm(), reach_m) ? Reject::kNone : Reject::kMotion;
 }
 
 std::uint64_t RejectCounters::total() const {

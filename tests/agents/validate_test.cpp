@@ -445,6 +445,32 @@ TEST(ValidatorTest, ImplausibleSpeedOrAccelerationIsRejected) {
             Reject::kNone);
 }
 
+TEST(ValidatorTest, MotionBetweenConsecutiveSamplesMustFitThePlausibleSpeed) {
+  // GIVEN a sender's previous sample and a plausible speed of 5 m/s with 5 cm of slack
+  const Validator v(Limits());
+  const StateMsg prev = ValidState();
+  StateMsg next = prev;
+  next.seq++;
+  next.stamp_ns = prev.stamp_ns + 20 * kMs_ns;
+  // THEN within 20 ms it may move 5 m/s x 0.02 s + 0.05 m = 0.15 m, and not more
+  next.p = prev.p + Eigen::Vector3d(0.149, 0.0, 0.0);
+  EXPECT_EQ(v.CheckMotion(prev.p, prev.stamp_ns, next), Reject::kNone);
+  next.p = prev.p + Eigen::Vector3d(0.0, 0.151, 0.0);
+  EXPECT_EQ(v.CheckMotion(prev.p, prev.stamp_ns, next), Reject::kMotion);
+  // AND the jump seen from an outside evader, 2 m in 20 ms while it reported 1 m/s, is refused
+  next.p = prev.p + Eigen::Vector3d(2.0, 0.0, 0.0);
+  ASSERT_EQ(v.Check(next, kNow_ns), Reject::kNone);  // each sample alone looks fine
+  EXPECT_EQ(v.CheckMotion(prev.p, prev.stamp_ns, next), Reject::kMotion);
+  // AND after a silence the reach grows with the elapsed time (a drone heard again is taken)
+  next.stamp_ns = prev.stamp_ns + 500 * kMs_ns;
+  EXPECT_EQ(v.CheckMotion(prev.p, prev.stamp_ns, next), Reject::kNone);
+  // AND a stamp that went backwards allows only the slack
+  next.stamp_ns = prev.stamp_ns - 100 * kMs_ns;
+  next.p = prev.p + Eigen::Vector3d(0.06, 0.0, 0.0);
+  EXPECT_EQ(v.CheckMotion(prev.p, prev.stamp_ns, next), Reject::kMotion);
+  EXPECT_STREQ(ToString(Reject::kMotion), "implausible_motion");
+}
+
 TEST(ValidatorTest, StampsFromTheFutureOrStaleAreRejected) {
   // GIVEN a 50 ms clock tolerance and a 2 s stale limit
   const Validator validator(Limits());

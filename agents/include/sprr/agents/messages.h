@@ -126,8 +126,9 @@ enum class Reject : std::uint8_t {
   kSpoofedId,     ///< a sample that claims the receiver's own id
   kRoleMismatch,  ///< a role that contradicts the scenario's role for that id
   kMalformed,     ///< anything else structurally wrong (e.g. a non-positive piece duration)
+  kMotion,        ///< moved farther since the sender's previous state than its speed allows
 };
-inline constexpr int kNumRejects = 12;
+inline constexpr int kNumRejects = 13;
 const char* ToString(Reject reason);
 const char* ToString(Health health);
 const char* ToString(MissionPhase phase);

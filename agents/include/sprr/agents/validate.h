@@ -19,6 +19,9 @@ struct ValidationLimits {
   double outside_tolerance_m = 0.5;  ///< positions may stray this far outside Q
   double max_speed_mps = 5.0;        ///< plausible, not the limit: v_max plus tracking error
   double max_accel_mps2 = 30.0;
+  /// Slack on the motion check (CheckMotion): a stamp taken a little off its state's instant,
+  /// and rounding; far below a jump that would matter (2 m in 20 ms was let through before).
+  double motion_tolerance_m = 0.05;
   double future_tolerance_s = 0.05;  ///< clock skew allowed between sender and receiver
   double stale_after_s = 2.0;        ///< older samples are dropped
   int self_id = -1;                  ///< the receiver's own id (-1: the referee)
@@ -39,6 +42,16 @@ class Validator {
   Reject Check(const RegionMsg& m, std::int64_t now_ns) const;
   Reject Check(const TrajectoryMsg& m, std::int64_t now_ns) const;
   Reject Check(const MissionMsg& m, std::int64_t now_ns) const;
+
+  /// Motion plausibility between a sender's consecutive state samples: kMotion when `next`
+  /// lies farther from prev_p (the position of the previous sample taken from the same writer,
+  /// stamped prev_stamp_ns) than max_speed_mps times the elapsed stamp time plus
+  /// motion_tolerance_m:  ||p_next - p_prev|| > v_plausible (t_next - t_prev)^+ + tolerance.
+  /// A sample's own velocity says nothing about this: an outside evader jumped 2 m in 20 ms
+  /// (100 m/s implied) while reporting 1 m/s. Both samples must have passed Check; the caller
+  /// keeps prev (and skips the check when the writer changed: a restarted sender starts anew).
+  Reject CheckMotion(const Eigen::Vector3d& prev_p, std::int64_t prev_stamp_ns,
+                     const StateMsg& next) const;
 
  private:
   ValidationLimits limits_;
