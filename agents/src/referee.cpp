@@ -17,10 +17,21 @@ std::string Format(const char* fmt, double a, double b) {
   return buf;
 }
 
+planner::SprrParams EvaderRegionParams(const Scenario& s) {
+  planner::SprrParams params;
+  params.world = s.world.bounds;
+  params.r_safe_m = s.r_safe_m + s.planning_margin_m;
+  params.sensing_range_m = s.sensing_range_m;
+  return params;
+}
+
 }  // namespace
 
 Referee::Referee(const Scenario& scenario, const perception::KdTree* map, std::int64_t started_ns)
-    : scenario_(scenario), map_(map), started_ns_(started_ns) {
+    : scenario_(scenario),
+      map_(map),
+      evader_region_builder_(map, EvaderRegionParams(scenario)),
+      started_ns_(started_ns) {
   drones_.resize(static_cast<std::size_t>(scenario_.num_drones()));
   in_clearance_breach_.assign(drones_.size(), 0);
   result_.min_pursuer_separation_m = kInf;
@@ -56,10 +67,6 @@ void Referee::OnState(const StateMsg& m) {
   d.last = m;
 }
 
-void Referee::OnRegion(const RegionMsg& m) {
-  if (m.role == Role::kEvader) status_.evader_volume_m3 = m.volume_m3;
-}
-
 void Referee::Start(std::int64_t now_ns) {
   status_.phase = MissionPhase::kRunning;
   status_.epoch_ns = now_ns + static_cast<std::int64_t>(kStartLeadS * kNsPerS);
@@ -73,7 +80,10 @@ void Referee::Start(std::int64_t now_ns) {
         missing.empty() ? "every drone ready" : "starting without drones " + missing);
 }
 
-void Referee::End(MissionPhase phase, double t_s, const std::string& reason) {
+void Referee::End(MissionPhase phase, double t_s, const std::string& reason,
+                  std::int64_t now_ns) {
+  // An ended status carries an epoch (Validator: kMalformed without one).
+  if (status_.epoch_ns == 0) status_.epoch_ns = now_ns;
   status_.phase = phase;
   status_.reason = reason.substr(0, kMaxReasonLength);
   result_.phase = phase;
@@ -87,7 +97,19 @@ void Referee::End(MissionPhase phase, double t_s, const std::string& reason) {
 
 void Referee::Abort(std::int64_t now_ns, const std::string& reason) {
   if (ended()) return;
-  End(MissionPhase::kAborted, MissionTime(now_ns), reason);
+  End(MissionPhase::kAborted, MissionTime(now_ns), reason, now_ns);
+}
+
+double Referee::EvaderVolume(const std::vector<Eigen::Vector3d>& p,
+                             const std::vector<char>& live) {
+  const auto evader = static_cast<std::size_t>(scenario_.num_pursuers);
+  if (!live[evader]) return 0.0;
+  planner::AgentPosition self{static_cast<int>(evader), Role::kEvader, p[evader], 0.0};
+  std::vector<planner::AgentPosition> others;
+  for (std::size_t i = 0; i < evader; ++i)
+    if (live[i]) others.push_back({static_cast<int>(i), Role::kPursuer, p[i], 0.0});
+  evader_region_builder_.Build(self, others, &evader_region_);
+  return evader_region_.polytope.empty() ? 0.0 : evader_region_.polytope.Volume();
 }
 
 void Referee::Evaluate(std::int64_t now_ns) {
@@ -122,6 +144,11 @@ void Referee::Evaluate(std::int64_t now_ns) {
   s.capture_distance_m = kInf;
   s.min_pursuer_separation_m = kInf;
   s.min_obstacle_clearance_m = kInf;
+  if (status_.evader_volume_m3 == 0.0 ||
+      now_ns - evader_region_ns_ >= static_cast<std::int64_t>(kEvaderRegionPeriodS * kNsPerS)) {
+    status_.evader_volume_m3 = EvaderVolume(p, live);
+    evader_region_ns_ = now_ns;
+  }
   s.evader_volume_m3 = status_.evader_volume_m3;
   int closest = -1;
   for (std::size_t i = 0; i < evader; ++i) {
@@ -170,11 +197,12 @@ void Referee::Evaluate(std::int64_t now_ns) {
   if (s.capture_distance_m < scenario_.r_capture_m) {
     status_.captured_by = closest;
     End(MissionPhase::kCaptured, s.t_s,
-        Format("pursuer %.0f within %.3f m of the evader", closest, s.capture_distance_m));
+        Format("pursuer %.0f within %.3f m of the evader", closest, s.capture_distance_m), now_ns);
   } else if (drones_[evader].lost) {
-    End(MissionPhase::kAborted, t_s, "the evader was lost");
+    End(MissionPhase::kAborted, t_s, "the evader was lost", now_ns);
   } else if (t_s >= scenario_.t_limit_s) {
-    End(MissionPhase::kTimeout, t_s, Format("no capture within %.0f s", scenario_.t_limit_s, 0));
+    End(MissionPhase::kTimeout, t_s, Format("no capture within %.0f s", scenario_.t_limit_s, 0),
+        now_ns);
   }
 }
 
@@ -193,7 +221,8 @@ bool Referee::Update(std::int64_t now_ns) {
       Start(now_ns);
     } else if (waited_s >= scenario_.launch.peer_wait_s) {
       End(MissionPhase::kAborted, -1.0,
-          "drones missing after " + Format("%.0f s of waiting", scenario_.launch.peer_wait_s, 0));
+          "drones missing after " + Format("%.0f s of waiting", scenario_.launch.peer_wait_s, 0),
+          now_ns);
     }
   } else if (status_.phase == MissionPhase::kRunning && now_ns >= status_.epoch_ns) {
     Evaluate(now_ns);

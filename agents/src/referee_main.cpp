@@ -47,6 +47,7 @@ void WriteMapPoints(const std::string& path, const perception::PointCloud& point
 }
 
 int Run(const Options& opt) {
+  if (!opt.out.empty()) CheckOutputFolder("--out", opt.out);
   const Scenario scenario = LoadScenario(opt.scenario);
   const int domain = DomainFor(scenario, opt.domain);
   const perception::World world = LoadScenarioMap(scenario);
@@ -57,15 +58,13 @@ int Run(const Options& opt) {
   DdsOptions options = DdsOptionsFor(scenario, domain, kRefereeParticipantId, "referee");
   options.publish_mission = true;
   options.subscribe_state = true;
+  // Regions are checked and counted like every sample on the wire, but their content is not
+  // used: the referee builds the evader's region itself (referee.h).
   options.subscribe_region = true;
   DdsHandlers handlers;
   handlers.on_state = [&](const StateMsg& m, std::int64_t) {
     std::lock_guard<std::mutex> lock(mutex);
     referee.OnState(m);
-  };
-  handlers.on_region = [&](const RegionMsg& m, std::int64_t) {
-    std::lock_guard<std::mutex> lock(mutex);
-    referee.OnRegion(m);
   };
   DdsNode node(options, ValidationLimitsFor(scenario, -1), handlers);
 

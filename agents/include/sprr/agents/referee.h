@@ -5,6 +5,15 @@
 // drone closer than r_s to a map point), lost drones and the time limit, and says what the
 // mission status is. The sprr_referee process feeds it from DDS and records what it says.
 //
+// What it judges or shows it computes itself from the drones' states and the map, never from a
+// drone's word about itself: the evader region volume is the SPRR the referee builds for the
+// evader (plain bisectors against the live pursuers, obstacle halfspaces, its sensing box, with
+// r_s + planning margin, as the drones build it), at most every kEvaderRegionPeriodS.
+//
+// Every status it publishes passes the project's own Validator: a mission that ends before it
+// started (the wait for drones ran out, Ctrl-C) gets its epoch at the end, as a mission of
+// length zero, so that every drone hears the end instead of dropping it as malformed.
+//
 // Positions are compared at one instant: every drone publishes on the same 20 ms grid of the
 // mission clock, and a sample is moved to the evaluation instant along its velocity
 // (p + v (t - stamp)) when stamps differ.
@@ -17,6 +26,7 @@
 #include "sprr/agents/messages.h"
 #include "sprr/agents/scenario.h"
 #include "sprr/perception/kdtree.h"
+#include "sprr/planner/sprr.h"
 
 namespace sprr::agents {
 
@@ -57,10 +67,11 @@ class Referee {
   /// map must outlive the referee; it is the scenario's map, for clearance.
   Referee(const Scenario& scenario, const perception::KdTree* map, std::int64_t started_ns);
 
+  /// How often the referee rebuilds the evader's region for its volume (a display figure).
+  static constexpr double kEvaderRegionPeriodS = 0.1;
+
   /// A validated state sample. Not thread-safe: the caller serialises.
   void OnState(const StateMsg& m);
-  /// A validated region sample (the evader's gives the evader region volume).
-  void OnRegion(const RegionMsg& m);
 
   /// Evaluates at now_ns; returns true when the phase changed: publish the status then, and
   /// once a second anyway (the publisher numbers the samples). Appends to the events.
@@ -87,11 +98,16 @@ class Referee {
   double MissionTime(std::int64_t now_ns) const;
   void Event(double t_s, const std::string& kind, int drone, const std::string& detail);
   void Start(std::int64_t now_ns);
-  void End(MissionPhase phase, double t_s, const std::string& reason);
+  void End(MissionPhase phase, double t_s, const std::string& reason, std::int64_t now_ns);
   void Evaluate(std::int64_t now_ns);
+  /// The volume of the evader's SPRR among the live pursuers (0 if it has none).
+  double EvaderVolume(const std::vector<Eigen::Vector3d>& p, const std::vector<char>& live);
 
   Scenario scenario_;
   const perception::KdTree* map_;
+  planner::SprrBuilder evader_region_builder_;
+  planner::Region evader_region_;
+  std::int64_t evader_region_ns_ = 0;  ///< when it was last built
   std::int64_t started_ns_;
   std::vector<Drone> drones_;
   MissionMsg status_;
