@@ -33,6 +33,8 @@
 #include "sprr/agents/cli.h"
 #include "sprr/agents/run_summary.h"
 #include "sprr/agents/scenario.h"
+#include "sprr/perception/kdtree.h"
+#include "sprr/perception/world.h"
 
 namespace {
 
@@ -610,6 +612,18 @@ int main(int argc, char** argv) {
     return kExitBadInput;
   } catch (const std::exception& e) {
     std::cerr << "sprr_launch: " << scenario_path << ": " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  // Everything the processes will load, loaded and checked once before any starts: a bad map,
+  // start or airframe is then one line and exit 2, not processes crashing one by one with the
+  // reason only in a drone's log.
+  try {
+    const sprr::perception::World world = sprr::agents::LoadScenarioMap(scenario);
+    const sprr::perception::KdTree tree(world.points);
+    sprr::agents::ScenarioStart(scenario, world, tree);
+    sprr::agents::ToTrialConfig(scenario);
+  } catch (const std::exception& e) {
+    std::cerr << "sprr_launch: " << e.what() << "\n";
     return kExitBadInput;
   }
 
