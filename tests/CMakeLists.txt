@@ -38,5 +38,8 @@ sprr_module_tests(agents sprr::agents_all)
 # The multi-process tests run the stack's binaries.
 add_dependencies(agents_launch_test sprr_launch sprr_agent sprr_referee sprr_rogue sprr_sim)
 add_dependencies(agents_experiment_test sprr_sim)
+# Bad input through the real binaries: each refuses before it starts anything.
+add_dependencies(agents_bad_input_test sprr_launch sprr_agent sprr_referee sprr_rogue sprr_sim
+                 sprr_bench)
 
 add_subdirectory(bench)

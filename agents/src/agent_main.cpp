@@ -86,6 +86,7 @@ class DroneLogs {
 };
 
 int Run(const Options& opt) {
+  if (!opt.out.empty()) CheckOutputFolder("--out", opt.out);
   const Scenario scenario = LoadScenario(opt.scenario);
   if (opt.id < 0 || opt.id >= scenario.num_drones()) {
     std::fprintf(stderr, "sprr_agent: --id %d: the scenario has drones 0..%d\n", opt.id,

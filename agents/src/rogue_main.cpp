@@ -157,8 +157,9 @@ int main(int argc, char** argv) {
       "codes: 0 done, 2 bad input, 1 any other error."};
   sprr::agents::AddScenarioOptions(app, &opt.scenario, &opt.domain, "the run's scenario YAML file");
   app.add_option("--duration", opt.duration_s, "seconds to keep publishing")
-      ->check(CLI::Range(0.1, 3600.0));
-  app.add_option("--rate", opt.rate_hz, "samples per second")->check(CLI::Range(0.1, 1000.0));
+      ->check(sprr::agents::FiniteRange(0.1, 3600.0));
+  app.add_option("--rate", opt.rate_hz, "samples per second")
+      ->check(sprr::agents::FiniteRange(0.1, 1000.0));
   app.add_option("--target", opt.target, "the drone whose id the spoofed samples claim");
   if (const int code = sprr::agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   sprr::agents::InstallStopHandlers();

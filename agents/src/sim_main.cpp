@@ -278,16 +278,20 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
   app.add_option("--seed0", opt.seed0, "start seed of trial 0 (trial i: seed0 + i)")
+      ->check(sprr::agents::PlainUnsigned())
       ->capture_default_str();
   app.add_option("--pursuers", opt.pursuers, "pursuers per trial")
       ->check(CLI::Range(1, 16))
       ->capture_default_str();
   app.add_option("--map", opt.map_pcd, "a PCD map file inside the default Q (else a generated map)")
       ->check(CLI::ExistingFile);
-  app.add_option("--map-seed", opt.map_seed, "seed of the generated map")->capture_default_str();
-  app.add_option("--threads", opt.threads, "worker threads (default: one per core)");
+  app.add_option("--map-seed", opt.map_seed, "seed of the generated map")
+      ->check(sprr::agents::PlainUnsigned())
+      ->capture_default_str();
+  app.add_option("--threads", opt.threads, "worker threads (default: one per core)")
+      ->check(CLI::Range(1, sprr::agents::kMaxSimThreads));
   app.add_option("--t-limit", opt.t_limit_s, "seconds before a trial counts as not captured")
-      ->check(CLI::Range(1.0, 3600.0))
+      ->check(sprr::agents::FiniteRange(1.0, 3600.0))
       ->capture_default_str();
   app.add_option("--out", opt.out, "output folder")->required();
   app.add_flag("--quiet", opt.quiet, "no progress line");

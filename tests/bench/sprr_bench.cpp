@@ -6,11 +6,13 @@
 //   build/bin/sprr_bench --configs 100     fewer random configurations (dynamics: one 60 s
 //                                          flight per 80 configurations, at least one)
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -27,6 +29,7 @@
 #include <vector>
 
 #include "sprr/agents/app.h"
+#include "sprr/agents/cli.h"
 #include "sprr/agents/closed_loop.h"
 #include "sprr/agents/convert.h"
 #include "sprr/agents/dds.h"
@@ -469,20 +472,37 @@ sprr::agents::DdsOptions EchoOptions(int self) {
   return o;
 }
 
+/// The echo child gives up after this long without a ping (its parent died, or it was started
+/// by hand): it never waits for ever.
+constexpr std::int64_t kEchoIdleNs = 10'000'000'000;
+
 int RunDdsEcho() {
   using namespace sprr::agents;
   InstallStopHandlers();
   std::unique_ptr<DdsNode> node;
+  std::atomic<std::int64_t> last_ping_ns{SystemNowNs()};
   DdsHandlers h;
-  h.on_state = [&node](const StateMsg& m, std::int64_t) {
+  h.on_state = [&node, &last_ping_ns](const StateMsg& m, std::int64_t received_ns) {
+    last_ping_ns = received_ns;
     StateMsg echo = m;
     echo.id = 1;
     echo.role = Role::kEvader;
     if (node) node->Publish(echo);
   };
   node = std::make_unique<DdsNode>(EchoOptions(1), ValidationLimitsFor(EchoScenario(), 1), h);
-  while (!StopRequested()) SleepUntilNs(SystemNowNs() + 10'000'000);
+  bool idle = false;
+  while (!StopRequested() && !idle) {
+    SleepUntilNs(SystemNowNs() + 10'000'000);
+    idle = SystemNowNs() - last_ping_ns > kEchoIdleNs;
+  }
   node.reset();
+  if (idle) {
+    std::fprintf(stderr,
+                 "sprr_bench --dds-echo: no ping for %.0f s (this is dds_state_latency's own "
+                 "child process)\n",
+                 1e-9 * static_cast<double>(kEchoIdleNs));
+    return kExitBadInput;
+  }
   return 0;
 }
 
@@ -491,6 +511,7 @@ Stats BenchDdsStateLatency(const Scene&, int configs) {
   Stats st;
   const pid_t child = fork();
   if (child == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGTERM);  // the echo never outlives the benchmark
     const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
     execl(self.c_str(), self.c_str(), "--dds-echo", static_cast<char*>(nullptr));
     _exit(127);
@@ -558,7 +579,7 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   bool dds_echo = false;
   app.add_flag("--dds-echo", dds_echo, "internal: the echo process of dds_state_latency");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = sprr::agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   if (dds_echo) return RunDdsEcho();
 
   const Scene scene;

@@ -1,0 +1,215 @@
+// Bad input through the real binaries (issue 13): every case exits 2 with a short message that
+// names the file and the key, line or point (or the option), never a signal, never a silent
+// default, and the launcher refuses before it starts any process. None of these joins a DDS
+// domain: each is refused first.
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "sprr/perception/map_io.h"
+#include "sprr/perception/world.h"
+
+namespace sprr::agents {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path BinDir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
+
+/// A command that ran past this is killed and counts as hung.
+constexpr auto kCommandTimeout = std::chrono::seconds(60);
+
+struct Outcome {
+  int code = -1;  ///< exit code, 128 + signal if killed, -2 if hung
+  std::string output;
+  int lines = 0;
+};
+
+Outcome RunBinary(const std::vector<std::string>& args, const fs::path& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::FILE* f = std::fopen(log.c_str(), "w");
+    if (f != nullptr) {
+      dup2(fileno(f), STDOUT_FILENO);
+      dup2(fileno(f), STDERR_FILENO);
+    }
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  Outcome out;
+  int status = 0;
+  const auto deadline = std::chrono::steady_clock::now() + kCommandTimeout;
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      out.code = -2;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (out.code != -2) out.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  std::ifstream f(log);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  out.output = ss.str();
+  for (char c : out.output) out.lines += c == '\n' ? 1 : 0;
+  return out;
+}
+
+class BadInputTest : public testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::path(testing::TempDir()) / "sprr_bad_input" /
+           testing::UnitTest::GetInstance()->current_test_info()->name();
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  std::string Write(const std::string& name, const std::string& text) const {
+    std::ofstream(dir_ / name, std::ios::binary) << text;
+    return (dir_ / name).string();
+  }
+  /// sprr_launch on a scenario text: must refuse with exit 2, one line holding every `what`,
+  /// before it starts a process (no run folder content).
+  void ExpectLaunchRefuses(const std::string& name, const std::string& scenario_text,
+                           const std::vector<std::string>& what) const {
+    const std::string scenario = Write(name + ".yaml", scenario_text);
+    const fs::path run = dir_ / (name + "_run");
+    const Outcome o = RunBinary(
+        {(BinDir() / "sprr_launch").string(), scenario, "--out", run.string(), "--domain", "229"},
+        dir_ / (name + ".log"));
+    EXPECT_EQ(o.code, 2) << name << ": " << o.output;
+    EXPECT_EQ(o.lines, 1) << name << ": " << o.output;
+    EXPECT_LT(o.output.size(), 1000u) << name;
+    EXPECT_NE(o.output.find(scenario), std::string::npos) << name << ": " << o.output;
+    for (const std::string& w : what)
+      EXPECT_NE(o.output.find(w), std::string::npos) << name << ": " << o.output;
+    EXPECT_FALSE(fs::exists(run / "launch_events.csv")) << name << ": a process was started";
+  }
+  fs::path dir_;
+};
+
+const char* kPcdHead = "VERSION 0.7\nFIELDS x y z\n";
+
+TEST_F(BadInputTest, LauncherRefusesABadMapBeforeItStartsAnything) {
+  const std::string u8 = Write("u8.pcd", std::string(kPcdHead) +
+                                             "SIZE 1 4 4\nTYPE U F F\nWIDTH 1\nHEIGHT 1\n"
+                                             "POINTS 1\nDATA ascii\n1 2 3\n");
+  ExpectLaunchRefuses("u8", "team: {pursuers: 1}\nworld: {map: {pcd: " + u8 + "}}\n",
+                      {"world.map.pcd", u8, "field 'x' is TYPE U"});
+  // This one crashed every process with SIGSEGV inside PCL.
+  const std::string wide =
+      Write("wide.pcd", std::string(kPcdHead) +
+                            "SIZE 4 4 4\nTYPE F F F\nWIDTH 2147483648\nHEIGHT 2\nPOINTS 0\n"
+                            "VIEWPOINT 0 0 0 1 0 0 0\nDATA ascii\n");
+  ExpectLaunchRefuses("wide", "team: {pursuers: 1}\nworld: {map: {pcd: " + wide + "}}\n",
+                      {"line 7: WIDTH x HEIGHT"});
+  const std::string xml = Write("xml.pcd", std::string(kPcdHead) +
+                                               "SIZE 4 4 4\nTYPE F F F\nWIDTH 1\nHEIGHT 1\n"
+                                               "POINTS 1\nDATA xml\n1 2 3\n");
+  ExpectLaunchRefuses("xml", "team: {pursuers: 1}\nworld: {map: {pcd: " + xml + "}}\n",
+                      {"DATA 'xml' is not ascii or binary"});
+}
+
+TEST_F(BadInputTest, LauncherRefusesABadStartBeforeItStartsAnything) {
+  // GIVEN a map of one hollow trunk (radius 0.8 m at (12, 12), sampled every 0.1 m)
+  perception::PointCloud trunk;
+  for (double z = 0.0; z <= 5.0 + 1e-9; z += 0.1)
+    for (int k = 0; k < 51; ++k)
+      trunk.emplace_back(static_cast<float>(12.0 + 0.8 * std::cos(2 * M_PI * k / 51)),
+                         static_cast<float>(12.0 + 0.8 * std::sin(2 * M_PI * k / 51)),
+                         static_cast<float>(z));
+  const std::string map = (dir_ / "trunk.pcd").string();
+  perception::SavePcd(map, trunk);
+  const std::string head = "team: {pursuers: 1}\nworld: {map: {pcd: " + map + "}}\n";
+  ExpectLaunchRefuses("inside", head + "start: {positions: [[3, 3, 2], [12, 12, 2.5]]}\n",
+                      {"start.positions[1]", "close off"});
+  ExpectLaunchRefuses("floor", head + "start: {positions: [[0.05, 0.05, 0.05], [9, 9, 2]]}\n",
+                      {"start.positions[0]", "from a wall of Q"});
+  ExpectLaunchRefuses("crowd",
+                      "team: {pursuers: 16}\nworld: {max_m: [6, 6, 3], map: {seed: 1}}\n"
+                      "limits: {r_safe_m: 0.9}\n",
+                      {"start.seed: no start found for 17 drones"});
+}
+
+TEST_F(BadInputTest, LauncherRefusesBadFilesOfTheScenario) {
+  Write("empty_frame.yaml", "");
+  ExpectLaunchRefuses("airframe",
+                      "team: {pursuers: 1}\nworld: {map: {seed: 1}}\n"
+                      "airframe: empty_frame.yaml\n",
+                      {"airframe:", "is empty"});
+  ExpectLaunchRefuses("two_docs",
+                      "team: {pursuers: 1}\nworld: {map: {seed: 1}}\n---\nteam: {pursuers: 3}\n",
+                      {"one YAML document"});
+  ExpectLaunchRefuses("octal", "team: {pursuers: 010}\nworld: {map: {seed: 1}}\n",
+                      {"team.pursuers: must be a plain decimal integer"});
+}
+
+TEST_F(BadInputTest, UnusableOutFolderIsBadInput) {
+  const std::string scenario = Write("s.yaml", "team: {pursuers: 1}\nworld: {map: {seed: 1}}\n");
+  const std::string missing = (dir_ / "no" / "such").string();
+  const std::string file = Write("a_file", "x");
+  for (const std::string& out : {missing, file}) {
+    const Outcome agent =
+        RunBinary({(BinDir() / "sprr_agent").string(), "--id", "0", "--role", "pursuer",
+                   "--scenario", scenario, "--domain", "229", "--out", out},
+                  dir_ / "agent.log");
+    EXPECT_EQ(agent.code, 2) << agent.output;
+    EXPECT_EQ(agent.lines, 1) << agent.output;
+    EXPECT_NE(agent.output.find("--out " + out), std::string::npos) << agent.output;
+    const Outcome referee = RunBinary({(BinDir() / "sprr_referee").string(), "--scenario", scenario,
+                                       "--domain", "229", "--out", out},
+                                      dir_ / "referee.log");
+    EXPECT_EQ(referee.code, 2) << referee.output;
+    EXPECT_NE(referee.output.find("--out " + out), std::string::npos) << referee.output;
+  }
+}
+
+TEST_F(BadInputTest, CommandLineRangesRefuseNaNAndNonsense) {
+  const std::string sim = (BinDir() / "sprr_sim").string();
+  const std::string out = (dir_ / "sim").string();
+  const std::vector<std::vector<std::string>> cases = {
+      {sim, "--out", out, "--t-limit", "nan"},
+      {sim, "--out", out, "--threads", "0"},
+      {sim, "--out", out, "--threads", "-1"},
+      {sim, "--out", out, "--threads", "100000"},
+      {sim, "--out", out, "--seed0", "-1"},
+      {sim, "--out", out, "--map-seed", "-1"},
+      {(BinDir() / "sprr_rogue").string(), "--scenario", "x.yaml", "--rate", "nan"},
+      {(BinDir() / "sprr_rogue").string(), "--scenario", "x.yaml", "--duration", "nan"},
+      {(BinDir() / "sprr_bench").string(), "--no-such-option"},
+      {(BinDir() / "sprr_bench").string(), "--configs", "-3"},
+  };
+  for (const auto& args : cases) {
+    const Outcome o = RunBinary(args, dir_ / "cli.log");
+    EXPECT_EQ(o.code, 2) << args[1] << " " << args.back() << ": " << o.output;
+    EXPECT_LE(o.lines, 3) << o.output;
+  }
+  EXPECT_FALSE(fs::exists(out)) << "sprr_sim ran";
+}
+
+TEST_F(BadInputTest, BenchEchoAloneEndsOnItsOwn) {
+  // GIVEN sprr_bench's internal echo process started by hand (it used to wait for ever)
+  const Outcome o =
+      RunBinary({(BinDir() / "sprr_bench").string(), "--dds-echo"}, dir_ / "echo.log");
+  // THEN it gives up after its idle limit (the runner would report -2 for a hang)
+  EXPECT_EQ(o.code, 2) << o.output;
+  EXPECT_NE(o.output.find("no ping"), std::string::npos) << o.output;
+}
+
+}  // namespace
+}  // namespace sprr::agents
