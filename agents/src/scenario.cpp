@@ -205,8 +205,7 @@ class Reader {
     long long value = 0;
     const bool ok = node.IsScalar() && PlainDecimal(node.Scalar(), &value);
     const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
-    if (!ok)
-      Fail(key, "must be a plain decimal integer in " + range + ", got " + Quoted(node));
+    if (!ok) Fail(key, "must be a plain decimal integer in " + range + ", got " + Quoted(node));
     if (value < lo || value > hi)
       Fail(key, "must be in " + range + ", got " + std::to_string(value));
     return value;
@@ -233,8 +232,8 @@ class Reader {
       }
     }
     if (!ok)
-      Fail(key, "must be a plain decimal integer in [0, 2^64) (no leading zero), got " +
-                    Quoted(node));
+      Fail(key,
+           "must be a plain decimal integer in [0, 2^64) (no leading zero), got " + Quoted(node));
     return value;
   }
 
@@ -299,6 +298,42 @@ class Reader {
   std::string file_;
 };
 
+/// The 1-based line where a second YAML document starts, or 0. A document marker is a '---' or
+/// '...' line at column 0 (inside any content it would end the document anyway); the first
+/// document may open with '---'. Decided on the text because yaml-cpp 0.7's LoadAll loops for
+/// ever on some malformed streams (a fuzz finding: 1.6 GB in 13 s).
+int SecondDocumentLine(const std::string& text) {
+  bool content = false, ended = false;
+  int line_no = 0;
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_no;
+    const auto marker = [&line](const char* m) {
+      return line.compare(0, 3, m) == 0 &&
+             (line.size() == 3 || line[3] == ' ' || line[3] == '\t' || line[3] == '\r');
+    };
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    const bool blank = first == std::string::npos || line[first] == '#';
+    if (marker("---")) {
+      if (content || ended) return line_no;
+      content = true;  // the first document's explicit start (content may follow on the line)
+      continue;
+    }
+    if (marker("...")) {
+      ended = true;
+      continue;
+    }
+    if (blank || (!content && line[0] == '%')) continue;  // comments and directives
+    if (ended) return line_no;
+    content = true;
+  }
+  return 0;
+}
+
 YAML::Node ParseFile(const std::string& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw ScenarioError(path + ": cannot open scenario file");
@@ -308,21 +343,23 @@ YAML::Node ParseFile(const std::string& path) {
     throw ScenarioError(path + ": scenario file is " + std::to_string(size) +
                         " bytes, more than the " + std::to_string(kMaxScenarioBytes) +
                         " a scenario may be");
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw ScenarioError(path + ": cannot open scenario file");
+  std::string text(static_cast<std::size_t>(size), '\0');
+  in.read(text.data(), static_cast<std::streamsize>(size));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  // A second document would be ignored by every reader: say so instead.
+  if (const int line = SecondDocumentLine(text); line > 0)
+    throw ScenarioError(path + ":" + std::to_string(line) +
+                        ": a scenario file holds one YAML document, this is a second");
   try {
-    const std::vector<YAML::Node> documents = YAML::LoadAll(in);
-    // A second document would be ignored by every reader: say so instead.
-    if (documents.size() > 1)
-      throw ScenarioError(path + ":" + std::to_string(documents[1].Mark().line + 1) +
-                          ": a scenario file holds one YAML document, this one has " +
-                          std::to_string(documents.size()));
-    return documents.empty() ? YAML::Node() : documents.front();
+    return YAML::Load(text);
   } catch (const YAML::ParserException& e) {
     throw ScenarioError(path + ":" + std::to_string(e.mark.line + 1) + ":" +
-                        std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
+                        std::to_string(e.mark.column + 1) +
+                        ": YAML syntax error: " + Cut(e.msg, kMaxEchoPathChars));
   } catch (const YAML::Exception& e) {
-    throw ScenarioError(path + ": YAML error: " + e.what());
+    throw ScenarioError(path + ": YAML error: " + Cut(e.what(), kMaxEchoPathChars));
   }
 }
 
@@ -368,7 +405,8 @@ void ReadWorld(const Reader& r, const YAML::Node& root, Scenario* s) {
   Box& q = s->world.bounds;
   if (Reader::Present(world, "min_m")) q.min = r.Point(world["min_m"], "world.min_m");
   if (Reader::Present(world, "max_m")) q.max = r.Point(world["max_m"], "world.max_m");
-  for (const auto& [key, corner] : {std::pair{"world.min_m", q.min}, std::pair{"world.max_m", q.max}}) {
+  for (const auto& [key, corner] :
+       {std::pair{"world.min_m", q.min}, std::pair{"world.max_m", q.max}}) {
     if ((corner.array().abs() > perception::kMaxExactCoordinateM).any()) {
       std::ostringstream out;
       out << "every coordinate must be within +-" << perception::kMaxExactCoordinateM
@@ -418,7 +456,8 @@ void ReadWorld(const Reader& r, const YAML::Node& root, Scenario* s) {
     s->map_pcd = r.Resolve(given);
     std::error_code ec;
     if (!fs::is_regular_file(s->map_pcd, ec))
-      r.Fail("world.map.pcd", "map file '" + Cut(s->map_pcd, kMaxEchoPathChars) + "' does not exist");
+      r.Fail("world.map.pcd",
+             "map file '" + Cut(s->map_pcd, kMaxEchoPathChars) + "' does not exist");
     return;
   }
   perception::WorldConfig& w = s->world;
@@ -514,11 +553,13 @@ void ReadAirframe(const Reader& r, const YAML::Node& root, Scenario* s) {
   s->airframe_path = r.Resolve(given);
   std::error_code ec;
   if (!fs::is_regular_file(s->airframe_path, ec))
-    r.Fail("airframe", "airframe file '" + Cut(s->airframe_path, kMaxEchoPathChars) + "' does not exist");
+    r.Fail("airframe",
+           "airframe file '" + Cut(s->airframe_path, kMaxEchoPathChars) + "' does not exist");
   try {
     dynamics::LoadQuadrotorParams(s->airframe_path);
   } catch (const std::exception& e) {
-    r.Fail("airframe", e.what());
+    // The airframe loader echoes keys of its file: cut like every echoed value.
+    r.Fail("airframe", Cut(e.what(), 2 * kMaxEchoPathChars));
   }
 }
 
@@ -545,8 +586,8 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
     net.interface =
         n["interface"].IsNull() ? std::string() : r.String(n["interface"], "network.interface");
     if (!net.interface.empty() && !ValidIpv4(net.interface))
-      r.Fail("network.interface",
-             "must be an IPv4 address (or empty for every interface), got '" + Cut(net.interface) + "'");
+      r.Fail("network.interface", "must be an IPv4 address (or empty for every interface), got '" +
+                                      Cut(net.interface) + "'");
   }
   if (n.IsDefined() && n.IsMap() && n["initial_peers"].IsDefined()) {
     const YAML::Node peers = n["initial_peers"];
@@ -710,7 +751,7 @@ Scenario LoadScenario(const std::string& path) {
     return ReadScenario(path);
   } catch (const YAML::Exception& e) {
     // A node shape none of the checks above anticipated; still name the file.
-    throw ScenarioError(path + ": YAML error: " + e.what());
+    throw ScenarioError(path + ": YAML error: " + Cut(e.what(), kMaxEchoPathChars));
   }
 }
 

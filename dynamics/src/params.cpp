@@ -115,9 +115,10 @@ const std::vector<ParamInfo>& QuadrotorParamTable() {
 }
 
 QuadrotorParams LoadQuadrotorParams(const std::string& path) {
-  std::vector<YAML::Node> documents;
+  YAML::Node root;
   try {
-    documents = YAML::LoadAllFromFile(path);
+    // One document (LoadFile): yaml-cpp 0.7's LoadAll can loop for ever on a malformed stream.
+    root = YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
     throw std::runtime_error("airframe file '" + path + "': cannot be opened");
   } catch (const YAML::Exception& e) {
@@ -126,17 +127,11 @@ QuadrotorParams LoadQuadrotorParams(const std::string& path) {
   QuadrotorParams params;
   // An empty file is more likely a mistake (a wrong or truncated file) than a wish for the
   // defaults, which a scenario gets by naming no airframe at all.
-  if (documents.empty() || documents.front().IsNull()) {
+  if (root.IsNull()) {
     throw std::runtime_error("airframe file '" + path +
                              "': is empty (give at least one key, or name no airframe in the "
                              "scenario for the built-in defaults)");
   }
-  if (documents.size() > 1) {
-    throw std::runtime_error("airframe file '" + path + "': holds " +
-                             std::to_string(documents.size()) +
-                             " YAML documents, an airframe is one");
-  }
-  const YAML::Node& root = documents.front();
   if (!root.IsMap()) {
     throw std::runtime_error("airframe file '" + path +
                              "': top level must be a map of key: number");

@@ -160,7 +160,13 @@ class Reader {
     ReadHeader();
     CheckHeader();
     PointCloud points;
-    points.reserve(static_cast<std::size_t>(header_.points));
+    // Reserved from what the data can hold, not from POINTS alone: a 100-byte file may claim
+    // 50 M points. A binary file's size is checked exactly first; an ASCII point needs at least
+    // two bytes (a digit and a separator) per value.
+    const std::uint64_t data_bytes = size_ - std::min(size_, header_.data_offset);
+    const std::uint64_t room = header_.binary ? data_bytes / header_.point_bytes
+                                              : data_bytes / (2 * header_.columns);
+    points.reserve(static_cast<std::size_t>(std::min(header_.points, room + 1)));
     if (header_.binary)
       ReadBinary(&points);
     else

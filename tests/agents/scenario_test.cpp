@@ -529,6 +529,11 @@ TEST_F(ScenarioTest, ErrorLinesStayShort) {
   EXPECT_LT(message.size(), 400u) << message.substr(0, 400);
   EXPECT_NE(message.find("(1000000 bytes)"), std::string::npos) << message.substr(0, 400);
   EXPECT_EQ(message.find('\n'), std::string::npos);
+  // AND a YAML error that echoes a raw control character (a fuzz finding) too
+  const std::string escape =
+      LoadError("e.yaml", std::string(kMinimal) + std::string("\xff\xff_\x80\0\n\0\xf6", 8));
+  EXPECT_NE(escape.find("YAML syntax error"), std::string::npos) << escape;
+  EXPECT_EQ(escape.find('\n'), std::string::npos) << escape;
 }
 
 TEST_F(ScenarioTest, OversizedFileIsRefusedBeforeParsing) {
@@ -542,7 +547,7 @@ TEST_F(ScenarioTest, OversizedFileIsRefusedBeforeParsing) {
 TEST_F(ScenarioTest, SecondYamlDocumentIsRefused) {
   const std::string message =
       LoadError("two.yaml", std::string(kMinimal) + "---\nteam: {pursuers: 9}\n");
-  EXPECT_NE(message.find("two.yaml:4: a scenario file holds one YAML document"),
+  EXPECT_NE(message.find("two.yaml:3: a scenario file holds one YAML document"),
             std::string::npos)
       << message;
 }

@@ -55,8 +55,8 @@ const std::vector<ParamInfo>& QuadrotorParamTable();
 /// Reads a flat YAML map `key: number` (keys from QuadrotorParamTable(); absent keys keep
 /// their defaults) and validates it. Throws std::runtime_error naming the file, and where it
 /// applies the key and the valid range, on: a missing or unparsable file, a top level that is
-/// not a map, an unknown key, a value that is not a number, a value out of range, an empty file
-/// (a scenario that wants the defaults names no airframe) or a second YAML document.
+/// not a map, an unknown key, a value that is not a number, a value out of range, or an empty
+/// file (a scenario that wants the defaults names no airframe).
 QuadrotorParams LoadQuadrotorParams(const std::string& path);
 
 }  // namespace sprr::dynamics
