@@ -16,6 +16,7 @@ packages=(
   libfastrtps-dev fastddsgen fastdds-tools  # the distributed stack (agents)
   python3 python3-matplotlib python3-yaml    # run plots
   iproute2               # network namespaces in multi-host tests
+  clang libclang-rt-14-dev  # libFuzzer and the sanitizers of the fuzz targets (deploy/fuzz.sh)
 )
 
 missing=()

@@ -1,0 +1,2 @@
+team: {pursuers: 2}
+world: {map: {seed: 1}}
