@@ -6,9 +6,11 @@ find_package(PCL 1.12 REQUIRED COMPONENTS common io)
 add_library(sprr_perception
   src/world.cpp
   src/map_io.cpp
+  src/pcd_reader.cpp
   src/kdtree.cpp
   src/obstacle_halfspaces.cpp
   src/voxel_map.cpp
+  src/free_space.cpp
 )
 add_library(sprr::perception ALIAS sprr_perception)
 target_include_directories(sprr_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

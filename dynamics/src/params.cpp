@@ -5,6 +5,8 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 namespace sprr::dynamics {
 namespace {
@@ -115,6 +117,7 @@ const std::vector<ParamInfo>& QuadrotorParamTable() {
 QuadrotorParams LoadQuadrotorParams(const std::string& path) {
   YAML::Node root;
   try {
+    // One document (LoadFile): yaml-cpp 0.7's LoadAll can loop for ever on a malformed stream.
     root = YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
     throw std::runtime_error("airframe file '" + path + "': cannot be opened");
@@ -122,7 +125,13 @@ QuadrotorParams LoadQuadrotorParams(const std::string& path) {
     throw std::runtime_error("airframe file '" + path + "': YAML parse error: " + e.what());
   }
   QuadrotorParams params;
-  if (root.IsNull()) return params;  // an empty file keeps every default
+  // An empty file is more likely a mistake (a wrong or truncated file) than a wish for the
+  // defaults, which a scenario gets by naming no airframe at all.
+  if (root.IsNull()) {
+    throw std::runtime_error("airframe file '" + path +
+                             "': is empty (give at least one key, or name no airframe in the "
+                             "scenario for the built-in defaults)");
+  }
   if (!root.IsMap()) {
     throw std::runtime_error("airframe file '" + path +
                              "': top level must be a map of key: number");
