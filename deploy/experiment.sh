@@ -10,7 +10,7 @@
 #         sprr_sim --method sprr,b_ecbvc,bvc_g --policy mcp
 #
 # Options (each also as --option=VALUE):
-#   --trials N      trials per (method, policy) pair; default 20 for exp1, 100 for exp2
+#   --trials N      trials per (method, policy) pair; default 100
 #   --fidelity F    kinematic, trajectory or full; default full
 #   --map FILE      a .pcd map; default sprr_sim's own
 #   --pursuers N[,N...]  team sizes, e.g. 4,8,12,16 (a table per size); default sprr_sim's own
@@ -57,7 +57,7 @@ done
 experiment=$1
 shift
 case "$experiment" in
-  exp1) methods=sprr; policies=gp,mcp,pfp,lookahead,cover; trials=20 ;;
+  exp1) methods=sprr; policies=gp,mcp,pfp,lookahead,cover; trials=100 ;;
   exp2) methods=sprr,b_ecbvc,bvc_g; policies=mcp; trials=100 ;;
   *) fail_usage "unknown experiment '$experiment', expected exp1 or exp2" ;;
 esac

@@ -211,5 +211,45 @@ TEST_F(BadInputTest, BenchEchoAloneEndsOnItsOwn) {
   EXPECT_NE(o.output.find("no ping"), std::string::npos) << o.output;
 }
 
+TEST_F(BadInputTest, Float64CopyOfTheDefaultMapFliesTheSameTrial) {
+  // GIVEN the default map written as float32 (SavePcd) and as float64 (ASCII, as many tools
+  // write it), which the old loader read as N copies of (0, 0, 0)
+  const perception::World world = perception::GenerateWorld(perception::WorldConfig{});
+  const std::string f4 = (dir_ / "f4.pcd").string();
+  perception::SavePcd(f4, world.points);
+  std::ostringstream rows;
+  rows.precision(17);
+  for (const Eigen::Vector3f& p : world.points)
+    rows << double{p.x()} << " " << double{p.y()} << " " << double{p.z()} << "\n";
+  const std::string n = std::to_string(world.points.size());
+  const std::string f8 = Write("f8.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\n"
+                                         "TYPE F F F\nCOUNT 1 1 1\nWIDTH " + n +
+                                             "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + n +
+                                             "\nDATA ascii\n" + rows.str());
+  // WHEN sprr_sim flies the same full-fidelity trial on each
+  std::vector<std::string> trial[2];
+  for (int k = 0; k < 2; ++k) {
+    const fs::path out = dir_ / (k == 0 ? "sim_f4" : "sim_f8");
+    const Outcome o = RunBinary({(BinDir() / "sprr_sim").string(), "--fidelity", "full",
+                                 "--trials", "1", "--seed0", "3", "--map", k == 0 ? f4 : f8,
+                                 "--quiet", "--out", out.string()},
+                                dir_ / "sim.log");
+    ASSERT_EQ(o.code, 0) << o.output;
+    std::ifstream csv(out / "trials.csv");
+    std::string header, row;
+    std::getline(csv, header);
+    std::getline(csv, row);
+    std::stringstream fields(row);
+    for (std::string f; std::getline(fields, f, ',');) trial[k].push_back(f);
+    ASSERT_EQ(trial[k].size(), 17u) << row;
+  }
+  // THEN the two trials are the same to the last digit (but for their timings), and the
+  // clearance they report, measured against the loaded points, respects r_s
+  for (const int timing : {13, 14, 15}) trial[0][timing] = trial[1][timing] = "";  // ms, wall_s
+  EXPECT_EQ(trial[0], trial[1]);
+  EXPECT_GE(std::stod(trial[1][8]), 0.3);  // min_obstacle_clearance_m
+  EXPECT_LT(std::stod(trial[1][8]), 1.0);  // the obstacles are there: a drone passed near one
+}
+
 }  // namespace
 }  // namespace sprr::agents

@@ -99,8 +99,8 @@ TEST(ExperimentTest, ReducedExp1CapturesEveryPolicySafely) {
   EXPECT_EQ(s.value("trials_per_group", 0), 3);
   const double r_s = s.value("r_safe_m", 0.0);
   EXPECT_DOUBLE_EQ(r_s, 0.3);
-  ASSERT_EQ(s["groups"].size(), 3u);
-  for (const char* policy : {"gp", "mcp", "pfp"}) {
+  ASSERT_EQ(s["groups"].size(), 5u);
+  for (const char* policy : {"gp", "mcp", "pfp", "lookahead", "cover"}) {
     ASSERT_TRUE(s["groups"].contains(policy)) << policy;
     const auto& g = s["groups"][policy];
     ExpectGroup(g, 3, s.value("t_limit_s", 0.0), r_s, policy);
