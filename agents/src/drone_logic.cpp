@@ -65,7 +65,8 @@ void DroneLogic::FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal) {
     router_->Carrot(self, route_, &carrot);
   }
   d.route_status = last_route_status_;
-  if (!route_.empty()) goal->point = goal->projected ? own_.polytope.ClosestPoint(carrot) : carrot;
+  if (!route_.empty())
+    goal->point = goal->projected ? motion_region().polytope.ClosestPoint(carrot) : carrot;
   d.timing.route_ms = MsSince(t0);
 }
 

@@ -11,6 +11,8 @@
 namespace sprr::planner {
 namespace {
 
+// The endgame keeps a holder in while it is within its hold distance plus this (m).
+constexpr double kHoldMarginM = 0.1;
 // Shared faces smaller than this carry no usable gradient (m^2).
 constexpr double kMinSharedAreaM2 = 1e-9;
 // Convex-hull facets and sides are decided with this tolerance (m).
@@ -175,24 +177,30 @@ bool EndgameGoal(const PursuerView& view, const PursuitParams& params, Goal* out
   if (!(params.closing_radius_m > 0.0) || view.team == nullptr) return false;
   const Eigen::Vector3d offset = view.self - view.evader;
   const double distance = offset.norm();
-  if (!(distance < params.closing_radius_m && distance > 0.0)) return false;
-  const AgentPosition* striker = nullptr;
+  if (!(distance > 0.0)) return false;
+  // The striker: the pursuer nearest to the evader, ties to the lower id (self included).
+  int striker_id = view.self_id;
   double striker_d = distance;
+  Eigen::Vector3d striker_p = view.self;
   for (const AgentPosition& mate : *view.team) {
     if (mate.id == view.self_id) continue;
     const double d = (mate.position - view.evader).norm();
-    if (d < striker_d || (d == striker_d && mate.id < view.self_id)) striker = &mate, striker_d = d;
+    if (d < striker_d || (d == striker_d && mate.id < striker_id))
+      striker_id = mate.id, striker_d = d, striker_p = mate.position;
   }
-  if (striker == nullptr) {
+  if (!(striker_d < params.closing_radius_m)) return false;
+  if (striker_id == view.self_id) {
     *out = Make(view.evader, GoalKind::kStrike);
     return true;
   }
+  // A holder stays in while it is nearer than its hold distance (plus a margin), so that
+  // standing where the rule sent it does not take it out of the rule on the next cycle.
   const Eigen::Vector3d u = offset / distance;
-  const Eigen::Vector3d to_striker = striker->position - view.evader;
   const double cos_theta =
-      striker_d > 0.0 ? std::clamp(u.dot(to_striker) / striker_d, -1.0, 1.0) : 0.0;
-  *out = Make(view.evader + u * EndgameHoldDistance(cos_theta, params.strike_m, params.gap_m),
-              GoalKind::kMakeRoom);
+      striker_d > 0.0 ? std::clamp(u.dot(striker_p - view.evader) / striker_d, -1.0, 1.0) : 0.0;
+  const double hold_m = EndgameHoldDistance(cos_theta, params.strike_m, params.gap_m);
+  if (!(distance < std::max(params.closing_radius_m, hold_m) + kHoldMarginM)) return false;
+  *out = Make(view.evader + u * hold_m, GoalKind::kMakeRoom);
   return true;
 }
 

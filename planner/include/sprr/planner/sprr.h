@@ -36,7 +36,7 @@ struct AgentPosition {
   /// the region excludes every place the peer may be. 0 for a fresh sample.
   double uncertainty_m = 0.0;
   /// The drone's velocity as it last reported it (m/s, world frame); zero when unknown. Regions
-  /// ignore it; predictive policies (lookahead_evader.h) extrapolate with it.
+  /// ignore it; the look-ahead evaders (strategy.h) extrapolate with it.
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
 };
 

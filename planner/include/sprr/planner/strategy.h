@@ -36,7 +36,7 @@ enum class GoalKind : std::uint8_t {
   kSharedFace,       ///< SPRR: centroid of the face shared with the evader's region (eq. 13)
   kChaseEvader,      ///< no shared face: head for the evader itself
   kStrike,           ///< endgame: the nearest pursuer heads for the evader
-  kMakeRoom,         ///< endgame: another close pursuer holds at closing_radius_m
+  kMakeRoom,         ///< endgame: another close pursuer holds clear of the striker's way
   kClosestToEvader,  ///< BVC-G: point of the own region closest to the evader
   kEncircleSlot,     ///< B-ECBVC: slot on the sphere around the evader, projected
   kEvasion,          ///< an evader policy's goal
@@ -123,19 +123,21 @@ bool EvenRingCaptures(double r_plan_m, double r_capture_m);
 /// holds for any team size.
 double EndgameHoldDistance(double cos_theta, double strike_m, double gap_m);
 
-/// The endgame's parameters for a planning radius: strike to kStrikeShare r_c, pursuers within
-/// R(90 degrees) of the evader take part. closing_radius_m is 0 (off) where four pursuers
-/// closing evenly capture anyway (EvenRingCaptures).
+/// The endgame's parameters for a planning radius: strike to kStrikeShare r_c, starting once a
+/// pursuer is within R(109.5 degrees), the hold distance of an even four-ring (0.50 m at
+/// r_plan = 0.36 m). closing_radius_m is 0 (off) where four pursuers closing evenly capture
+/// anyway (EvenRingCaptures).
 PursuitParams EndgameParams(double r_plan_m, double r_capture_m, PursuitParams base = {});
 inline constexpr double kStrikeShare = 0.95;
 
 /// The endgame (ours, not the paper's; applied on top of every method by PursuerGoal, so
 /// that methods differ only in how they bring pursuers there). An evenly closed ring can hold
-/// the evader just outside r_c for the rest of the mission (EvenRingCaptures), so once a
-/// pursuer is within params.closing_radius_m of the evader the nearest pursuer (ties to the
-/// lower id) heads for the evader itself (kStrike) and every other one within that radius
-/// stands on its bearing at EndgameHoldDistance (kMakeRoom). Returns false (and leaves *out
-/// alone) when the rule does not apply.
+/// the evader just outside r_c for the rest of the mission (EvenRingCaptures), so once the
+/// pursuer nearest to the evader (ties to the lower id) is within params.closing_radius_m of
+/// it, that striker heads for the evader itself (kStrike), and every other pursuer nearer
+/// than max(closing_radius_m, R(theta)) + 0.1 m stands on its bearing at R(theta) =
+/// EndgameHoldDistance (kMakeRoom): clear of the striker's way, and still in the rule where
+/// it stands. Returns false (and leaves *out alone) when the rule does not apply.
 bool EndgameGoal(const PursuerView& view, const PursuitParams& params, Goal* out);
 
 /// BVC-G (our reading of Wang et al. 2023, paper ref. [13]): the point of the pursuer's own
@@ -168,7 +170,7 @@ struct EvasionParams {
   double pfp_obstacle_gain = 0.3;  ///< k_o
   double pfp_wall_gain = 0.3;      ///< k_w
   double pfp_range_m = 2.0;        ///< walls and obstacle points farther than this are ignored
-  /// Look-ahead policies (lookahead_evader.h).
+  /// Look-ahead policies (LookaheadEvaderGoal, CoverEvaderGoal).
   double predict_horizon_s = 3.0;   ///< how far ahead the pursuers are predicted
   int predict_steps = 6;            ///< instants sampled over the horizon
   int escape_directions = 64;       ///< candidate escape directions (Fibonacci lattice)
@@ -221,9 +223,10 @@ Goal PotentialFieldEvaderGoal(const EvaderView& view, const EvasionParams& param
 /// policy picks the best score (ties to the earlier candidate). The candidates lie in the
 /// region, so every goal is a safe straight flight. O(directions x steps x pursuers).
 Goal LookaheadEvaderGoal(const EvaderView& view, const EvasionParams& params);
-/// kLookahead plus the map: d_i is multiplied by cover_occlusion_factor while the straight
-/// line from pursuer i's position to x(t) crosses an occupied voxel of view.voxels (the
-/// pursuer must fly around the obstacle), and the score loses cover_room_weight per metre by
+/// kLookahead plus the map: the distance ||x(t) - p_i(t)|| is multiplied by
+/// cover_occlusion_factor (before s v_max t is taken off) while the straight line from pursuer
+/// i's position to x(t) crosses an occupied voxel of view.voxels (the pursuer must fly around
+/// the obstacle), and the score loses cover_room_weight per metre by
 /// which the clearance of g from Q's walls and the region's obstacle support points falls
 /// short of cover_room_m (a cornered evader is a caught evader).
 Goal CoverEvaderGoal(const EvaderView& view, const EvasionParams& params);
