@@ -15,7 +15,8 @@
 #   --map FILE      a .pcd map; default sprr_sim's own
 #   --pursuers N[,N...]  team sizes, e.g. 4,8,12,16 (a table per size); default sprr_sim's own
 #   --policy LIST   evader policies instead of the experiment's (gp,mcp,pfp,lookahead,cover)
-#   --method LIST   pursuer methods instead of the experiment's (sprr,b_ecbvc,bvc_g)
+#   --method LIST   exp2: pursuer methods instead of sprr,b_ecbvc,bvc_g (sprr first, the
+#                   reference of the paired comparison)
 #   --map-seed S    seed of the generated map; default sprr_sim's own (1)
 #   --pillars N, --boxes N, --walls N
 #                   obstacle counts of the generated map; default sprr_sim's own
@@ -109,10 +110,11 @@ while [[ $# -gt 0 ]]; do
       [[ "$value" =~ ^[0-9]+$ ]] || fail_usage "$option '$value' is not a non-negative integer"
       passthrough+=("$option" "$value") ;;
     --policy)
-      [[ "$value" =~ ^[a-z_]+(,[a-z_]+)*$ ]] || fail_usage "--policy '$value' is not a list of names"
+      [[ "$value" =~ ^[a-z_-]+(,[a-z_-]+)*$ ]] || fail_usage "--policy '$value' is not a list of names"
       policies=$value ;;
     --method)
-      [[ "$value" =~ ^[a-z_]+(,[a-z_]+)*$ ]] || fail_usage "--method '$value' is not a list of names"
+      [[ "$value" =~ ^[a-z_-]+(,[a-z_-]+)*$ ]] || fail_usage "--method '$value' is not a list of names"
+      [[ "$experiment" == exp2 ]] || fail_usage "--method: exp1 reports SPRR's rows only; use exp2"
       methods=$value ;;
     --seed0)
       [[ "$value" =~ ^[0-9]+$ ]] || fail_usage "--seed0 '$value' is not a non-negative integer"

@@ -28,13 +28,14 @@ Reads from OUT (written by build/bin/sprr_sim):
 Writes into OUT:
 
   summary.json  "sections" (one per team size, and per policy for exp2: pursuers, policy,
-                groups, paired, the table's Markdown) and per group: trials, captured, capture rate, capture-time statistics (over
+                groups, the table's Markdown, and for exp2 paired and fig5_trial) and per
+                group: trials, captured, capture rate, capture-time statistics (over
                 captured trials only), the smallest clearance and separation over all trials
                 and whether they respect r_s and 2 r_s, summed counters; exp1 adds the
                 representative trial of each group, exp2 the paired comparison of every
                 baseline with SPRR. The "note" keys say how each number is computed.
   summary.md    the Markdown table and the one-line description printed on stdout
-  figures/fig4_exp1.png   exp1: 3 x 3, one row per evader policy (its representative trial),
+  figures/fig4_exp1.png   exp1: one row per evader policy (its representative trial),
                           columns capture distance, obstacle clearance, pursuer separation
                           over time with r_c, r_s and 2 r_s dashed
   figures/fig5_exp2.png   exp2: capture distance over time of the three methods in one trial

@@ -14,6 +14,7 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -22,6 +23,7 @@
 
 #include "sprr/agents/cli.h"
 #include "sprr/agents/closed_loop.h"
+#include "sprr/perception/free_space.h"
 #include "sprr/perception/map_io.h"
 #include "sprr/perception/world.h"
 
@@ -156,13 +158,28 @@ int Run(const Options& opt) {
     map_name = opt.map_pcd;
   }
   const PlanningMap map(world.points, world.bounds);
+  for (std::size_t i = 0; i < opt.pursuers.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (opt.pursuers[i] == opt.pursuers[j]) {
+        std::fprintf(stderr, "sprr_sim: --pursuers: team size %d given twice\n", opt.pursuers[i]);
+        return 2;
+      }
+  // A generated map knows its solids; a map file does not, so there a start must also lie in
+  // the map's main free space (never inside a closed obstacle).
+  std::unique_ptr<perception::FreeSpace> free_space;
+  StartSampling sampling;
+  if (!opt.map_pcd.empty()) {
+    free_space = std::make_unique<perception::FreeSpace>(map.route_voxels);
+    sampling.free_space = free_space.get();
+  }
   // Every (method, policy) pair of a team size meets the same starts.
   std::vector<StartConfig> starts;
   std::vector<Job> jobs;
   for (const int n : opt.pursuers) {
     const std::size_t first = starts.size();
     for (int t = 0; t < opt.trials; ++t)
-      starts.push_back(SampleStart(world, map.tree, n, opt.seed0 + static_cast<std::uint64_t>(t)));
+      starts.push_back(
+          SampleStart(world, map.tree, n, opt.seed0 + static_cast<std::uint64_t>(t), sampling));
     for (auto m : methods)
       for (auto p : policies)
         for (int t = 0; t < opt.trials; ++t)

@@ -19,7 +19,7 @@ team:
                               #   b-ecbvc (or becbvc)
   evader_policy: mcp          # evader policy (case-insensitive): gp (or greedy) |
                               #   mcp (or centroid) | pfp (or potential) | lookahead (or la) |
-                              #   cover (look-ahead evaders: README, "Stronger evaders")
+                              #   cover (look-ahead evaders: README, "Evaders that plan")
 
 world:
   min_m: [0.0, 0.0, 0.0]      # corner of Q, [x, y, z] in m (world frame, z up)

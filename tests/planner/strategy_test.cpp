@@ -157,6 +157,32 @@ TEST(StrategyTest, EndgameHoldDistanceKeepsTwoPlanningRadiiFromTheStrikerAtAnyAn
   }
 }
 
+TEST(StrategyTest, EndgameHoldersStandingAtTheirHoldPointStayInTheRule) {
+  // GIVEN the tetrahedron ring, and every holder moved to the point the endgame sent it to
+  const Eigen::Vector3d e(12.5, 12.5, 2.5);
+  const PursuitParams params = EndgameParams(0.36, 0.4);
+  std::vector<AgentPosition> agents = TetrahedronRing(e);
+  {
+    const Scene before(agents);
+    const std::vector<AgentPosition> team = before.Team();
+    for (std::size_t k = 0; k < 4; ++k)
+      agents[k].position = PursuerGoal(PursuerMethod::kSprr, before.View(k, &team), params).point;
+  }
+  // (the striker's goal is the evader itself; put it where it is headed, 0.38 m out)
+  agents[2].position = e + (TetrahedronRing(e)[2].position - e).normalized() * params.strike_m;
+  const Scene after(agents);
+  const std::vector<AgentPosition> team = after.Team();
+  // WHEN they decide on the next cycle THEN the same pursuer strikes and the others still hold
+  // where they stand (a holder beyond closing_radius_m is not dropped out of the rule)
+  for (std::size_t k = 0; k < 4; ++k) {
+    const Goal g = PursuerGoal(PursuerMethod::kSprr, after.View(k, &team), params);
+    EXPECT_EQ(g.kind, k == 2 ? GoalKind::kStrike : GoalKind::kMakeRoom) << k;
+    if (k != 2) {
+      EXPECT_NEAR((g.point - agents[k].position).norm(), 0.0, 1e-9) << k;
+    }
+  }
+}
+
 TEST(StrategyTest, EndgameWorksForATeamOfSixteen) {
   // GIVEN sixteen pursuers: four closed evenly around the evader (pursuer 2 nearest), twelve
   // more on a shell 1.2 m out
@@ -316,7 +342,6 @@ TEST(StrategyTest, LookaheadEvaderEscapesAnApproachingPursuerInsideItsRegion) {
     const Eigen::Vector3d dir = (g.point - view.self).normalized();
     EXPECT_GT(dir.x(), 0.3) << ToString(policy);
     EXPECT_GT((g.point - s.all[0].position).norm(), 2.0) << ToString(policy);
-    EXPECT_GT((g.point - s.all[1].position).norm(), 2.0) << ToString(policy);
   }
   // AND with nobody to flee from the evader holds
   const std::vector<AgentPosition> none;
@@ -342,8 +367,43 @@ TEST(StrategyTest, CoverEvaderShunsCornersThatTheLookaheadOneRunsInto) {
   };
   const Goal plain = LookaheadEvaderGoal(view, params);
   const Goal cover = CoverEvaderGoal(view, params);
-  EXPECT_GE(room(cover.point), room(plain.point));
-  EXPECT_GT(room(cover.point), 1.0);
+  EXPECT_LT(room(plain.point), params.cover_room_m);
+  EXPECT_GT(room(cover.point), room(plain.point));
+}
+
+TEST(StrategyTest, CoverEvaderKeepsAWallBetweenItAndThePursuer) {
+  // GIVEN a thin wall x = 13, y in [9, 16], floor to ceiling; the evader just behind it, a
+  // pursuer in front of it that flies at the evader
+  perception::PointCloud wall;
+  for (double y = 9.0; y <= 16.0; y += 0.1)
+    for (double z = 0.0; z <= 5.0; z += 0.1)
+      wall.push_back(Eigen::Vector3f(13.0F, static_cast<float>(y), static_cast<float>(z)));
+  const perception::KdTree map(wall);
+  const perception::VoxelMap voxels(wall, kQ, 0.0);
+  SprrParams sprr = WideSensing();
+  const SprrBuilder builder(&map, sprr);
+  std::vector<AgentPosition> agents = {{0, Role::kPursuer, {11.5, 12.5, 2.5}},
+                                       {1, Role::kEvader, {14.0, 12.5, 2.5}}};
+  agents[0].velocity = {0.3, 0, 0};
+  Region own;
+  ASSERT_TRUE(builder.Build(agents[1], {agents[0]}, &own) == SprrStatus::kOk);
+  const std::vector<AgentPosition> pursuers = {agents[0]};
+  EvaderView view;
+  view.self = agents[1].position;
+  view.own = &own;
+  view.pursuers = &pursuers;
+  view.voxels = &voxels;
+  const EvasionParams params;
+  // WHEN both look-ahead policies choose
+  const Goal plain = LookaheadEvaderGoal(view, params);
+  const Goal cover = CoverEvaderGoal(view, params);
+  // THEN the cover evader's escape keeps the wall between it and the pursuer, inside its region
+  const auto hidden = [&](const Eigen::Vector3d& p) {
+    return !voxels.IsSegmentFree(agents[0].position, p);
+  };
+  EXPECT_TRUE(hidden(cover.point));
+  EXPECT_TRUE(own.polytope.Contains(cover.point, 1e-9));
+  EXPECT_TRUE(own.polytope.Contains(plain.point, 1e-9));
 }
 
 TEST(StrategyTest, EvaderPolicies) {

@@ -18,7 +18,8 @@ team:
   method: sprr                # pursuer method (case-insensitive): sprr | bvc-g (or bvcg) |
                               #   b-ecbvc (or becbvc)
   evader_policy: mcp          # evader policy (case-insensitive): gp (or greedy) |
-                              #   mcp (or centroid) | pfp (or potential)
+                              #   mcp (or centroid) | pfp (or potential) | lookahead (or la) |
+                              #   cover (look-ahead evaders: README, "Evaders that plan")
 
 world:
   min_m: [0.0, 0.0, 0.0]      # corner of Q, [x, y, z] in m (world frame, z up)
@@ -51,7 +52,7 @@ limits:
   a_max_mps2: 2.0             # acceleration limit of the planners, m/s^2, [0.1, 50]
   sensing_range_m: 6.0        # obstacle points seen within this, m, (r_safe_m + planning_margin_m, 100]
   t_limit_s: 120              # a run not captured by then is a failure, s, [1, 3600]
-  goal_lookahead_m: 2.0       # how far along the capture law a pursuer's goal lies, m, [0, 50]
+  goal_lookahead_m: 1.0       # motion layer, every method: a nearer goal moves out to this, m, [0, 50]
 
 rates:                        # control_hz must be an integer multiple of state_hz and of replan_hz
   control_hz: 500             # each drone's model and tracking controller, Hz, [100, 2000]
@@ -65,6 +66,7 @@ peers:
 # Rigid-body airframe parameters (dynamics::LoadQuadrotorParams), relative to this file's folder
 # or absolute; the file must exist and be valid. Absent: the built-in default airframe (the same
 # values as deploy/airframes/default.yaml).
+airframe: ../airframes/default.yaml
 
 network:
   transport: udp              # udp (UDPv4 only, for multi-host and fault runs) | shm (shared

@@ -103,8 +103,8 @@ struct PursuerView {
 /// region, and an evader that plans slides along the faces of a ring that only shrinks it
 /// (full fidelity, 4 pursuers, 10 starts: look-ahead evaders caught in 57 and 49 s on
 /// average, uncaught counted at t_limit); pressing halfway took that to 39 and 30 s, while
-/// against MCP, which sits at its region's centroid, it cost 28 -> 37 s (README, "Capture
-/// against evaders that plan").
+/// against MCP, which sits at its region's centroid, it cost 28 -> 37 s (README, "Evaders
+/// that plan").
 Goal SprrPursuerGoal(const PursuerView& view, const PursuitParams& params = {});
 
 /// Whether four pursuers closing evenly can capture: pursuers whose buffered cells keep them
