@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <utility>
 #include <vector>
 
 #include "sprr/perception/kdtree.h"
@@ -56,6 +57,36 @@ TEST(DroneLogicTest, PlansPastTheEvadersBisectorButNotPastATeammates) {
   EXPECT_EQ(&plain.motion_region(), &plain.own_region());
 }
 
+TEST(DroneLogicTest, TheMotionRegionDropsOnlyTheEvadersBisector) {
+  // GIVEN a map with a wall of points beside the pursuer and a teammate whose sample is stale
+  perception::PointCloud wall;
+  for (double y = 10.0; y <= 15.0; y += 0.1)
+    for (double z = 0.0; z <= 5.0; z += 0.1)
+      wall.push_back(Eigen::Vector3f(9.0F, static_cast<float>(y), static_cast<float>(z)));
+  const perception::KdTree map(wall);
+  std::vector<AgentPosition> peers = kPeers;
+  peers[0].uncertainty_m = 0.4;
+  DroneLogic logic(PursuerConfig(PursuerMethod::kSprr, 1.0, true), &map);
+  logic.Decide(kSelf, peers);
+  // THEN the halfspaces of the region it flies in are its SPRR's, the same planes (obstacle,
+  // walls, sensing box, the stale teammate's grown bisector), less the one against the evader
+  std::vector<std::pair<sprr::FaceLabel, double>> expected, flown;
+  for (const sprr::Halfspace& h : logic.own_region().halfspaces)
+    if (!(h.label == sprr::FaceLabel{sprr::FaceKind::kPeer, 2}))
+      expected.emplace_back(h.label, h.offset);
+  for (const sprr::Halfspace& h : logic.motion_region().halfspaces)
+    flown.emplace_back(h.label, h.offset);
+  ASSERT_EQ(flown.size(), expected.size());
+  ASSERT_EQ(expected.size() + 1, logic.own_region().halfspaces.size());
+  for (std::size_t i = 0; i < flown.size(); ++i) {
+    EXPECT_TRUE(flown[i].first == expected[i].first) << i;
+    EXPECT_DOUBLE_EQ(flown[i].second, expected[i].second) << i;
+  }
+  bool has_obstacle = false;
+  for (const auto& [label, offset] : flown) has_obstacle |= label.kind == sprr::FaceKind::kObstacle;
+  EXPECT_TRUE(has_obstacle);
+}
+
 TEST(DroneLogicTest, LookaheadMovesEveryMethodsGoalTheSameWay) {
   for (const PursuerMethod method : {PursuerMethod::kSprr, PursuerMethod::kBvcG}) {
     SCOPED_TRACE(planner::ToString(method));
@@ -83,6 +114,14 @@ TEST(DroneLogicTest, EndgamePointsAreNotMovedByTheLookahead) {
     EXPECT_EQ(g.kind, GoalKind::kStrike) << planner::ToString(method);
     EXPECT_EQ(g.point, peers[1].position) << planner::ToString(method);
   }
+  // AND a holder's point stays where the endgame put it (0.5 m out), not 1 m from the holder
+  const std::vector<AgentPosition> ring = {{1, Role::kPursuer, {10.3, 12.5, 2.1}},
+                                           {2, Role::kEvader, {10.3, 12.5, 2.5}}};
+  const Eigen::Vector3d holder(10.3, 12.5, 2.95);
+  DroneLogic logic(PursuerConfig(PursuerMethod::kSprr, 1.0, true), &kEmptyMap);
+  const planner::Goal g = logic.Decide(holder, ring).goal;
+  EXPECT_EQ(g.kind, GoalKind::kMakeRoom);
+  EXPECT_LT((g.point - ring[1].position).norm(), 0.5);
 }
 
 }  // namespace
