@@ -19,6 +19,8 @@
 
 #include "sprr/perception/map_io.h"
 #include "sprr/perception/world.h"
+#include "support/process.h"
+#include "support/trunk.h"
 
 namespace sprr::agents {
 namespace {
@@ -37,32 +39,8 @@ struct Outcome {
 };
 
 Outcome RunBinary(const std::vector<std::string>& args, const fs::path& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::FILE* f = std::fopen(log.c_str(), "w");
-    if (f != nullptr) {
-      dup2(fileno(f), STDOUT_FILENO);
-      dup2(fileno(f), STDERR_FILENO);
-    }
-    std::vector<char*> argv;
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
   Outcome out;
-  int status = 0;
-  const auto deadline = std::chrono::steady_clock::now() + kCommandTimeout;
-  while (waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > deadline) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      out.code = -2;
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  if (out.code != -2) out.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  out.code = test::RunProcess(args, log, kCommandTimeout);
   std::ifstream f(log);
   std::stringstream ss;
   ss << f.rdbuf();
@@ -127,14 +105,8 @@ TEST_F(BadInputTest, LauncherRefusesABadMapBeforeItStartsAnything) {
 
 TEST_F(BadInputTest, LauncherRefusesABadStartBeforeItStartsAnything) {
   // GIVEN a map of one hollow trunk (radius 0.8 m at (12, 12), sampled every 0.1 m)
-  perception::PointCloud trunk;
-  for (double z = 0.0; z <= 5.0 + 1e-9; z += 0.1)
-    for (int k = 0; k < 51; ++k)
-      trunk.emplace_back(static_cast<float>(12.0 + 0.8 * std::cos(2 * M_PI * k / 51)),
-                         static_cast<float>(12.0 + 0.8 * std::sin(2 * M_PI * k / 51)),
-                         static_cast<float>(z));
   const std::string map = (dir_ / "trunk.pcd").string();
-  perception::SavePcd(map, trunk);
+  perception::SavePcd(map, test::HollowTrunk({12.0, 12.0}, 0.8, 5.0));
   const std::string head = "team: {pursuers: 1}\nworld: {map: {pcd: " + map + "}}\n";
   ExpectLaunchRefuses("inside", head + "start: {positions: [[3, 3, 2], [12, 12, 2.5]]}\n",
                       {"start.positions[1]", "close off"});

@@ -19,6 +19,8 @@
 #include <utility>
 #include <vector>
 
+#include "support/process.h"
+
 namespace sprr::agents {
 namespace {
 
@@ -56,24 +58,10 @@ fs::path WriteScenario(const fs::path& dir, const std::string& start_delays,
   return path;
 }
 
-// Runs a command to completion; returns its exit code (128 + signal if killed).
+// Runs a command to completion; returns its exit code (128 + signal if killed, -2 if it
+// outlived the longest mission a test plans, with the launcher's own grace periods).
 int RunCommand(const std::vector<std::string>& args, const fs::path& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::FILE* f = std::fopen(log.c_str(), "w");
-    if (f != nullptr) {
-      dup2(fileno(f), STDOUT_FILENO);
-      dup2(fileno(f), STDERR_FILENO);
-    }
-    std::vector<char*> argv;
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return test::RunProcess(args, log, std::chrono::seconds(600));
 }
 
 struct LaunchRun {

@@ -10,6 +10,7 @@
 
 #include "sprr/perception/kdtree.h"
 #include "sprr/perception/map_io.h"
+#include "support/trunk.h"
 
 namespace sprr::agents {
 namespace {
@@ -388,22 +389,7 @@ TEST_F(ScenarioTest, TrialConfigCarriesTheScenario) {
 }
 
 
-// The side of a hollow trunk (vertical cylinder) floor to ceiling of a Q of height_m, sampled
-// every 0.1 m, as a mapping system would report it.
-perception::PointCloud HollowTrunk(const Eigen::Vector2d& centre, double radius_m,
-                                   double height_m) {
-  perception::PointCloud points;
-  constexpr double kStepM = 0.1;
-  const int around = static_cast<int>(std::ceil(2.0 * M_PI * radius_m / kStepM));
-  for (double z = 0.0; z <= height_m + 1e-9; z += kStepM)
-    for (int k = 0; k < around; ++k) {
-      const double a = 2.0 * M_PI * k / around;
-      points.emplace_back(static_cast<float>(centre.x() + radius_m * std::cos(a)),
-                          static_cast<float>(centre.y() + radius_m * std::sin(a)),
-                          static_cast<float>(z));
-    }
-  return points;
-}
+using test::HollowTrunk;
 
 // ScenarioStart's error for a scenario file text ("" if it gives a start).
 std::string StartError(const Scenario& s) {

@@ -5,24 +5,14 @@
 #include <cmath>
 
 #include "sprr/perception/world.h"
+#include "support/trunk.h"
 
 namespace sprr::perception {
 namespace {
 
-/// The side of a vertical cylinder (a hollow trunk), floor to ceiling of a 5 x 5 x 2 m Q,
-/// sampled every `step_m` around and up.
+// A trunk floor to ceiling of the 2 m tall Q below, sampled every step_m.
 PointCloud Trunk(const Eigen::Vector2d& centre, double radius_m, double step_m) {
-  PointCloud points;
-  const int around = static_cast<int>(std::ceil(2.0 * M_PI * radius_m / step_m));
-  for (double z = 0.0; z <= 2.0 + 1e-9; z += step_m) {
-    for (int k = 0; k < around; ++k) {
-      const double a = 2.0 * M_PI * k / around;
-      points.emplace_back(static_cast<float>(centre.x() + radius_m * std::cos(a)),
-                          static_cast<float>(centre.y() + radius_m * std::sin(a)),
-                          static_cast<float>(z));
-    }
-  }
-  return points;
+  return test::HollowTrunk(centre, radius_m, 2.0, step_m);
 }
 
 const Box kQ{Eigen::Vector3d::Zero(), Eigen::Vector3d(5.0, 5.0, 2.0)};
