@@ -26,9 +26,11 @@ for t in "${targets[@]}"; do
   corpus="$build_dir/corpus/$t"
   findings="$build_dir/findings/$t"
   mkdir -p "$corpus" "$findings"
+  seeds=("$root/fuzz/corpus/$t")
+  [ -d "${seeds[0]}" ] || { echo "fuzz: $t: no seed corpus ${seeds[0]}, starting empty" >&2; seeds=(); }
   echo "fuzz: $t for ${seconds} s"
   # -timeout: one input running longer is a hang; -rss_limit_mb: a memory blow-up is a finding.
-  if ! "$build_dir/fuzz_$t" "$corpus" "$root/fuzz/corpus/$t" -max_total_time="$seconds" \
+  if ! "$build_dir/fuzz_$t" "$corpus" ${seeds[@]+"${seeds[@]}"} -max_total_time="$seconds" \
       -timeout=10 -rss_limit_mb=2048 -max_len=65536 -print_final_stats=1 \
       -artifact_prefix="$findings/" >"$build_dir/fuzz_$t.log" 2>&1; then
     echo "fuzz: $t: FINDING (see $build_dir/fuzz_$t.log and $findings/)" >&2

@@ -53,14 +53,14 @@ int main(int argc, char** argv) {
   s.p = {5, 5, 2};
   s.v = {1, 0, 0};
   s.health = Health::kFlying;
-  msgs::AgentState state;
+  sprr::msgs::AgentState state;
   ToIdl(s, &state);
   Write(dir, "state", Bytes(state, 0));
   StateMsg s2 = s;
   s2.seq++;
   s2.stamp_ns += 20'000'000;
   s2.p.x() += 0.02;
-  msgs::AgentState state2;
+  sprr::msgs::AgentState state2;
   ToIdl(s2, &state2);
   // Both states serialise to the same length, so the second starts at half the payload.
   Write(dir, "state_pair", Bytes(state, 4) + Bytes(state2, 4).substr(5));
@@ -74,7 +74,7 @@ int main(int argc, char** argv) {
     r.halfspaces.push_back(h);
   r.volume_m3 = 108;
   r.goal = {5, 5, 2};
-  msgs::Region region;
+  sprr::msgs::Region region;
   ToIdl(r, &region);
   Write(dir, "region", Bytes(region, 1));
   TrajectoryMsg t;
@@ -84,7 +84,7 @@ int main(int argc, char** argv) {
   c.col(0) = Eigen::Vector3d(5, 5, 2);
   c.col(1) = Eigen::Vector3d(0.5, 0, 0);
   t.trajectory.AddPiece(1.0, c);
-  msgs::Trajectory trajectory;
+  sprr::msgs::Trajectory trajectory;
   ToIdl(t, &trajectory);
   Write(dir, "trajectory", Bytes(trajectory, 2));
   MissionMsg m;
@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
   m.epoch_ns = kNow_ns - 5'000'000'000;
   m.t_s = 5;
   m.reason = "";
-  msgs::MissionStatus mission;
+  sprr::msgs::MissionStatus mission;
   ToIdl(m, &mission);
   Write(dir, "mission", Bytes(mission, 3));
   return 0;
