@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "sprr/perception/kdtree.h"
+#include "support/scenes.h"
 
 namespace sprr::agents {
 namespace {
@@ -59,10 +60,7 @@ TEST(DroneLogicTest, PlansPastTheEvadersBisectorButNotPastATeammates) {
 
 TEST(DroneLogicTest, TheMotionRegionDropsOnlyTheEvadersBisector) {
   // GIVEN a map with a wall of points beside the pursuer and a teammate whose sample is stale
-  perception::PointCloud wall;
-  for (double y = 10.0; y <= 15.0; y += 0.1)
-    for (double z = 0.0; z <= 5.0; z += 0.1)
-      wall.push_back(Eigen::Vector3f(9.0F, static_cast<float>(y), static_cast<float>(z)));
+  const perception::PointCloud wall = test::WallAtX(9.0, 10.0, 15.0);
   const perception::KdTree map(wall);
   std::vector<AgentPosition> peers = kPeers;
   peers[0].uncertainty_m = 0.4;

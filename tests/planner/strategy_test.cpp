@@ -43,6 +43,14 @@ struct Scene {
     v.team = team;
     return v;
   }
+  /// The evader's view of the pursuers in `pursuers` (which must outlive it).
+  EvaderView EvaderViewOf(const std::vector<AgentPosition>* pursuers) const {
+    EvaderView v;
+    v.self = all.back().position;
+    v.own = &regions.back();
+    v.pursuers = pursuers;
+    return v;
+  }
 };
 
 TEST(StrategyTest, SprrPursuerHeadsForSharedFaceCentroid) {
@@ -327,10 +335,7 @@ TEST(StrategyTest, LookaheadEvaderEscapesAnApproachingPursuerInsideItsRegion) {
   agents[0].velocity = {1, 0, 0};
   const Scene s(agents);
   const auto pursuers = s.Team();
-  EvaderView view;
-  view.self = s.all.back().position;
-  view.own = &s.regions.back();
-  view.pursuers = &pursuers;
+  EvaderView view = s.EvaderViewOf(&pursuers);
   const EvasionParams params;
   for (const EvaderPolicy policy : {EvaderPolicy::kLookahead, EvaderPolicy::kCover}) {
     // WHEN the look-ahead policies choose
@@ -356,10 +361,7 @@ TEST(StrategyTest, CoverEvaderShunsCornersThatTheLookaheadOneRunsInto) {
   agents[0].velocity = {-1, 0, -0.8};
   const Scene s(agents);
   const auto pursuers = s.Team();
-  EvaderView view;
-  view.self = s.all.back().position;
-  view.own = &s.regions.back();
-  view.pursuers = &pursuers;
+  EvaderView view = s.EvaderViewOf(&pursuers);
   const EvasionParams params;
   // WHEN both look-ahead policies choose THEN the cover evader keeps more room around its goal
   const auto room = [](const Eigen::Vector3d& p) {
@@ -374,10 +376,7 @@ TEST(StrategyTest, CoverEvaderShunsCornersThatTheLookaheadOneRunsInto) {
 TEST(StrategyTest, CoverEvaderKeepsAWallBetweenItAndThePursuer) {
   // GIVEN a thin wall x = 13, y in [9, 16], floor to ceiling; the evader just behind it, a
   // pursuer in front of it that flies at the evader
-  perception::PointCloud wall;
-  for (double y = 9.0; y <= 16.0; y += 0.1)
-    for (double z = 0.0; z <= 5.0; z += 0.1)
-      wall.push_back(Eigen::Vector3f(13.0F, static_cast<float>(y), static_cast<float>(z)));
+  const perception::PointCloud wall = test::WallAtX(13.0, 9.0, 16.0);
   const perception::KdTree map(wall);
   const perception::VoxelMap voxels(wall, kQ, 0.0);
   SprrParams sprr = WideSensing();
@@ -411,10 +410,7 @@ TEST(StrategyTest, EvaderPolicies) {
            {1, Role::kPursuer, {20, 20, 2.5}},
            {2, Role::kEvader, {12, 12.5, 2.5}}});
   const auto pursuers = s.Team();
-  EvaderView view;
-  view.self = s.all.back().position;
-  view.own = &s.regions.back();
-  view.pursuers = &pursuers;
+  EvaderView view = s.EvaderViewOf(&pursuers);
   EvasionParams params;
 
   // GP runs straight away from the nearest pursuer

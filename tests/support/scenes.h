@@ -22,6 +22,16 @@ inline perception::PointCloud RandomCloud(const Box& box, int n, std::uint64_t s
 }
 
 /// A uniformly random point of box.
+/// A thin wall x = x_m, y in [y_min_m, y_max_m], floor to ceiling of a 5 m tall Q, sampled every
+/// 0.1 m.
+inline perception::PointCloud WallAtX(double x_m, double y_min_m, double y_max_m) {
+  perception::PointCloud wall;
+  for (double y = y_min_m; y <= y_max_m + 1e-9; y += 0.1)
+    for (double z = 0.0; z <= 5.0 + 1e-9; z += 0.1)
+      wall.emplace_back(static_cast<float>(x_m), static_cast<float>(y), static_cast<float>(z));
+  return wall;
+}
+
 inline Eigen::Vector3d RandomPoint(const Box& box, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   return box.min + Eigen::Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(box.Size());
