@@ -1,21 +1,24 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test binary per unit: tests/<module>/<unit>_test.cpp becomes <module>_<unit>_test,
-# labelled with its module so that `ctest -L planner` runs one module alone. Units listed in
+# One test binary per unit: tests/<module>/<unit>_test.cpp becomes <module>_<unit>_test
+# (tests/agents/<room>/ makes agents_<room>_<unit>_test), labelled with its module so that
+# `ctest -L planner` (or -L agents_core) runs one module alone. Units listed in
 # SPRR_SLOW_UNITS (long closed-loop runs) are labelled <module>_slow instead: `ctest -L slow`
 # runs them alone, `ctest -LE slow` skips them.
 set(SPRR_SLOW_UNITS capture_test launch_test experiment_test)
 # Real-time multi-process runs: one at a time, so that they do not starve each other of CPU.
 set(SPRR_SERIAL_UNITS launch_test)
 function(sprr_module_tests module)
-  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
+  string(REPLACE "_" "/" folder ${module})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
   foreach(source IN LISTS sources)
     get_filename_component(unit ${source} NAME_WE)
     set(target ${module}_${unit})
     add_executable(${target} ${source})
     target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main sprr_warnings)
     target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(${target} PRIVATE SPRR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     # One label per test (gtest_discover_tests cannot pass a list); ctest -L takes a regular
     # expression, so "agents_slow" answers both -L agents and -L slow.
     set(label ${module})
@@ -34,12 +37,18 @@ endfunction()
 sprr_module_tests(perception sprr::perception)
 sprr_module_tests(planner sprr::planner)
 sprr_module_tests(dynamics sprr::dynamics)
-sprr_module_tests(agents sprr::agents_all)
+# agents/: one test module per room, linking that room's library only; only agents_net links
+# Fast DDS.
+sprr_module_tests(agents_core sprr::agents_core)
+sprr_module_tests(agents_config sprr::agents_config)
+sprr_module_tests(agents_sim sprr::agents_sim)
+sprr_module_tests(agents_net sprr::agents_net)
+sprr_module_tests(agents_launch sprr::agents_launch)
 # The multi-process tests run the stack's binaries.
-add_dependencies(agents_launch_test sprr_launch sprr_agent sprr_referee sprr_rogue sprr_sim)
-add_dependencies(agents_experiment_test sprr_sim)
+add_dependencies(agents_launch_launch_test sprr_launch sprr_agent sprr_referee sprr_rogue sprr_sim)
+add_dependencies(agents_sim_experiment_test sprr_sim)
 # Bad input through the real binaries: each refuses before it starts anything.
-add_dependencies(agents_bad_input_test sprr_launch sprr_agent sprr_referee sprr_rogue sprr_sim
-                 sprr_bench)
+add_dependencies(agents_launch_bad_input_test sprr_launch sprr_agent sprr_referee sprr_rogue
+                 sprr_sim sprr_bench)
 
 add_subdirectory(bench)

@@ -59,12 +59,8 @@ std::unique_ptr<Vehicle> MakeVehicle(Fidelity fidelity, const VehicleConfig& con
 }
 
 KinematicVehicle::KinematicVehicle(const KinematicParams& params) : params_(params) {
-  if (!(params_.v_max_mps > 0.0) || !(params_.k_position_1ps > 0.0) ||
-      !(params_.max_substep_s > 0.0) || !std::isfinite(params_.v_max_mps) ||
-      !std::isfinite(params_.k_position_1ps) || !std::isfinite(params_.max_substep_s)) {
-    throw std::runtime_error(
-        "KinematicParams: v_max_mps, k_position_1ps and max_substep_s must be finite and > 0");
-  }
+  if (!(params_.v_max_mps > 0.0) || !std::isfinite(params_.v_max_mps))
+    throw std::runtime_error("KinematicParams: v_max_mps must be finite and > 0");
 }
 
 Status KinematicVehicle::Reset(const QuadrotorState& state, double t_s) {
@@ -79,6 +75,8 @@ Status KinematicVehicle::Reset(const QuadrotorState& state, double t_s) {
 }
 
 Status KinematicVehicle::Step(const Reference& reference, double dt_s) {
+  // A target this little beyond reach (relative) is rounding: it is reached exactly.
+  constexpr double kReachTolerance = 1e-9;
   if (!ValidStep(dt_s)) return Status::kInvalidArgument;
   if (!reference.AllFinite()) {
     state_.v_world.setZero();
@@ -86,22 +84,16 @@ Status KinematicVehicle::Step(const Reference& reference, double dt_s) {
     t_s_ += dt_s;
     return Status::kInvalidReference;
   }
-  const double max_substep_s = std::min(params_.max_substep_s, 0.5 / params_.k_position_1ps);
-  const int substeps = static_cast<int>(std::ceil(dt_s / max_substep_s - kTickRoundingTolerance));
-  const double h_s = dt_s / std::max(substeps, 1);
-  double tau_s = 0.0;
-  for (int i = 0; i < std::max(substeps, 1); ++i) {
-    const Reference r = reference.Extrapolated(tau_s);
-    Eigen::Vector3d v_cmd = r.v_world + params_.k_position_1ps * (r.p_world - state_.p_world);
-    const double speed = v_cmd.norm();
-    if (speed > params_.v_max_mps) v_cmd *= params_.v_max_mps / speed;
-    state_.p_world += v_cmd * h_s;
-    state_.v_world = v_cmd;
-    tau_s += h_s;
-  }
-  const Reference end = reference.Extrapolated(dt_s);
-  state_.q_world_body = YawQuaternion(end.yaw_rad);
-  state_.omega_body_radps = {0.0, 0.0, end.yaw_rate_radps};
+  const Eigen::Vector3d delta = reference.p_world - state_.p_world;
+  const double distance_m = delta.norm();
+  const double reach_m = params_.v_max_mps * dt_s;
+  const Eigen::Vector3d next = distance_m <= reach_m * (1.0 + kReachTolerance)
+                                   ? reference.p_world
+                                   : Eigen::Vector3d(state_.p_world + delta * (reach_m / distance_m));
+  state_.v_world = (next - state_.p_world) / dt_s;
+  state_.p_world = next;
+  state_.q_world_body = YawQuaternion(reference.yaw_rad);
+  state_.omega_body_radps = {0.0, 0.0, reference.yaw_rate_radps};
   t_s_ += dt_s;
   return Status::kOk;
 }

@@ -40,9 +40,9 @@ SprrBuilder::SprrBuilder(const perception::KdTree* map, const SprrParams& params
     : map_(map), params_(params) {
   if (map_ == nullptr) throw std::invalid_argument("SprrBuilder: map is null");
   if (!params_.world.Valid()) throw std::invalid_argument("SprrBuilder: world box Q is empty");
-  if (!(params_.r_safe_m > 0.0)) throw std::invalid_argument("SprrBuilder: r_safe_m must be > 0");
-  if (!(params_.sensing_range_m > params_.r_safe_m))
-    throw std::invalid_argument("SprrBuilder: sensing_range_m must exceed r_safe_m");
+  if (!(params_.r_plan_m > 0.0)) throw std::invalid_argument("SprrBuilder: r_plan_m must be > 0");
+  if (!(params_.sensing_range_m > params_.r_plan_m))
+    throw std::invalid_argument("SprrBuilder: sensing_range_m must exceed r_plan_m");
   if (!(params_.outside_tolerance_m >= 0.0))
     throw std::invalid_argument("SprrBuilder: outside_tolerance_m must be >= 0");
   if (params_.max_obstacle_halfspaces < 1)
@@ -56,7 +56,7 @@ bool SprrBuilder::Bisector(const AgentPosition& a, const AgentPosition& b, Halfs
   out->normal = d / dist;
   out->offset = out->normal.dot(0.5 * (a.position + b.position));
   if (params_.buffer_pursuers && a.role == Role::kPursuer && b.role == Role::kPursuer)
-    out->offset -= params_.r_safe_m;
+    out->offset -= params_.r_plan_m;
   if (b.uncertainty_m > 0.0) out->offset -= b.uncertainty_m;
   out->label = {FaceKind::kPeer, b.id};
   return true;
@@ -99,7 +99,7 @@ SprrStatus SprrBuilder::Build(const AgentPosition& self, const std::vector<Agent
   }
 
   perception::ObstacleHalfspaceParams op;
-  op.r_safe_m = params_.r_safe_m;
+  op.r_safe_m = params_.r_plan_m;
   op.sensing_range_m = params_.sensing_range_m;
   op.max_halfspaces = params_.max_obstacle_halfspaces;
   const perception::ObstacleStatus obstacle_status =
@@ -115,7 +115,7 @@ SprrStatus SprrBuilder::Build(const AgentPosition& self, const std::vector<Agent
   }
 
   if (obstacle_status == perception::ObstacleStatus::kTooClose &&
-      out->obstacles.nearest_m < params_.r_safe_m - kBoundaryTolM) {
+      out->obstacles.nearest_m < params_.r_plan_m - kBoundaryTolM) {
     out->status = SprrStatus::kTooCloseToObstacle;
   } else if (out->polytope.empty()) {
     out->status = SprrStatus::kEmpty;

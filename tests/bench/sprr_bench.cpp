@@ -28,12 +28,15 @@
 #include <string>
 #include <vector>
 
-#include "sprr/agents/app.h"
-#include "sprr/agents/cli.h"
-#include "sprr/agents/closed_loop.h"
-#include "sprr/agents/convert.h"
-#include "sprr/agents/dds.h"
-#include "sprr/agents/drone_logic.h"
+#include "sprr/agents/core/clock.h"
+#include "sprr/agents/core/mission_config.h"
+#include "sprr/agents/core/percentile.h"
+#include "sprr/agents/net/net_config.h"
+#include "sprr/agents/config/cli.h"
+#include "sprr/agents/sim/closed_loop.h"
+#include "sprr/agents/net/convert.h"
+#include "sprr/agents/net/dds.h"
+#include "sprr/agents/core/drone_logic.h"
 #include "sprr/dynamics/figure_eight.h"
 #include "sprr/dynamics/vehicle.h"
 #include "sprr/perception/kdtree.h"
@@ -57,13 +60,9 @@ struct Stats {
   nlohmann::json extra = nlohmann::json::object();
 };
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<std::size_t>(pos);
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+/// Nearest-rank percentile (core/percentile.h) of samples in any order, q a fraction; 0 for none.
+double Percentile(const std::vector<double>& v, double q) {
+  return v.empty() ? 0.0 : sprr::agents::Percentile(v, 100.0 * q);
 }
 
 template <typename F>
@@ -105,7 +104,8 @@ struct Scene {
       DroneConfig c;
       c.id = k;
       c.role = k < num_pursuers ? Role::kPursuer : Role::kEvader;
-      c.sprr.r_safe_m = sprr::agents::TrialConfig{}.r_plan_m();
+      c.sprr.r_plan_m =
+          sprr::agents::MissionConfig::ForFidelity(sprr::dynamics::Fidelity::kKinematic).r_plan_m();
       drones.emplace_back(c, &map, routing ? &planning.route_voxels : nullptr);
     }
     return drones;
@@ -330,7 +330,7 @@ Stats BenchMinco(const Scene& scene, int configs) {
 Stats BenchReplanCycle(const Scene& scene, int configs) {
   constexpr double kStartSpeedMaxMps = 0.8;
   constexpr double kStartAccelMaxMps2 = 1.0;
-  const auto tc = sprr::agents::TrialConfig::ForFidelity(sprr::dynamics::Fidelity::kTrajectory);
+  const auto tc = sprr::agents::MissionConfig::ForFidelity(sprr::dynamics::Fidelity::kTrajectory);
   const std::size_t count = static_cast<std::size_t>(scene.num_pursuers) + 1;
   std::vector<DroneLogic> drones = sprr::agents::MakeDrones(scene.planning, tc);
   std::vector<std::unique_ptr<sprr::planner::LocalPlanner>> planners;
@@ -389,15 +389,14 @@ Stats BenchReplanCycle(const Scene& scene, int configs) {
 // The same cycle in flight: every drone's cycle at every replan of trajectory-fidelity trials
 // (MCP evader, 30 s each), so routes are cached and start states are what flight produces.
 Stats BenchReplanCycleInFlight(const Scene& scene, int configs) {
-  auto tc = sprr::agents::TrialConfig::ForFidelity(sprr::dynamics::Fidelity::kTrajectory);
+  auto tc = sprr::agents::MissionConfig::ForFidelity(sprr::dynamics::Fidelity::kTrajectory);
   tc.t_limit_s = 30.0;
-  tc.record_history = false;
   Stats st;
   const int trials = std::max(1, configs / 100);
   for (int s = 0; s < trials; ++s) {
     const auto start = sprr::agents::SampleStart(scene.world, scene.map, scene.num_pursuers,
                                                  100 + static_cast<std::uint64_t>(s));
-    const auto r = sprr::agents::RunTrial(scene.planning, tc, start);
+    const auto r = sprr::agents::RunTrial(scene.planning, tc, start, {false});
     st.ms.insert(st.ms.end(), r.plan_ms.begin(), r.plan_ms.end());
   }
   st.extra["trials"] = trials;
@@ -459,7 +458,7 @@ constexpr std::int64_t kPingGapNs = 2'000'000;
 
 sprr::agents::Scenario EchoScenario() {
   sprr::agents::Scenario sc;
-  sc.num_pursuers = 1;  // drone 0 pings, drone 1 (the evader) echoes
+  sc.mission.num_pursuers = 1;  // drone 0 pings, drone 1 (the evader) echoes
   return sc;
 }
 
@@ -489,10 +488,10 @@ int RunDdsEcho() {
     echo.role = Role::kEvader;
     if (node) node->Publish(echo);
   };
-  node = std::make_unique<DdsNode>(EchoOptions(1), ValidationLimitsFor(EchoScenario(), 1), h);
+  node = std::make_unique<DdsNode>(EchoOptions(1), ValidationLimitsFor(EchoScenario().mission, 1), h);
   bool idle = false;
   while (!StopRequested() && !idle) {
-    SleepUntilNs(SystemNowNs() + 10'000'000);
+    sprr::agents::SystemClock().SleepUntilNs(SystemNowNs() + 10'000'000);
     idle = SystemNowNs() - last_ping_ns > kEchoIdleNs;
   }
   node.reset();
@@ -528,10 +527,10 @@ Stats BenchDdsStateLatency(const Scene&, int configs) {
     cv.notify_all();
   };
   {
-    DdsNode node(EchoOptions(0), ValidationLimitsFor(EchoScenario(), 0), h);
+    DdsNode node(EchoOptions(0), ValidationLimitsFor(EchoScenario().mission, 0), h);
     const std::int64_t deadline = SystemNowNs() + 10'000'000'000;
     while (node.MatchedPeers() == 0 && SystemNowNs() < deadline)
-      SleepUntilNs(SystemNowNs() + 10'000'000);
+      sprr::agents::SystemClock().SleepUntilNs(SystemNowNs() + 10'000'000);
     constexpr int kWarmup = 50;
     const int samples = std::max(100, 5 * configs);
     StateMsg ping;
@@ -551,7 +550,7 @@ Stats BenchDdsStateLatency(const Scene&, int configs) {
       }
       if (i >= kWarmup) rtt.push_back(1e-6 * static_cast<double>(echo_rx_ns - ping.stamp_ns));
       lock.unlock();
-      SleepUntilNs(SystemNowNs() + kPingGapNs);
+      sprr::agents::SystemClock().SleepUntilNs(SystemNowNs() + kPingGapNs);
     }
     for (double r : rtt) st.ms.push_back(0.5 * r);
     st.extra["round_trip_ms_p50"] = Percentile(rtt, 0.50);

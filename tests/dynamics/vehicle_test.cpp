@@ -309,38 +309,54 @@ TEST(FullVehicle, TippedOverIsReportedAndTheRotorsAreCut) {
 }
 
 TEST(KinematicVehicle, NeverExceedsVMax) {
-  // GIVEN random far-away references with random feed-forward velocities up to 3 v_max
+  // GIVEN random references near and far (paper eq. 1: |u| <= v_max)
   KinematicParams params;
   params.v_max_mps = 1.0;
   KinematicVehicle vehicle(params);
   ASSERT_EQ(vehicle.Reset(QuadrotorState{}), Status::kOk);
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> pos(-20.0, 20.0);
-  std::uniform_real_distribution<double> vel(-3.0, 3.0);
   std::uniform_real_distribution<double> dt(0.001, 0.2);
+  int reached = 0;
   for (int trial = 0; trial < 500; ++trial) {
     Reference ref;
-    ref.p_world = {pos(rng), pos(rng), pos(rng)};
-    ref.v_world = {vel(rng), vel(rng), vel(rng)};
     const Eigen::Vector3d before = vehicle.state().p_world;
+    // every other reference within reach, the others far away
+    ref.p_world = trial % 2 == 0 ? Eigen::Vector3d(pos(rng), pos(rng), pos(rng))
+                                 : Eigen::Vector3d(before + 0.05 * Eigen::Vector3d::Random());
     const double dt_s = dt(rng);
     ASSERT_EQ(vehicle.Step(ref, dt_s), Status::kOk);
-    // THEN neither the reported speed nor the distance moved exceeds v_max
-    EXPECT_LE(vehicle.state().v_world.norm(), params.v_max_mps + 1e-12);
-    EXPECT_LE((vehicle.state().p_world - before).norm(), params.v_max_mps * dt_s + 1e-12);
+    const double moved_m = (vehicle.state().p_world - before).norm();
+    // THEN neither the reported speed nor the distance moved exceeds v_max, the velocity is the
+    // displacement over the step, and a reference within reach is reached exactly
+    EXPECT_LE(vehicle.state().v_world.norm(), params.v_max_mps + 1e-9);
+    EXPECT_LE(moved_m, params.v_max_mps * dt_s + 1e-9);
+    EXPECT_NEAR((vehicle.state().v_world * dt_s - (vehicle.state().p_world - before)).norm(), 0.0,
+                1e-12);
+    if ((ref.p_world - before).norm() <= params.v_max_mps * dt_s) {
+      EXPECT_EQ(vehicle.state().p_world, ref.p_world);
+      ++reached;
+    }
   }
+  EXPECT_GT(reached, 100);
 }
 
-TEST(KinematicVehicle, ConvergesToAReachableReference) {
-  // GIVEN a static target 2 m away WHEN stepped for 10 s THEN the vehicle sits on it
+TEST(KinematicVehicle, StepsStraightToAFarTargetAndStops) {
+  // GIVEN a static target 2 m away WHEN stepped at 10 Hz at 1 m/s THEN it is 0.1 m closer each
+  // step, on it after 2 s, and stays there at rest
   KinematicVehicle vehicle(KinematicParams{});
   ASSERT_EQ(vehicle.Reset(QuadrotorState{}), Status::kOk);
   const Reference target = Reference::Hold({2.0, 0.0, 0.0}, 0.5);
-  for (int i = 0; i < 500; ++i) ASSERT_EQ(vehicle.Step(target, 0.02), Status::kOk);
-  EXPECT_LT((vehicle.state().p_world - target.p_world).norm(), 1e-6);
+  for (int i = 1; i <= 20; ++i) {
+    ASSERT_EQ(vehicle.Step(target, 0.1), Status::kOk);
+    EXPECT_NEAR(vehicle.state().p_world.x(), 0.1 * i, 1e-9);
+  }
+  ASSERT_EQ(vehicle.Step(target, 0.1), Status::kOk);
+  EXPECT_EQ(vehicle.state().p_world, target.p_world);
+  EXPECT_EQ(vehicle.state().v_world.norm(), 0.0);
   Reference bad = target;
   bad.yaw_rad = std::nan("");
-  EXPECT_EQ(vehicle.Step(bad, 0.02), Status::kInvalidReference);
+  EXPECT_EQ(vehicle.Step(bad, 0.1), Status::kInvalidReference);
   EXPECT_EQ(vehicle.state().v_world.norm(), 0.0);
 }
 

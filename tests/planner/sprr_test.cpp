@@ -66,7 +66,7 @@ TEST(SprrTest, BufferedPursuerCellsKeepTwoRsApart) {
         double max_a = -1e300, min_b = 1e300;
         for (const auto& v : regions[a].polytope.vertices()) max_a = std::max(max_a, n.dot(v));
         for (const auto& v : regions[b].polytope.vertices()) min_b = std::min(min_b, n.dot(v));
-        EXPECT_GE(min_b - max_a, 2 * builder.params().r_safe_m - 1e-9);
+        EXPECT_GE(min_b - max_a, 2 * builder.params().r_plan_m - 1e-9);
       }
     }
   }
@@ -89,7 +89,7 @@ TEST(SprrTest, StalePeerIsGrownByItsUncertainty) {
     for (const auto& v : r.polytope.vertices()) x = std::max(x, v.x());
     return x;
   };
-  const double r_s = builder.params().r_safe_m;
+  const double r_s = builder.params().r_plan_m;
   EXPECT_NEAR(farthest_x(fresh), 12.0 - r_s, 1e-9);
   EXPECT_NEAR(farthest_x(stale), 12.0 - r_s - 0.5, 1e-9);
   // AND a non-finite uncertainty is invalid input, never a region
@@ -166,13 +166,13 @@ void CheckObstacleClearance(const perception::PointCloud& cloud, const Box& spaw
   int checked = 0;
   for (int trial = 0; trial < 100 * drones && checked < drones; ++trial) {
     const Eigen::Vector3d x = test::RandomPoint(spawn, rng);
-    if (map.NearestDistance(x) <= params.r_safe_m) continue;
+    if (map.NearestDistance(x) <= params.r_plan_m) continue;
     const auto status = builder.Build({0, Role::kPursuer, x}, {}, &region);
     ASSERT_EQ(status, SprrStatus::kOk) << ToString(status);
     const auto& verts = region.polytope.vertices();
     ASSERT_GE(verts.size(), 4u);
     for (const auto& v : verts) {
-      ASSERT_GE(map.NearestDistance(v), params.r_safe_m - 1e-9) << "vertex " << v.transpose();
+      ASSERT_GE(map.NearestDistance(v), params.r_plan_m - 1e-9) << "vertex " << v.transpose();
     }
     for (int s = 0; s < 50; ++s) {
       // A random convex combination of the owner and three vertices lies inside.
@@ -181,7 +181,7 @@ void CheckObstacleClearance(const perception::PointCloud& cloud, const Box& spaw
         const double w = u(rng);
         y = (1 - w) * y + w * verts[static_cast<std::size_t>(rng() % verts.size())];
       }
-      ASSERT_GE(map.NearestDistance(y), params.r_safe_m - 1e-9)
+      ASSERT_GE(map.NearestDistance(y), params.r_plan_m - 1e-9)
           << "interior point " << y.transpose();
     }
     ++checked;
@@ -243,7 +243,7 @@ TEST(SprrTest, RejectsBadInput) {
   EXPECT_NEAR(region.polytope.Volume(), 6.5 * 6.5 * 5.0, 1e-9);
   // GIVEN invalid parameters THEN construction throws
   SprrParams bad;
-  bad.r_safe_m = -1;
+  bad.r_plan_m = -1;
   EXPECT_THROW(SprrBuilder(&map, bad), std::invalid_argument);
   EXPECT_THROW(SprrBuilder(nullptr, SprrParams{}), std::invalid_argument);
 }

@@ -1,6 +1,6 @@
 #pragma once
 // The default world (seed 1) and the maps the drones use over it, built once per test binary.
-#include "sprr/agents/closed_loop.h"
+#include "sprr/agents/core/planning_map.h"
 #include "sprr/perception/world.h"
 
 namespace sprr::test {

@@ -25,11 +25,9 @@ const char* ToString(Fidelity fidelity);
 /// Parses the names of ToString; false (and *fidelity unchanged) for any other text.
 bool ParseFidelity(std::string_view text, Fidelity* fidelity);
 
-/// The single integrator: v_cmd = v_ref + k_p (p_ref - p), clipped to |v_cmd| <= v_max.
+/// The single integrator of the paper's eq. 1: x_{k+1} = x_k + u_k dt with |u_k| <= v_max.
 struct KinematicParams {
-  double v_max_mps = 1.0;       ///< DESIGN.md section 1
-  double k_position_1ps = 2.0;  ///< position-error correction gain
-  double max_substep_s = 0.01;  ///< integration substep (also kept <= 0.5 / k_p)
+  double v_max_mps = 1.0;  ///< DESIGN.md section 1
 };
 
 struct VehicleConfig {
@@ -59,9 +57,12 @@ class Vehicle {
 /// Throws std::runtime_error if the config does not validate.
 std::unique_ptr<Vehicle> MakeVehicle(Fidelity fidelity, const VehicleConfig& config = {});
 
-/// kKinematic. The attitude is the reference yaw about world z, body rates (0, 0, yaw rate);
-/// rotor speeds keep their reset values. A non-finite reference holds position at rest
-/// (kInvalidReference).
+/// kKinematic, the paper's eq. 1: each Step moves the drone straight toward reference.p_world
+/// by at most v_max dt, and onto it exactly when it is within reach (a decision layer that
+/// already chose a reachable point, e.g. projected into a convex region, gets that very point);
+/// v = displacement / dt. The attitude is the reference yaw about world z, body rates
+/// (0, 0, yaw rate); rotor speeds keep their reset values. A non-finite reference holds
+/// position at rest (kInvalidReference).
 class KinematicVehicle final : public Vehicle {
  public:
   explicit KinematicVehicle(const KinematicParams& params);

@@ -42,7 +42,9 @@ struct AgentPosition {
 
 struct SprrParams {
   Box world = Box::DefaultWorld();  ///< Q
-  double r_safe_m = 0.3;            ///< r_s
+  /// The planning radius every halfspace keeps free: the paper's r_s, plus whatever margin the
+  /// caller keeps for what its motion layer cannot promise exactly (agents: r_s + margin).
+  double r_plan_m = 0.3;
   double sensing_range_m = 6.0;     ///< half-width of the sensing box
   int max_obstacle_halfspaces = 256;
   /// Buffer pursuer-pursuer bisectors by r_s. Off gives the plain Voronoi partition of eq. 4-5

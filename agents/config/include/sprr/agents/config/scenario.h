@@ -1,0 +1,148 @@
+#pragma once
+// A scenario: everything one run of the distributed stack needs, read from one YAML file
+// (deploy/scenarios/default.yaml documents every key with its unit). The referee, every drone
+// process, the launcher and sprr_sim --scenario read the same file, so they agree on the map,
+// the start, the radii and the rates without exchanging them. What the drones fly by is the
+// scenario's MissionConfig (core/mission_config.h); the rest says where the map and the start
+// come from and how the processes meet and are launched. Every numeric key is a row of
+// ScenarioKeyTable(): its unit, range and default (the default is the struct's initialiser).
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "sprr/agents/core/messages.h"
+#include "sprr/agents/core/mission_config.h"
+#include "sprr/agents/core/start.h"
+#include "sprr/perception/geometry.h"
+#include "sprr/perception/world.h"
+#include "sprr/planner/strategy.h"
+
+namespace sprr::agents {
+
+/// A scenario that cannot be used. what() names the file and the key (or the file that is
+/// missing), e.g. "deploy/scenarios/x.yaml: limits.r_safe_m: must be in (0, 5] m, got -1".
+class ScenarioError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// The largest DDS domain id whose RTPS ports (default port mapping) fit in 16 bits.
+inline constexpr int kMaxDomainId = 232;
+
+struct NetworkConfig {
+  enum class Transport : std::uint8_t {
+    kUdp,      ///< UDPv4 only (no shared memory): what multi-host and fault runs need
+    kShm,      ///< shared memory only (one host)
+    kBuiltin,  ///< Fast DDS's default: shared memory plus UDPv4
+  };
+  Transport transport = Transport::kUdp;
+  /// UDP: the one local address to use (an interface whitelist); empty = every interface.
+  std::string interface = "127.0.0.1";
+  /// Unicast discovery peers (addresses); empty = multicast discovery.
+  std::vector<std::string> initial_peers = {"127.0.0.1"};
+  /// DDS domain; -1 lets the launcher pick a fresh one (and pass --domain to every process).
+  int domain_id = -1;
+  double participant_lease_s = 2.0;     ///< participant liveliness lease
+  double announcement_period_s = 0.25;  ///< participant announcements
+  /// MANUAL_BY_TOPIC liveliness lease of the state writers (every sample asserts it).
+  double liveliness_lease_s = 0.5;
+};
+
+struct FaultEvent {
+  enum class Action : std::uint8_t {
+    kKill,    ///< SIGKILL: the drone vanishes without a word
+    kStop,    ///< SIGSTOP: the drone freezes
+    kResume,  ///< SIGCONT
+  };
+  double at_s = 0.0;  ///< seconds after the launcher started the drones
+  int drone = 0;
+  Action action = Action::kKill;
+};
+
+struct LaunchConfig {
+  /// Per drone id, seconds after the others before its process is started (absent = 0).
+  std::vector<double> start_delay_s;
+  /// After the mission ends, how long processes get to exit before they are killed.
+  double shutdown_grace_s = 10.0;
+  std::vector<FaultEvent> faults;
+};
+
+struct Scenario {
+  std::string name = "default";
+  std::string source_path;  ///< the file it was read from (for messages and copies)
+
+  /// What the drones fly by: team, method, policy, radii, limits, rates, the peers' lost limit
+  /// and the referee's wait; at full fidelity (the processes fly the rigid-body model). Its
+  /// world is Q, the same box as world.bounds; its vehicle airframe is the airframe file's.
+  MissionConfig mission = MissionConfig::ForFidelity(dynamics::Fidelity::kFull);
+
+  /// The map: generated from world.seed, or, when map_pcd is set, read from that PCD file
+  /// (a path relative to the scenario file's folder, or absolute). world.bounds is Q.
+  perception::WorldConfig world;
+  std::string map_pcd;
+
+  /// The start: sampled from start_seed (SampleStart), unless start_positions is given
+  /// (num_pursuers + 1 points, pursuers by id, then the evader).
+  std::uint64_t start_seed = 1;
+  std::vector<Eigen::Vector3d> start_positions;
+
+  std::string airframe_path;  ///< resolved; empty = dynamics defaults
+  NetworkConfig network;
+  LaunchConfig launch;
+
+  int num_drones() const { return mission.num_drones(); }
+  int evader_id() const { return mission.evader_id(); }
+  Role RoleOf(int id) const { return mission.RoleOf(id); }
+};
+
+/// One numeric key of a scenario file: its dotted name, unit, range, what it means, and the
+/// field it sets. The default is that field in a default Scenario.
+struct ScenarioKey {
+  const char* key;  ///< e.g. "limits.r_safe_m"
+  const char* unit;
+  double lo;
+  double hi;
+  bool lo_open;  ///< the range excludes lo
+  bool hi_open;  ///< the range excludes hi
+  const char* description;
+  double& (*field)(Scenario&);
+};
+
+/// Every numeric key, section by section in file order. Keys whose range depends on another
+/// key (rates.state_hz <= rates.control_hz, network.announcement_period_s < the lease,
+/// limits.sensing_range_m > r_safe_m + planning_margin_m) are also checked across after reading.
+const std::vector<ScenarioKey>& ScenarioKeyTable();
+/// The default of a key of the table.
+double DefaultOf(const ScenarioKey& key);
+
+/// Reads and checks a scenario. Throws ScenarioError (naming file and key) on a missing or
+/// unreadable file, a YAML syntax error, an unknown key, a missing required key, a value of
+/// the wrong type or outside its range, or a map file that does not exist.
+Scenario LoadScenario(const std::string& path);
+
+/// The scenario's mission at another fidelity (sprr_sim --scenario --fidelity): that fidelity's
+/// rates and planning margin (MissionConfig::ForFidelity), everything else the scenario's.
+MissionConfig MissionAtFidelity(const Scenario& scenario, dynamics::Fidelity fidelity);
+
+/// The map the scenario names: generated from the seed, or loaded from the PCD file (Q is then
+/// scenario.world.bounds). Throws ScenarioError naming the file if it cannot be read.
+perception::World LoadScenarioMap(const Scenario& scenario);
+
+/// How a start is sampled for this scenario: StartSampling's defaults raised to what the
+/// scenario's radii need (clearance r_safe_m + planning_margin_m from the map and Q's walls,
+/// pursuers 2 (r_safe_m + planning_margin_m) apart, the evader 2 r_capture_m from every
+/// pursuer), so a larger r_safe_m never samples a start its own checks would refuse.
+StartSampling StartSamplingFor(const Scenario& scenario);
+
+/// The start positions: scenario.start_positions, or SampleStart(seed, StartSamplingFor).
+/// Either way every drone is r_safe_m + planning_margin_m from the map and from Q's walls, and
+/// in the map's main free space (free_space.h: never inside a closed obstacle). Throws
+/// ScenarioError naming start.positions[i] or start.seed, and saying plainly when no start
+/// exists.
+StartConfig ScenarioStart(const Scenario& scenario, const perception::World& world,
+                          const perception::KdTree& tree);
+
+}  // namespace sprr::agents

@@ -1,0 +1,166 @@
+#pragma once
+// One drone's whole cycle (DESIGN.md section 3) behind the exchange interface: read the peers'
+// newest states, build its SPRR (and a pursuer the evader's), pick a goal, plan Hybrid-A* +
+// MINCO inside its region, and track the trajectory on its own vehicle model at the control
+// rate, publishing its state, region and trajectory. The per-drone DDS process and the
+// in-memory lockstep simulation drive this same class, one control tick at a time; it reads
+// no clock but for measuring its own stages, so a lockstep run is reproducible.
+//
+// Fidelity: kFull flies the rigid-body model under the tracking controller, kTrajectory follows
+// the planned trajectory exactly, kKinematic is the paper's single integrator
+// (dynamics::KinematicVehicle): every tick a decision and a step toward the goal of at most
+// v_max dt, projected into the region.
+//
+// Time: tick k is mission time t_k = k * control_dt_s, stamped epoch_ns + t_k. At tick k the
+// model is at t_k; Tick(k) publishes what is due, replans if due, then steps the model to
+// t_{k+1}. A replan takes no model time: its trajectory starts at t_k (the DDS process catches
+// the model up with the wall clock afterwards).
+//
+// Peers: see peer_table.h. Replans run replan_phase_ticks into the replan period
+// (StaggeredReplanPhase in mission_config.h, which also builds an AgentConfig from a mission).
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "sprr/agents/core/drone_logic.h"
+#include "sprr/agents/core/exchange.h"
+#include "sprr/agents/core/messages.h"
+#include "sprr/agents/core/peer_table.h"
+#include "sprr/agents/core/planning_map.h"
+#include "sprr/dynamics/vehicle.h"
+#include "sprr/planner/local_planner.h"
+
+namespace sprr::agents {
+
+struct AgentConfig {
+  DroneConfig drone;  ///< id, role, method or policy, region radius (r_s + margin), lookahead
+  planner::LocalPlannerConfig local;
+  dynamics::VehicleConfig vehicle;
+  dynamics::Fidelity fidelity = dynamics::Fidelity::kFull;
+  Eigen::Vector3d start = Eigen::Vector3d::Zero();
+  double control_dt_s = 0.002;
+  int state_every_ticks = 10;   ///< 50 Hz at 500 Hz control
+  int replan_every_ticks = 50;  ///< 10 Hz
+  int replan_phase_ticks = 2;   ///< replan at ticks k with k % replan_every == this
+  /// A replan starts from the reference being flown while the measured position is within this
+  /// of it, from the measured state otherwise (see closed_loop.h).
+  double replan_from_measured_m = 0.1;
+  double v_max_mps = 1.0;  ///< peer growth and the kinematic step
+  double peer_lost_after_s = 0.5;
+};
+
+/// The wall-clock cost of one replan's stages, in milliseconds.
+struct ReplanTiming {
+  double t_s = 0.0;  ///< mission time of the replan
+  double own_region_ms = 0.0;
+  double evader_region_ms = 0.0;
+  double strategy_ms = 0.0;
+  double route_ms = 0.0;
+  double front_end_ms = 0.0;     ///< Hybrid-A*
+  double back_end_ms = 0.0;      ///< MINCO
+  double replan_cycle_ms = 0.0;  ///< the whole replan: peers, decision, plan, publication
+};
+
+/// Counters over the agent's flight.
+struct AgentStats {
+  int replans = 0;
+  int unusable_regions = 0;  ///< no usable region: kept flying the last trajectory
+  int failed_plans = 0;      ///< no checked trajectory: kept the last one
+  int braking_plans = 0;
+  int vehicle_faults = 0;
+  double min_obstacle_clearance_m = 0.0;  ///< of the model, every control tick
+};
+
+/// The controller's reference at a point of a planned trajectory (yaw held at 0).
+dynamics::Reference ReferenceOf(const planner::TrajectoryState& s);
+
+class Agent {
+ public:
+  /// map and exchange must outlive the agent. Throws std::invalid_argument on a bad config.
+  Agent(const AgentConfig& config, const PlanningMap* map, Exchange* exchange);
+
+  const AgentConfig& config() const { return config_; }
+
+  /// Puts the model at rest at the start, at mission tick `tick` (a late joiner starts later).
+  void Reset(std::int64_t tick);
+  /// Puts the model at rest at `position` at mission tick `tick`, dropping its trajectory: a
+  /// drone whose process was frozen resumes hovering where it was. Counters are kept unless
+  /// tick is 0.
+  void ResetAt(std::int64_t tick, const Eigen::Vector3d& position);
+
+  /// One control tick: Publish() then Advance(); see the header comment. Never throws.
+  void Tick(std::int64_t tick, std::int64_t epoch_ns);
+  /// The first half of a tick: publishes the state if due. A lockstep simulation runs this for
+  /// every drone before any drone's Advance(), so that all decide from the same snapshot.
+  void Publish(std::int64_t tick, std::int64_t epoch_ns);
+  /// The second half: replans if due, then steps the model to the next tick.
+  void Advance(std::int64_t tick, std::int64_t epoch_ns);
+
+  /// Before the mission runs: publishes the drone at rest at its start, health kReady, stamped
+  /// now_ns (so the referee sees it is there).
+  void PublishWaiting(std::int64_t now_ns);
+
+  /// The newest published state (what a log row records).
+  const StateMsg& state() const { return state_msg_; }
+  /// Whether the last Tick published a state.
+  bool published_state() const { return published_state_; }
+  const Decision& decision() const { return logic_.decision(); }
+  double region_volume_m3() const { return region_volume_m3_; }
+  /// The model's position and velocity now (world frame).
+  const Eigen::Vector3d& position() const;
+  const Eigen::Vector3d& velocity() const;
+  /// Obstacle clearance of the model at the last tick (measured when first asked).
+  double clearance_m() const;
+  const AgentStats& stats() const { return stats_; }
+  /// Every replan's timing, in order (reserved for the whole mission).
+  const std::vector<ReplanTiming>& timing() const { return timing_; }
+  /// Peer events not yet taken; TakeEvents clears them.
+  std::vector<PeerEvent> TakeEvents();
+  /// The trajectory being flown and its start tick (empty before the first plan).
+  const planner::Trajectory& trajectory() const { return flying_; }
+
+ private:
+  void Replan(std::int64_t tick, std::int64_t epoch_ns);
+  void PublishState(std::int64_t tick, std::int64_t epoch_ns);
+  dynamics::Reference ReferenceAt(double t_s) const;
+  void UpdatePeers(double t_s, std::int64_t now_ns);
+  bool kinematic() const { return config_.fidelity == dynamics::Fidelity::kKinematic; }
+
+  AgentConfig config_;
+  const PlanningMap* map_;
+  Exchange* exchange_;
+  DroneLogic logic_;
+  planner::LocalPlanner planner_;
+  std::unique_ptr<dynamics::Vehicle> vehicle_;
+  // Kinematic fidelity (paper eq. 1): the point the next step reaches, decided each tick.
+  Eigen::Vector3d kinematic_next_ = Eigen::Vector3d::Zero();
+
+  planner::Trajectory flying_;
+  double flying_since_s_ = 0.0;
+  Eigen::Vector3d hold_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d last_v_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d accel_ = Eigen::Vector3d::Zero();
+  Health health_ = Health::kReady;
+
+  std::vector<StateMsg> peer_states_;
+  PeerTable peers_;
+
+  StateMsg state_msg_;
+  RegionMsg region_msg_;
+  TrajectoryMsg trajectory_msg_;
+  bool published_state_ = false;
+  double region_volume_m3_ = 0.0;
+  // The last exact clearance measurement and where it was made; exact while the model has
+  // not moved since.
+  double MeasureClearance(const Eigen::Vector3d& p) const;
+  mutable Eigen::Vector3d clearance_anchor_p_ = Eigen::Vector3d::Zero();
+  mutable double clearance_anchor_m_ = 0.0;
+  mutable bool clearance_exact_ = false;
+  AgentStats stats_;
+  std::vector<ReplanTiming> timing_;
+};
+
+}  // namespace sprr::agents

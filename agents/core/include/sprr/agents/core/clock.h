@@ -1,0 +1,67 @@
+#pragma once
+// The one clock of agents/: nanosecond stamps on the system clock (UTC since the Unix epoch,
+// what every message carries), mission time from an epoch, and the Clock interface the life
+// cycles (MissionRunner, RefereeNode, Launcher) sleep on, so that their tests run on a
+// ManualClock without waiting.
+
+#include <cstdint>
+#include <functional>
+
+namespace sprr::agents {
+
+inline constexpr std::int64_t kNsPerS = 1'000'000'000;
+
+/// Seconds as nanoseconds, rounded to the nearest.
+std::int64_t SecondsToNs(double t_s);
+/// Nanoseconds as seconds.
+inline double NsToSeconds(std::int64_t ns) { return static_cast<double>(ns) / 1e9; }
+/// The stamp of mission time t_s: epoch_ns + round(t_s * 1e9).
+inline std::int64_t StampNs(std::int64_t epoch_ns, double t_s) {
+  return epoch_ns + SecondsToNs(t_s);
+}
+
+/// The system clock now, nanoseconds since the Unix epoch.
+std::int64_t SystemNowNs();
+/// CPU time of the whole process (every thread), seconds.
+double ProcessCpuSeconds();
+
+/// What a life cycle reads the time from and sleeps on.
+class Clock {
+ public:
+  virtual ~Clock() = default;
+  virtual std::int64_t NowNs() = 0;
+  /// Returns when NowNs() >= wall_ns, or early when a stop signal arrives meanwhile.
+  virtual void SleepUntilNs(std::int64_t wall_ns) = 0;
+  void SleepForS(double s) { SleepUntilNs(NowNs() + SecondsToNs(s)); }
+};
+
+/// The system clock; sleeps with clock_nanosleep on CLOCK_REALTIME.
+class SystemClock final : public Clock {
+ public:
+  std::int64_t NowNs() override { return SystemNowNs(); }
+  void SleepUntilNs(std::int64_t wall_ns) override;
+};
+
+/// A clock that only moves when slept on or advanced: SleepUntilNs jumps to the instant asked
+/// (never backwards) and then calls on_advance, where a test plays the world's part (delivers
+/// samples, changes what a fake process reports). For tests of the life cycles.
+class ManualClock final : public Clock {
+ public:
+  explicit ManualClock(std::int64_t start_ns) : now_ns_(start_ns) {}
+  std::int64_t NowNs() override { return now_ns_; }
+  void SleepUntilNs(std::int64_t wall_ns) override;
+  void AdvanceS(double s) { SleepUntilNs(now_ns_ + SecondsToNs(s)); }
+  std::function<void(std::int64_t now_ns)> on_advance;
+
+ private:
+  std::int64_t now_ns_;
+};
+
+/// Installs SIGINT/SIGTERM handlers that only count the signals (async-signal-safe).
+void InstallStopHandlers();
+/// Whether SIGINT or SIGTERM has arrived.
+bool StopRequested();
+/// How many have arrived (capped at 2: the launcher kills everything on the second).
+int StopSignals();
+
+}  // namespace sprr::agents

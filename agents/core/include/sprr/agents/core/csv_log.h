@@ -1,0 +1,37 @@
+#pragma once
+// A CSV run file that loses at most a second of rows when its process is killed: the logs the
+// drones and the referee write into a run folder.
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace sprr::agents {
+
+/// A CSV file with a header row; rows are flushed at most every flush_period_s, so a killed
+/// process loses at most that much. Throws std::runtime_error naming the file if it cannot
+/// be created.
+class CsvLog {
+ public:
+  CsvLog(const std::string& path, const std::string& header, double flush_period_s = 1.0);
+  ~CsvLog();
+  CsvLog(const CsvLog&) = delete;
+  CsvLog& operator=(const CsvLog&) = delete;
+  /// Writes one row of doubles (printed with %.6g).
+  void Row(const std::vector<double>& values);
+  /// Writes a row already formatted (without the newline).
+  void Line(const std::string& line);
+  void Flush();
+
+ private:
+  void MaybeFlush();
+  std::FILE* file_ = nullptr;
+  std::int64_t flush_period_ns_;
+  std::int64_t last_flush_ns_ = 0;
+};
+
+/// Quotes a CSV field if it holds a comma, a quote or a newline.
+std::string CsvField(const std::string& text);
+
+}  // namespace sprr::agents

@@ -1,0 +1,33 @@
+#pragma once
+// How a drone talks to its peers (DESIGN.md section 2): publish its own messages, read the
+// newest valid sample of every peer. DdsExchange (dds.h) is the implementation that
+// flies; the batch simulator's in-memory lockstep exchange is the other. The drone logic
+// (agent.h) sees only this interface, so both run the same code.
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "sprr/agents/core/messages.h"
+#include "sprr/agents/core/validate.h"
+
+namespace sprr::agents {
+
+class Exchange {
+ public:
+  virtual ~Exchange() = default;
+
+  virtual void Publish(const StateMsg& m) = 0;
+  virtual void Publish(const RegionMsg& m) = 0;
+  virtual void Publish(const TrajectoryMsg& m) = 0;
+
+  /// The newest valid state of every peer heard from (never the caller's own), in id order.
+  /// Samples were validated on arrival; the caller judges their age.
+  virtual void PeerStates(std::vector<StateMsg>* out) = 0;
+  /// The newest mission status, if one has arrived.
+  virtual std::optional<MissionMsg> Mission() = 0;
+  /// Samples dropped so far, by reason.
+  virtual RejectCounters Rejected() = 0;
+};
+
+}  // namespace sprr::agents

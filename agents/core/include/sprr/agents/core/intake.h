@@ -1,0 +1,75 @@
+#pragma once
+// The receiver's gate (DESIGN.md section 7): every sample a node takes from outside passes it
+// before anything uses it, on the DDS exchange and on the simulator's memory exchange alike, so
+// that a simulated trial rejects what a process would. In order:
+//   (1) Validator::Check at the receiver's now (validate.h);
+//   (2) ordering per sender and topic: from the same writer as the last sample taken for that
+//       id, its seq must be newer (serial-number arithmetic, so wrap-around is fine);
+//   (3) a different writer under the same id is an impostor (kSpoofedId) while the writer
+//       holding the id has been heard within the last kTakeoverSilenceS; after that silence it
+//       is taken as the sender restarted (a drone: if its stamp is newer than the last taken
+//       one's). The mission topic has one sender, ordered by seq, and the same rule against a
+//       second referee;
+//   (4) states: Validator::CheckMotion against the previous state from the same writer.
+// A refusal is counted by reason and logged through one RateLimitedLog. Thread-safe.
+
+#include <array>
+#include <cstdint>
+#include <mutex>
+#include <string>
+
+#include "sprr/agents/core/messages.h"
+#include "sprr/agents/core/validate.h"
+
+namespace sprr::agents {
+
+/// Who wrote a sample: the DDS writer's GUID on the wire, the endpoint's index in memory.
+using WriterId = std::array<std::uint8_t, 16>;
+/// The WriterId of memory endpoint k (distinct for every k).
+WriterId MemoryWriterId(int endpoint);
+
+/// A sender's slot passes to another writer only after this much silence of its holder; longer
+/// than any peer-lost limit a scenario allows (<= 1 s).
+inline constexpr double kTakeoverSilenceS = 1.0;
+
+class SampleGate {
+ public:
+  /// log_prefix starts every log line (the node's name).
+  SampleGate(const ValidationLimits& limits, std::string log_prefix);
+
+  /// kNone if the sample may be used at receiver time now_ns (it is then remembered as the
+  /// sender's last); otherwise the reason, counted and logged.
+  Reject Admit(const StateMsg& m, const WriterId& writer, std::int64_t now_ns);
+  Reject Admit(const RegionMsg& m, const WriterId& writer, std::int64_t now_ns);
+  Reject Admit(const TrajectoryMsg& m, const WriterId& writer, std::int64_t now_ns);
+  Reject Admit(const MissionMsg& m, const WriterId& writer, std::int64_t now_ns);
+  /// Counts and logs a sample refused before it could be read (e.g. by the IDL conversion).
+  void Refuse(Reject reason, const char* what, int sender_id, std::int64_t now_ns);
+
+  RejectCounters rejected() const;
+  const ValidationLimits& limits() const { return validator_.limits(); }
+
+ private:
+  struct LastTaken {
+    bool valid = false;
+    WriterId writer{};
+    std::uint32_t seq = 0;
+    std::int64_t stamp_ns = 0;
+    std::int64_t taken_ns = 0;  ///< receiver's clock when it was taken
+    Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< states: where it was
+  };
+  using Slots = std::array<LastTaken, kMaxDrones>;
+  Reject Order(const LastTaken& last, const WriterId& writer, std::uint32_t seq,
+               std::int64_t stamp_ns, std::int64_t now_ns, bool by_seq_only) const;
+  template <typename Msg>
+  Reject AdmitLocked(const Msg& m, int slot, Slots* slots, const WriterId& writer,
+                     std::int64_t now_ns, const char* what, bool by_seq_only);
+
+  Validator validator_;
+  mutable std::mutex mutex_;
+  Slots state_, region_, trajectory_, mission_;
+  RejectCounters rejected_;
+  RateLimitedLog log_;
+};
+
+}  // namespace sprr::agents

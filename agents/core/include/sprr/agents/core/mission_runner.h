@@ -1,0 +1,76 @@
+#pragma once
+// One drone's mission life cycle (DESIGN.md section 7), whatever carries its messages: wait
+// (bounded) for the referee's start while saying it is ready, join in flight if it comes late,
+// run the agent at the control rate against the clock, resume hovering after a freeze longer
+// than the lost limit, stop when the mission ends, on a stop request, or when the referee has
+// been silent too long, and say goodbye (health kDone) so that the referee stops waiting.
+// sprr_agent runs it over DDS on the system clock; its tests run it over a memory exchange on a
+// ManualClock.
+
+#include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "sprr/agents/core/agent.h"
+#include "sprr/agents/core/clock.h"
+#include "sprr/agents/core/csv_log.h"
+#include "sprr/agents/core/exchange.h"
+#include "sprr/agents/core/run_files.h"
+
+namespace sprr::agents {
+
+/// Exit codes of a drone's process.
+inline constexpr int kExitMissionOver = 0;  ///< the mission ended (or Ctrl-C)
+inline constexpr int kExitNoReferee = 3;    ///< no start, or the referee fell silent
+
+/// Without any word from the referee for this long (after the start), the drone gives up.
+inline constexpr double kRefereeSilenceS = 5.0;
+
+/// A drone's CSV logs in its run folder: drone_<K>.csv at the state rate, drone_<K>_timing.csv
+/// one row per replan.
+class DroneLogs {
+ public:
+  DroneLogs(const std::string& dir, int id);
+  void State(const Agent& agent, double t_s);
+  void Timing(const ReplanTiming& t);
+  void Flush();
+
+ private:
+  CsvLog state_;
+  CsvLog timing_;
+};
+
+struct RunnerOptions {
+  std::string name = "drone";  ///< prefix of progress lines
+  double peer_wait_s = 20.0;   ///< the referee's wait for drones (bounds ours)
+  double t_limit_s = 120.0;
+  double peer_lost_after_s = 0.5;
+  std::FILE* out = stdout;  ///< progress lines; null for none
+  /// Polled once per tick and while waiting; a true ends the mission for this drone.
+  std::function<bool()> stop = StopRequested;
+};
+
+struct FlightResult {
+  int exit_code = kExitMissionOver;
+  DroneReport report;
+};
+
+class MissionRunner {
+ public:
+  /// Every pointer must outlive the runner; logs may be null.
+  MissionRunner(Agent* agent, Exchange* exchange, Clock* clock, RunnerOptions options,
+                DroneLogs* logs = nullptr);
+  FlightResult Run();
+
+ private:
+  void Say(const char* fmt, ...) const;
+  Agent* agent_;
+  Exchange* exchange_;
+  Clock* clock_;
+  RunnerOptions options_;
+  DroneLogs* logs_;
+};
+
+}  // namespace sprr::agents

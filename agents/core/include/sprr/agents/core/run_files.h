@@ -1,0 +1,115 @@
+#pragma once
+// The run folder's files (DESIGN.md section 8) as typed structs: their names, and the JSON
+// reports with to_json / from_json. The drone and referee processes write them, the launcher's
+// run summary reads them back; both sides use these definitions, so a key is spelt once.
+//
+// Reading is tolerant: a report written by a killed process may be cut off (then it does not
+// parse at all: ReadReport says so), and a field that is absent or of the wrong type keeps its
+// default and is recorded in `absent` so that the summary can say null instead of a number.
+
+#include <cstdint>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "sprr/agents/core/validate.h"
+
+namespace sprr::agents {
+
+// File names inside a run folder.
+inline constexpr const char* kRefereeReportFile = "referee.json";
+inline constexpr const char* kRefereeSeriesFile = "referee.csv";
+inline constexpr const char* kRefereeEventsFile = "events.csv";
+inline constexpr const char* kMapPointsFile = "map_points.csv";
+inline constexpr const char* kLaunchEventsFile = "launch_events.csv";
+inline constexpr const char* kSummaryFile = "summary.json";
+inline constexpr const char* kScenarioCopyFile = "scenario.yaml";
+std::string DroneName(int id);        ///< "drone_<K>"
+std::string DroneReportFile(int id);  ///< "drone_<K>.json"
+std::string DroneStateFile(int id);   ///< "drone_<K>.csv"
+std::string DroneTimingFile(int id);  ///< "drone_<K>_timing.csv"
+std::string DroneLogFile(int id);     ///< "drone_<K>.log"
+
+/// Dropped samples: the total and the count per reason (by ToString(Reject)).
+struct RejectReport {
+  std::uint64_t total = 0;
+  std::map<std::string, std::uint64_t> by_reason;
+  static RejectReport Of(const RejectCounters& counters);
+};
+
+/// A peer event of a drone's log, with the wall clock when it was written.
+struct PeerEventRecord {
+  std::string kind;  ///< peer_joined, peer_lost, peer_regained, resumed
+  int id = 0;        ///< the peer (resumed: the drone itself)
+  double t_s = 0.0;  ///< mission time
+  std::int64_t wall_ns = 0;
+  double age_s = 0.0;  ///< age of the peer's newest sample (resumed: how far behind)
+};
+
+/// drone_<K>.json: how a drone's process ended and what it counted.
+struct DroneReport {
+  int id = 0;
+  std::string role;  ///< "pursuer" or "evader"
+  bool joined_late = false;
+  std::string exit_reason;
+  double flight_s = 0.0;
+  double cpu_s = 0.0;
+  double cpu_percent = 0.0;
+  int replans = 0;
+  int unusable_regions = 0;
+  int failed_plans = 0;
+  int braking_plans = 0;
+  int vehicle_faults = 0;
+  double min_obstacle_clearance_m = 0.0;
+  RejectReport rejected;
+  std::vector<PeerEventRecord> peer_events;
+  /// Keys that were absent or unreadable when read back (never written).
+  std::set<std::string> absent;
+  bool Has(const char* key) const { return absent.count(key) == 0; }
+};
+
+/// referee.json: the referee's verdict.
+struct RefereeReport {
+  std::string phase;  ///< ToString(MissionPhase)
+  bool captured = false;
+  double capture_time_s = 0.0;
+  int captured_by = -1;
+  std::optional<double> min_pursuer_separation_m;  ///< null when never measured
+  std::optional<double> min_obstacle_clearance_m;
+  std::optional<double> final_capture_distance_m;
+  int separation_breaches = 0;
+  int clearance_breaches = 0;
+  std::vector<int> lost_drones;
+  std::vector<int> missing_at_start;
+  std::string reason;
+  RejectReport rejected;
+  double r_capture_m = 0.0;
+  double r_safe_m = 0.0;
+  double t_limit_s = 0.0;
+  int num_pursuers = 0;
+  std::vector<double> world_min_m;
+  std::vector<double> world_max_m;
+  std::int64_t epoch_ns = 0;
+  std::set<std::string> absent;
+  bool Has(const char* key) const { return absent.count(key) == 0; }
+};
+
+void to_json(nlohmann::json& j, const RejectReport& r);
+void to_json(nlohmann::json& j, const PeerEventRecord& e);
+void to_json(nlohmann::json& j, const DroneReport& r);
+void to_json(nlohmann::json& j, const RefereeReport& r);
+/// Tolerant readers (see the file comment); false when j is not an object.
+bool FromJson(const nlohmann::json& j, RejectReport* r);
+bool FromJson(const nlohmann::json& j, DroneReport* r);
+bool FromJson(const nlohmann::json& j, RefereeReport* r);
+
+/// Writes a report as indented JSON; throws std::runtime_error naming the file on failure.
+void WriteReport(const std::string& path, const nlohmann::json& report);
+/// Whether a report file exists, and whether it parsed as a JSON object.
+enum class ReportFile { kAbsent, kCutOff, kOk };
+ReportFile ReadReport(const std::string& path, nlohmann::json* out);
+
+}  // namespace sprr::agents

@@ -1,0 +1,269 @@
+#include "sprr/agents/core/agent.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "sprr/agents/core/clock.h"
+#include "sprr/planner/stopwatch.h"
+
+namespace sprr::agents {
+namespace {
+
+using Stopwatch = planner::StageClock;
+using planner::MsSince;
+
+// Replans reserved for up to this long a mission before the timing log reallocates.
+constexpr double kReservedMissionS = 600.0;
+
+}  // namespace
+
+Agent::Agent(const AgentConfig& config, const PlanningMap* map, Exchange* exchange)
+    : config_(config),
+      map_(map),
+      exchange_(exchange),
+      logic_(config.drone, &map->tree, &map->route_voxels),
+      planner_(&map->route_voxels, config.local),
+      vehicle_(dynamics::MakeVehicle(config.fidelity, config.vehicle)),
+      peers_(config.drone.id, config.v_max_mps, config.peer_lost_after_s) {
+  if (exchange_ == nullptr) throw std::invalid_argument("Agent: exchange is null");
+  if (!(config_.control_dt_s > 0.0) || config_.state_every_ticks < 1 ||
+      config_.replan_every_ticks < 1 || config_.replan_phase_ticks < 0 ||
+      config_.replan_phase_ticks >= config_.replan_every_ticks)
+    throw std::invalid_argument(
+        "Agent: control_dt_s must be > 0, the tick periods >= 1 and 0 <= replan phase < replan "
+        "period");
+  if (!(config_.v_max_mps > 0.0) || !(config_.peer_lost_after_s > 0.0))
+    throw std::invalid_argument("Agent: v_max_mps and peer_lost_after_s must be > 0");
+  if (!config_.start.allFinite() || !config_.drone.sprr.world.Contains(config_.start))
+    throw std::invalid_argument("Agent: start position must be inside Q");
+  peer_states_.reserve(kMaxDrones);
+  const double replan_period_s = config_.replan_every_ticks * config_.control_dt_s;
+  timing_.reserve(static_cast<std::size_t>(kReservedMissionS / replan_period_s));
+  region_msg_.halfspaces.reserve(kMaxRegionHalfspaces);
+  state_msg_.id = config_.drone.id;
+  state_msg_.role = config_.drone.role;
+  Reset(0);
+}
+
+void Agent::Reset(std::int64_t tick) { ResetAt(tick, config_.start); }
+
+void Agent::ResetAt(std::int64_t tick, const Eigen::Vector3d& position) {
+  dynamics::QuadrotorState s;
+  s.p_world = position;
+  s.rotor_speed_radps.setConstant(config_.vehicle.airframe.HoverRotorSpeed());
+  const double t_s = static_cast<double>(tick) * config_.control_dt_s;
+  vehicle_->Reset(s, t_s);
+  kinematic_next_ = position;
+  flying_.Clear();
+  flying_since_s_ = t_s;
+  hold_ = position;
+  last_v_.setZero();
+  accel_.setZero();
+  health_ = Health::kReady;
+  const double clearance_m = MeasureClearance(position);
+  if (tick == 0) stats_ = {};
+  stats_.min_obstacle_clearance_m =
+      std::min(tick == 0 ? clearance_m : stats_.min_obstacle_clearance_m, clearance_m);
+  state_msg_.p = position;
+  state_msg_.v.setZero();
+  state_msg_.a.setZero();
+  state_msg_.q.setIdentity();
+}
+
+dynamics::Reference ReferenceOf(const planner::TrajectoryState& s) {
+  dynamics::Reference r;
+  r.p_world = s.p;
+  r.v_world = s.v;
+  r.a_world = s.a;
+  r.j_world = s.j;
+  return r;
+}
+
+dynamics::Reference Agent::ReferenceAt(double t_s) const {
+  if (flying_.empty()) return dynamics::Reference::Hold(hold_, 0.0);
+  return ReferenceOf(flying_.Evaluate(t_s - flying_since_s_));
+}
+
+void Agent::PublishWaiting(std::int64_t now_ns) {
+  state_msg_.seq++;
+  state_msg_.stamp_ns = now_ns;
+  state_msg_.health = Health::kReady;
+  exchange_->Publish(state_msg_);
+}
+
+const Eigen::Vector3d& Agent::position() const { return vehicle_->state().p_world; }
+
+const Eigen::Vector3d& Agent::velocity() const { return vehicle_->state().v_world; }
+
+void Agent::PublishState(std::int64_t tick, std::int64_t epoch_ns) {
+  const double t_s = static_cast<double>(tick) * config_.control_dt_s;
+  state_msg_.seq++;
+  state_msg_.stamp_ns = StampNs(epoch_ns, t_s);
+  state_msg_.p = position();
+  state_msg_.v = velocity();
+  state_msg_.a = accel_;
+  state_msg_.q = vehicle_->state().q_world_body;
+  state_msg_.health = health_;
+  exchange_->Publish(state_msg_);
+  published_state_ = true;
+}
+
+void Agent::UpdatePeers(double t_s, std::int64_t now_ns) {
+  exchange_->PeerStates(&peer_states_);
+  peers_.Update(peer_states_, t_s, now_ns);
+}
+
+void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
+  const auto t0 = Stopwatch::now();
+  const double t_s = static_cast<double>(tick) * config_.control_dt_s;
+  const std::int64_t now_ns = StampNs(epoch_ns, t_s);
+  UpdatePeers(t_s, now_ns);
+  const Decision& d = logic_.Decide(position(), peers_.live(), velocity());
+  const planner::Region& region = logic_.motion_region();
+  const planner::Region& sprr = logic_.own_region();
+  ++stats_.replans;
+
+  ReplanTiming timing;
+  timing.t_s = t_s;
+  timing.own_region_ms = d.timing.own_region_ms;
+  timing.evader_region_ms = d.timing.evader_region_ms;
+  timing.strategy_ms = d.timing.strategy_ms;
+  timing.route_ms = d.timing.route_ms;
+
+  region_volume_m3_ = sprr.polytope.empty() ? 0.0 : sprr.polytope.Volume();
+  bool new_trajectory = false;
+  if (!region.usable()) {
+    ++stats_.unusable_regions;
+    health_ = Health::kHolding;  // the last checked trajectory ends at rest in its region
+    kinematic_next_ = position();
+  } else if (kinematic()) {
+    // Paper eq. 1: toward the goal at v_max, projected into the region. A region is convex
+    // and holds both ends of the step, so the whole step is safe; the projection never
+    // lengthens it.
+    const double step_m =
+        config_.v_max_mps * config_.control_dt_s * static_cast<double>(config_.replan_every_ticks);
+    const Eigen::Vector3d& p = position();
+    const Eigen::Vector3d delta = d.goal.point - p;
+    const double dist = delta.norm();
+    const Eigen::Vector3d wanted =
+        dist > step_m ? Eigen::Vector3d(p + delta * (step_m / dist)) : d.goal.point;
+    kinematic_next_ = region.polytope.ClosestPoint(wanted);
+    health_ = Health::kFlying;
+  } else {
+    const dynamics::QuadrotorState& s = vehicle_->state();
+    // Replan from the reference being flown (a smooth reference for the controller), from the
+    // measured state when tracking has drifted from it.
+    const dynamics::Reference ref = ReferenceAt(t_s);
+    const bool on_track =
+        !flying_.empty() && (ref.p_world - s.p_world).norm() <= config_.replan_from_measured_m;
+    const Eigen::Vector3d start_p = on_track ? ref.p_world : s.p_world;
+    const Eigen::Vector3d start_v = on_track ? ref.v_world : s.v_world;
+    const Eigen::Vector3d start_a = flying_.empty() ? Eigen::Vector3d::Zero() : ref.a_world;
+    const planner::LocalPlan& plan = planner_.Plan(start_p, start_v, start_a, d.goal.point, region);
+    timing.front_end_ms = plan.front_end_ms;
+    timing.back_end_ms = plan.back_end_ms;
+    if (plan.status == planner::LocalPlanStatus::kFailed) {
+      ++stats_.failed_plans;
+      health_ = Health::kHolding;
+    } else {
+      if (plan.status == planner::LocalPlanStatus::kBraking) ++stats_.braking_plans;
+      health_ =
+          plan.status == planner::LocalPlanStatus::kBraking ? Health::kBraking : Health::kFlying;
+      flying_ = plan.trajectory;
+      flying_since_s_ = t_s;
+      new_trajectory = true;
+    }
+  }
+
+  region_msg_.id = config_.drone.id;
+  region_msg_.role = config_.drone.role;
+  region_msg_.seq++;
+  region_msg_.stamp_ns = now_ns;
+  region_msg_.status = sprr.status;
+  region_msg_.halfspaces.assign(
+      sprr.halfspaces.begin(),
+      sprr.halfspaces.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(
+                                    sprr.halfspaces.size(), kMaxRegionHalfspaces)));
+  region_msg_.volume_m3 = region_volume_m3_;
+  region_msg_.evader_volume_m3 = d.evader_volume_m3;
+  // Eq. 13's lookahead may point beyond Q; the planner clamps it into the region anyway.
+  const Box& q = config_.drone.sprr.world;
+  region_msg_.goal = d.goal.point.cwiseMax(q.min).cwiseMin(q.max);
+  region_msg_.has_shared_face = false;
+  region_msg_.shared_face_area_m2 = 0.0;
+  region_msg_.shared_face_centroid.setZero();
+  if (config_.drone.role == Role::kPursuer && d.goal.kind == planner::GoalKind::kSharedFace) {
+    const planner::Polytope& evader = logic_.evader_region().polytope;
+    const int face = evader.FindFace({FaceKind::kPeer, config_.drone.id});
+    if (face >= 0) {
+      region_msg_.has_shared_face = true;
+      region_msg_.shared_face_area_m2 = evader.FaceArea(face);
+      region_msg_.shared_face_centroid = evader.FaceCentroid(face);
+    }
+  }
+  exchange_->Publish(region_msg_);
+  if (new_trajectory) {
+    trajectory_msg_.id = config_.drone.id;
+    trajectory_msg_.seq++;
+    trajectory_msg_.stamp_ns = now_ns;
+    trajectory_msg_.trajectory = flying_;
+    exchange_->Publish(trajectory_msg_);
+  }
+  timing.replan_cycle_ms = MsSince(t0);
+  timing_.push_back(timing);
+}
+
+void Agent::Tick(std::int64_t tick, std::int64_t epoch_ns) {
+  Publish(tick, epoch_ns);
+  Advance(tick, epoch_ns);
+}
+
+void Agent::Publish(std::int64_t tick, std::int64_t epoch_ns) {
+  published_state_ = false;
+  if (tick % config_.state_every_ticks != 0) return;
+  PublishState(tick, epoch_ns);
+  // Peers are judged at the state rate too, so that a lost one is noticed within a state
+  // period of the lost limit, not only at the next replan.
+  const double t_s = static_cast<double>(tick) * config_.control_dt_s;
+  UpdatePeers(t_s, StampNs(epoch_ns, t_s));
+}
+
+void Agent::Advance(std::int64_t tick, std::int64_t epoch_ns) {
+  if (tick % config_.replan_every_ticks == config_.replan_phase_ticks) Replan(tick, epoch_ns);
+  const double t_s = static_cast<double>(tick) * config_.control_dt_s;
+  // The kinematic vehicle steps onto the point decided (within its reach by construction).
+  const dynamics::Reference reference =
+      kinematic() ? dynamics::Reference::Hold(kinematic_next_, 0.0) : ReferenceAt(t_s);
+  if (vehicle_->Step(reference, config_.control_dt_s) != dynamics::Status::kOk) {
+    ++stats_.vehicle_faults;
+    health_ = Health::kFault;
+  }
+  accel_ = (velocity() - last_v_) / config_.control_dt_s;
+  last_v_ = velocity();
+  // The minimum clearance needs an exact measurement only where it could fall: elsewhere the
+  // last measurement minus the distance flown since bounds it from below.
+  const double bound = clearance_anchor_m_ - (position() - clearance_anchor_p_).norm();
+  if (bound > stats_.min_obstacle_clearance_m) {
+    clearance_exact_ = false;
+  } else {
+    stats_.min_obstacle_clearance_m =
+        std::min(stats_.min_obstacle_clearance_m, MeasureClearance(position()));
+  }
+}
+
+double Agent::MeasureClearance(const Eigen::Vector3d& p) const {
+  clearance_anchor_p_ = p;
+  clearance_anchor_m_ = map_->tree.NearestDistance(p);
+  clearance_exact_ = true;
+  return clearance_anchor_m_;
+}
+
+double Agent::clearance_m() const {
+  return clearance_exact_ ? clearance_anchor_m_ : MeasureClearance(position());
+}
+
+std::vector<PeerEvent> Agent::TakeEvents() { return peers_.TakeEvents(); }
+
+}  // namespace sprr::agents

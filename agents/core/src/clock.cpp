@@ -1,0 +1,71 @@
+#include "sprr/agents/core/clock.h"
+
+#include <time.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <limits>
+
+namespace sprr::agents {
+namespace {
+
+volatile std::sig_atomic_t g_stop_signals = 0;
+
+extern "C" void OnStopSignal(int /*signal*/) {
+  if (g_stop_signals < 2) g_stop_signals = g_stop_signals + 1;
+}
+
+}  // namespace
+
+std::int64_t SecondsToNs(double t_s) {
+  const double ns = t_s * 1e9;
+  constexpr auto kMax = static_cast<double>(std::numeric_limits<std::int64_t>::max());
+  if (!(std::abs(ns) < kMax)) return ns > 0 ? std::numeric_limits<std::int64_t>::max()
+                                            : std::numeric_limits<std::int64_t>::min();
+  return static_cast<std::int64_t>(std::llround(ns));
+}
+
+std::int64_t SystemNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+double ProcessCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+void SystemClock::SleepUntilNs(std::int64_t wall_ns) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(wall_ns / kNsPerS);
+  ts.tv_nsec = static_cast<long>(wall_ns % kNsPerS);
+  // Early only for a stop signal that arrives during this sleep: one that came before must
+  // not turn every later sleep into a busy loop (the launcher sleeps on through its shutdown).
+  const int signals_before = StopSignals();
+  while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    if (StopSignals() != signals_before) return;
+  }
+}
+
+void ManualClock::SleepUntilNs(std::int64_t wall_ns) {
+  if (wall_ns > now_ns_) now_ns_ = wall_ns;
+  if (on_advance) on_advance(now_ns_);
+}
+
+void InstallStopHandlers() {
+  struct sigaction sa = {};
+  sa.sa_handler = OnStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+bool StopRequested() { return g_stop_signals != 0; }
+
+int StopSignals() { return g_stop_signals; }
+
+}  // namespace sprr::agents

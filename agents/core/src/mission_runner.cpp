@@ -1,0 +1,193 @@
+#include "sprr/agents/core/mission_runner.h"
+
+#include <algorithm>
+#include <cstdarg>
+#include <optional>
+
+namespace sprr::agents {
+namespace {
+
+constexpr double kWaitPublishPeriodS = 0.02;
+
+const char* RoleName(Role r) { return r == Role::kEvader ? "evader" : "pursuer"; }
+
+}  // namespace
+
+DroneLogs::DroneLogs(const std::string& dir, int id)
+    : state_(dir + "/" + DroneStateFile(id),
+             "t_s,id,role,x,y,z,vx,vy,vz,ax,ay,az,qw,qx,qy,qz,health,goal_x,goal_y,goal_z,"
+             "region_volume_m3,clearance_m"),
+      timing_(dir + "/" + DroneTimingFile(id),
+              "t_s,own_region_ms,evader_region_ms,strategy_ms,route_ms,front_end_ms,"
+              "back_end_ms,replan_cycle_ms") {}
+
+void DroneLogs::State(const Agent& agent, double t_s) {
+  const StateMsg& s = agent.state();
+  const Eigen::Vector3d& g = agent.decision().goal.point;
+  char line[512];
+  std::snprintf(line, sizeof(line),
+                "%.3f,%d,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.3f,%.3f,%.3f,%.5f,%.5f,%.5f,%.5f,%s,"
+                "%.3f,%.3f,%.3f,%.3f,%.4f",
+                t_s, s.id, RoleName(s.role), s.p.x(), s.p.y(), s.p.z(), s.v.x(), s.v.y(), s.v.z(),
+                s.a.x(), s.a.y(), s.a.z(), s.q.w(), s.q.x(), s.q.y(), s.q.z(), ToString(s.health),
+                g.x(), g.y(), g.z(), agent.region_volume_m3(), agent.clearance_m());
+  state_.Line(line);
+}
+
+void DroneLogs::Timing(const ReplanTiming& t) {
+  timing_.Row({t.t_s, t.own_region_ms, t.evader_region_ms, t.strategy_ms, t.route_ms,
+               t.front_end_ms, t.back_end_ms, t.replan_cycle_ms});
+}
+
+void DroneLogs::Flush() {
+  state_.Flush();
+  timing_.Flush();
+}
+
+MissionRunner::MissionRunner(Agent* agent, Exchange* exchange, Clock* clock,
+                             RunnerOptions options, DroneLogs* logs)
+    : agent_(agent), exchange_(exchange), clock_(clock), options_(std::move(options)),
+      logs_(logs) {}
+
+void MissionRunner::Say(const char* fmt, ...) const {
+  if (options_.out == nullptr) return;
+  std::fprintf(options_.out, "%s: ", options_.name.c_str());
+  va_list args;
+  va_start(args, fmt);
+  std::vfprintf(options_.out, fmt, args);
+  va_end(args);
+  std::fputc('\n', options_.out);
+  std::fflush(options_.out);
+}
+
+FlightResult MissionRunner::Run() {
+  Agent& agent = *agent_;
+  Clock& clock = *clock_;
+  const AgentConfig& config = agent.config();
+  FlightResult result;
+  DroneReport& report = result.report;
+  report.id = config.drone.id;
+  report.role = RoleName(config.drone.role);
+  const auto stop = [this] { return options_.stop && options_.stop(); };
+
+  // Wait for the referee's start, bounded.
+  const std::int64_t wait_start_ns = clock.NowNs();
+  const std::int64_t wait_limit_ns =
+      SecondsToNs(options_.peer_wait_s + kRefereeSilenceS + 2 * kStartLeadS);
+  const std::int64_t wait_period_ns = SecondsToNs(kWaitPublishPeriodS);
+  std::optional<MissionMsg> mission;
+  while (!stop()) {
+    const std::int64_t now = clock.NowNs();
+    mission = exchange_->Mission();
+    if (mission && mission->phase != MissionPhase::kWaiting) break;
+    if (now - wait_start_ns > wait_limit_ns) break;
+    agent.PublishWaiting(now);
+    clock.SleepUntilNs(now + wait_period_ns);
+  }
+
+  double flight_s = 0.0, cpu_s = 0.0;
+  if (stop()) {
+    report.exit_reason = "interrupted before the mission started";
+  } else if (!mission || mission->phase == MissionPhase::kWaiting) {
+    report.exit_reason = "no mission start from the referee";
+    result.exit_code = kExitNoReferee;
+  } else if (Ended(mission->phase)) {
+    report.exit_reason = std::string("the mission had ended (") + ToString(mission->phase) + ")";
+  } else {
+    const std::int64_t epoch = mission->epoch_ns;
+    const std::int64_t dt_ns = SecondsToNs(config.control_dt_s);
+    std::int64_t tick = 0;
+    const std::int64_t now0 = clock.NowNs();
+    if (now0 > epoch) {
+      tick = (now0 - epoch + dt_ns - 1) / dt_ns;
+      agent.Reset(tick);
+      report.joined_late = true;
+      Say("joining the mission in flight at t = %.2f s",
+          static_cast<double>(tick) * config.control_dt_s);
+    }
+    // Until mission time zero the drone keeps saying it is ready (the validator bounds how far
+    // ahead an epoch may lie; the wait limit bounds it again).
+    while (!stop() && clock.NowNs() < epoch && clock.NowNs() - wait_start_ns < wait_limit_ns) {
+      agent.PublishWaiting(clock.NowNs());
+      clock.SleepUntilNs(std::min(epoch, clock.NowNs() + wait_period_ns));
+    }
+    const double cpu0 = ProcessCpuSeconds();
+    const std::int64_t wall0 = clock.NowNs();
+    std::size_t timing_logged = 0;
+    const double t_end_s = options_.t_limit_s + 2 * kRefereeSilenceS;
+    const std::int64_t lost_ns = SecondsToNs(options_.peer_lost_after_s);
+    while (true) {
+      if (stop()) {
+        report.exit_reason = "interrupted";
+        break;
+      }
+      clock.SleepUntilNs(epoch + tick * dt_ns);
+      // A process frozen (SIGSTOP) or starved for longer than the lost limit does not replay
+      // the ticks it missed: its peers have dropped it meanwhile. It resumes at the current
+      // tick, hovering where it was, and says so.
+      const std::int64_t behind_ns = clock.NowNs() - (epoch + tick * dt_ns);
+      if (behind_ns > lost_ns) {
+        const std::int64_t now_tick = (clock.NowNs() - epoch) / dt_ns;
+        const double t_now_s = static_cast<double>(now_tick) * config.control_dt_s;
+        Say("t = %.2f s: resumed %.2f s behind the mission clock; hovering", t_now_s,
+            NsToSeconds(behind_ns));
+        report.peer_events.push_back(
+            {"resumed", config.drone.id, t_now_s, clock.NowNs(), NsToSeconds(behind_ns)});
+        agent.ResetAt(now_tick, agent.position());
+        tick = now_tick;
+      }
+      agent.Tick(tick, epoch);
+      const double t_s = static_cast<double>(tick) * config.control_dt_s;
+      if (agent.published_state()) {
+        if (logs_ != nullptr) logs_->State(agent, t_s);
+        for (const PeerEvent& e : agent.TakeEvents()) {
+          report.peer_events.push_back({ToString(e.kind), e.id, e.t_s, clock.NowNs(), e.age_s});
+          if (e.kind != PeerEvent::Kind::kJoined)
+            Say("t = %.2f s: %s %d (newest sample %.2f s old)", e.t_s, ToString(e.kind), e.id,
+                e.age_s);
+        }
+        mission = exchange_->Mission();
+        if (mission && Ended(mission->phase)) {
+          report.exit_reason = std::string("mission ") + ToString(mission->phase);
+          break;
+        }
+        const double silent_s = NsToSeconds(clock.NowNs() - mission->stamp_ns);
+        if (silent_s > kRefereeSilenceS || t_s > t_end_s) {
+          report.exit_reason = "lost the referee";
+          result.exit_code = kExitNoReferee;
+          break;
+        }
+      }
+      if (logs_ != nullptr) {
+        for (; timing_logged < agent.timing().size(); ++timing_logged)
+          logs_->Timing(agent.timing()[timing_logged]);
+      }
+      ++tick;
+    }
+    flight_s = NsToSeconds(clock.NowNs() - wall0);
+    cpu_s = ProcessCpuSeconds() - cpu0;
+  }
+
+  // Say goodbye so the referee stops waiting for this drone.
+  StateMsg last = agent.state();
+  last.seq++;
+  last.stamp_ns = std::max(last.stamp_ns + 1, std::min(last.stamp_ns + kNsPerS, clock.NowNs()));
+  last.health = Health::kDone;
+  exchange_->Publish(last);
+
+  const AgentStats& st = agent.stats();
+  report.flight_s = flight_s;
+  report.cpu_s = cpu_s;
+  report.cpu_percent = flight_s > 0.0 ? 100.0 * cpu_s / flight_s : 0.0;
+  report.replans = st.replans;
+  report.unusable_regions = st.unusable_regions;
+  report.failed_plans = st.failed_plans;
+  report.braking_plans = st.braking_plans;
+  report.vehicle_faults = st.vehicle_faults;
+  report.min_obstacle_clearance_m = st.min_obstacle_clearance_m;
+  report.rejected = RejectReport::Of(exchange_->Rejected());
+  if (logs_ != nullptr) logs_->Flush();
+  return result;
+}
+
+}  // namespace sprr::agents

@@ -1,0 +1,143 @@
+#pragma once
+// sprr_launch's work (DESIGN.md section 7): start the referee and one sprr_agent per drone on
+// this host, each drone after its launch.start_delay_s; apply launch.faults (kill = SIGKILL,
+// stop = SIGSTOP, resume = SIGCONT) at at_s after the drones were started; forward Ctrl-C (once:
+// SIGINT to every process; twice: SIGKILL); when the referee ends, give the drones
+// launch.shutdown_grace_s to exit, then SIGTERM, then SIGKILL 3 s later (the same escalation
+// follows Ctrl-C and the safety timeout, peers.wait_s + limits.t_limit_s + 60 s); reap every
+// process; log all of it to launch_events.csv. The Launcher acts through ProcessControl and
+// sleeps on a Clock, so its tests run it against fake processes on a ManualClock.
+
+#include <sys/types.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "sprr/agents/config/scenario.h"
+#include "sprr/agents/core/clock.h"
+#include "sprr/agents/launch/run_summary.h"
+
+namespace sprr::agents {
+
+/// Exit codes of sprr_launch (besides kExitBadInput).
+inline constexpr int kExitCaptured = 0;
+inline constexpr int kExitNotCaptured = 1;
+inline constexpr int kExitCrashed = 3;
+
+/// What the launcher does to processes: the system's, or a test's fake ones.
+class ProcessControl {
+ public:
+  virtual ~ProcessControl() = default;
+  /// Starts argv (argv[0] the executable) with stdout and stderr into output_path (empty: the
+  /// launcher's own); returns its pid, or -1 (errno set) if it could not be started.
+  virtual pid_t Spawn(const std::vector<std::string>& argv, const std::string& output_path) = 0;
+  /// Sends sig; 0 or -1 (errno set), as kill(2).
+  virtual int Signal(pid_t pid, int sig) = 0;
+  /// One process that has ended since the last call, without waiting: true with its pid and
+  /// wait status (as waitpid reports it), false when none has.
+  virtual bool Reap(pid_t* pid, int* status) = 0;
+};
+
+/// fork + execv with the child in its own process group (a terminal's Ctrl-C reaches only the
+/// launcher, which forwards it once), stdin from /dev/null, and SIGTERM if the launcher dies; an
+/// exec failure exits the child with 127. Reap is waitpid(-1, WNOHANG).
+class SystemProcesses final : public ProcessControl {
+ public:
+  pid_t Spawn(const std::vector<std::string>& argv, const std::string& output_path) override;
+  int Signal(pid_t pid, int sig) override;
+  bool Reap(pid_t* pid, int* status) override;
+};
+
+/// One process of a run.
+struct Child {
+  std::string name;  ///< "referee" or "drone_<K>"
+  int drone = -1;    ///< -1 for the referee
+  std::vector<std::string> argv;
+  std::string output_path;  ///< stdout+stderr go here; empty = the launcher's own
+  double start_delay_s = 0.0;
+
+  pid_t pid = -1;
+  bool started = false;
+  bool cancelled = false;  ///< a delayed start that the end of the mission made moot
+  bool reaped = false;
+  int status = 0;
+  bool stopped_by_fault = false;
+  bool killed_by_fault = false;
+
+  bool Live() const { return started && !reaped; }
+};
+
+class Launcher {
+ public:
+  /// Throws std::runtime_error naming launch_events.csv if it cannot be created. interrupts
+  /// says how many Ctrl-Cs have arrived (StopSignals by default).
+  Launcher(const Scenario& scenario, std::filesystem::path run_dir, bool quiet,
+           ProcessControl* processes, Clock* clock,
+           std::function<int()> interrupts = StopSignals);
+  ~Launcher();
+  Launcher(const Launcher&) = delete;
+  Launcher& operator=(const Launcher&) = delete;
+
+  /// The referee first, then the drones by id.
+  void Add(Child child);
+  /// Runs every child to its end; returns when all started ones are reaped.
+  void Run();
+
+  std::vector<ProcessOutcome> Outcomes() const;
+  const std::vector<FaultRecord>& Faults() const { return applied_faults_; }
+
+ private:
+  enum class Stage { kRunning, kGrace, kTerminated, kKilled };
+  class EventLog;
+  void Say(const std::string& line) const;
+  void StartChild(Child& c);
+  Child* Find(pid_t pid);
+  void Reap();
+  void SignalAll(int sig, const std::string& kind);
+  void BeginShutdown(double t);
+  void Escalate(double t);
+  bool AnyLive() const;
+  void ApplyDueFaults(double t);
+  double Elapsed() const;
+
+  const Scenario& scenario_;
+  std::filesystem::path run_dir_;
+  bool quiet_;
+  ProcessControl* processes_;
+  Clock* clock_;
+  std::function<int()> interrupts_;
+  std::unique_ptr<EventLog> log_;
+  std::vector<Child> children_;
+  std::vector<FaultEvent> pending_faults_;
+  std::vector<FaultRecord> applied_faults_;
+  Stage stage_ = Stage::kRunning;
+  std::int64_t t0_ns_ = 0;
+  double escalate_at_s_;
+};
+
+/// sprr_launch's command line.
+struct LaunchArgs {
+  std::string scenario;
+  std::string out;      ///< default runs/<name>-<YYYYmmdd-HHMMSS> under the current folder
+  std::string bin_dir;  ///< default the folder of the running executable
+  int domain = -1;      ///< default network.domain_id, else FreshDomain()
+  bool quiet = false;
+};
+
+/// The whole run: load and check everything the processes will load (a bad map, start or
+/// airframe is one line and exit 2, not processes crashing one by one), find the binaries, make
+/// the run folder (with a copy of the scenario), run the Launcher on the system's processes,
+/// clean Fast DDS's shared memory after a killed process, write summary.json and print the
+/// result table. Returns the exit code (kExitCaptured, kExitNotCaptured, kExitCrashed or
+/// kExitBadInput).
+int LaunchRun(const LaunchArgs& args);
+
+/// A fresh DDS domain in [1, 200]: 1 + (pid * 7919 + unix_seconds) mod 200, so that two runs
+/// started on one host at different times or by different launchers rarely share a domain.
+int FreshDomain();
+
+}  // namespace sprr::agents

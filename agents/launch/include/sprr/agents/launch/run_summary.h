@@ -1,0 +1,93 @@
+#pragma once
+// The run summary (DESIGN.md section 8): after every process of a run has been reaped, the
+// launcher gathers what the referee and the drones wrote into the run folder, together with how
+// each process ended and the faults it applied, into run_dir/summary.json.
+//
+// Files read from run_dir (each optional; a killed drone may leave a file absent or cut off):
+//   referee.json            the referee's verdict (phase, capture, safety minima, rejects, ...)
+//   drone_<K>.json          drone K's own report (exit reason, CPU, replans, rejects, peer events)
+//   drone_<K>_timing.csv    one row per replan: t_s,<stage>_ms,... (a header row first)
+// A file that is absent, or a JSON report that does not parse (cut off), is listed under
+// "missing_files" and every value it would have given is null in the summary. A timing CSV row is
+// used only if it ends with a newline and has as many fields as the header; a file with a row
+// that is not (a killed writer cuts its last line) is listed under "truncated_files", and its
+// complete rows still count. Cut-off JSON reports are listed there too.
+//
+// Percentiles are nearest-rank (core/percentile.h). The report files are core/run_files.h's.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sprr/agents/config/scenario.h"
+#include "sprr/agents/core/percentile.h"
+
+namespace sprr::agents {
+
+/// How one process of a run ended, as the launcher reaped it.
+struct ProcessOutcome {
+  std::string name;  ///< "referee" or "drone_<K>"
+  int drone = -1;    ///< drone id, -1 for the referee
+  int pid = -1;
+  bool exited = false;  ///< true: it exited (exit_code is valid); false: a signal ended it
+  int exit_code = 0;
+  int signal = 0;         ///< the terminating signal when !exited
+  bool expected = false;  ///< it was ended by a scheduled fault (launch.faults, action kill)
+};
+
+/// A process crashed if it exited non-zero, or a signal ended it that was not a scheduled fault
+/// (a SIGTERM/SIGKILL the launcher sent at shutdown counts: the process hung).
+bool IsCrash(const ProcessOutcome& outcome);
+
+/// A fault the launcher applied: when (system clock, ns since the Unix epoch), to which drone,
+/// and which action ("kill", "stop" or "resume").
+struct FaultRecord {
+  std::int64_t wall_ns = 0;
+  int drone = 0;
+  std::string action;
+};
+
+/// The headline numbers of a summary, for the launcher's result table. A value that no file
+/// provided is NaN (doubles) or the default shown.
+struct RunSummaryView {
+  std::string phase;   ///< the referee's final phase; empty if referee.json is absent
+  std::string reason;  ///< the referee's reason; empty if absent
+  bool captured = false;
+  double capture_time_s = 0.0;  ///< NaN when not captured
+  int captured_by = -1;
+  double min_pursuer_separation_m = 0.0;  ///< the referee's; compare with 2 r_s
+  double min_obstacle_clearance_m = 0.0;  ///< min over the referee and every drone; vs r_s
+  bool separation_ok = false;             ///< min_pursuer_separation_m >= 2 r_s
+  bool clearance_ok = false;              ///< min_obstacle_clearance_m >= r_s
+  std::uint64_t rejected_messages = 0;    ///< referee + every drone
+  int crashed_processes = 0;
+  std::vector<std::string> crashed_names;
+  double replan_p50_ms = 0.0;  ///< replan_cycle over all drones together
+  double replan_p99_ms = 0.0;
+  double mean_cpu_percent = 0.0;  ///< mean over the drones that reported it
+  /// By drone id 0..n (NaN for a drone that did not report).
+  std::vector<double> cpu_percent_by_drone;
+  std::vector<std::string> missing_files;
+};
+
+/// Reads the files the referee and the drones left in run_dir and writes run_dir/summary.json
+/// (written to a temporary file, then renamed). Absent or cut-off inputs are reported, never
+/// thrown on; throws std::runtime_error only if summary.json itself cannot be written.
+///
+/// summary.json holds: scenario, run_dir, domain_id, phase, reason, captured, capture_time_s,
+/// captured_by, min_pursuer_separation_m, min_obstacle_clearance_m, r_capture_m, r_safe_m,
+/// world, num_pursuers, t_limit_s, safety {separation_ok, clearance_ok, separation_breaches,
+/// clearance_breaches}, rejected_messages, rejected_by_reason, rejected_by_process,
+/// crashed_processes [{name, exit_code, signal}], processes, timing_ms {stage: {p50, p99, max,
+/// count}}, timing_ms_by_drone, cpu_percent {mean, max, by_drone}, drones, faults [{wall_ns,
+/// drone, action, noticed_by {K: s}}], lost_drones, missing_at_start, missing_files,
+/// truncated_files.
+///
+/// noticed_by: for each drone K (other than the faulted one) whose report exists, the seconds
+/// from the fault's wall_ns to K's first peer event about the faulted drone at or after it —
+/// peer_lost for kill and stop, peer_regained for resume — or null if K never saw one.
+RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scenario, int domain_id,
+                               const std::vector<ProcessOutcome>& processes,
+                               const std::vector<FaultRecord>& faults);
+
+}  // namespace sprr::agents

@@ -1,0 +1,54 @@
+// sprr_launch: runs one scenario of the distributed stack on this host (agents/launch/launcher.h).
+
+#include "sprr/agents/config/cli.h"
+#include "sprr/agents/core/clock.h"
+#include "sprr/agents/launch/launcher.h"
+
+namespace {
+
+constexpr const char* kDescription =
+    "sprr_launch: run one scenario of the distributed pursuit stack on this host.\n"
+    "Starts `sprr_referee` (its output on this terminal), then one `sprr_agent` per drone\n"
+    "(ids 0..n-1 pursuers, id n the evader; output in DIR/drone_<K>.log), each drone after its\n"
+    "launch.start_delay_s. Applies launch.faults (kill = SIGKILL, stop = SIGSTOP, resume =\n"
+    "SIGCONT) at at_s seconds after the drones were started. When the referee ends, the drones\n"
+    "get launch.shutdown_grace_s to exit, then SIGTERM, then SIGKILL 3 s later; the same\n"
+    "escalation follows Ctrl-C and the safety timeout (peers.wait_s + limits.t_limit_s + 60 s).\n"
+    "Ctrl-C once: SIGINT to every process; twice: SIGKILL to every process.\n"
+    "Writes DIR/scenario.yaml, DIR/launch_events.csv and DIR/summary.json, and prints a table.";
+
+constexpr const char* kFooter =
+    "Exit codes:\n"
+    "  0  captured, and no process crashed\n"
+    "  1  the mission ended without capture (no process crashed)\n"
+    "  2  bad input: command line, scenario file, missing binaries, unusable run folder\n"
+    "  3  a process crashed (exited non-zero, or died by a signal other than a scheduled\n"
+    "     kill fault, including the launcher's own SIGTERM/SIGKILL at shutdown), whatever the\n"
+    "     mission's outcome\n"
+    "Domain: --domain, else network.domain_id of the scenario, else a fresh one in [1, 200]\n"
+    "derived from the launcher's pid and the time: 1 + (pid * 7919 + unix_seconds) mod 200.";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  namespace agents = sprr::agents;
+  CLI::App app{kDescription, "sprr_launch"};
+  agents::LaunchArgs args;
+  app.add_option("scenario", args.scenario, "the scenario YAML file (deploy/scenarios/*.yaml)")
+      ->required();
+  app.add_option("--out", args.out,
+                 "run folder (created if absent); default runs/<name>-<YYYYmmdd-HHMMSS> under "
+                 "the current directory");
+  app.add_option("--domain", args.domain,
+                 "DDS domain id for every process; default network.domain_id, else a fresh one")
+      ->check(CLI::Range(0, agents::kMaxDomainId));
+  app.add_option("--bin-dir", args.bin_dir,
+                 "folder holding sprr_agent and sprr_referee; default the folder of sprr_launch");
+  app.add_flag("--quiet", args.quiet,
+               "no progress lines; the referee's output goes to DIR/referee.log; the result "
+               "table is still printed");
+  app.footer(kFooter);
+  if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
+  agents::InstallStopHandlers();
+  return agents::LaunchRun(args);
+}

@@ -1,0 +1,610 @@
+#include "sprr/agents/launch/launcher.h"
+
+#include <fcntl.h>
+#include <sys/prctl.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <exception>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <system_error>
+
+#include "sprr/agents/config/cli.h"
+#include "sprr/agents/core/run_files.h"
+#include "sprr/perception/kdtree.h"
+#include "sprr/perception/world.h"
+
+namespace sprr::agents {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kMinFreshDomain = 1;  ///< a fresh domain is in [1, 200]
+constexpr int kFreshDomainCount = 200;
+constexpr double kPollPeriodS = 0.01;    ///< reaping and scheduling period
+constexpr double kTermToKillS = 3.0;     ///< SIGTERM, then SIGKILL this much later
+constexpr double kSafetyMarginS = 60.0;  ///< the overall timeout beyond peer_wait_s + t_limit_s
+constexpr double kShmCleanTimeoutS = 30.0;
+constexpr int kExecFailedCode = 127;
+
+constexpr const char* kAgentBinary = "sprr_agent";
+constexpr const char* kRefereeBinary = "sprr_referee";
+
+std::string SignalName(int sig) {
+  const char* abbrev = sigabbrev_np(sig);
+  return abbrev != nullptr ? std::string("SIG") + abbrev : "signal " + std::to_string(sig);
+}
+
+std::optional<fs::path> FindOnPath(const std::string& program) {
+  const char* path = std::getenv("PATH");
+  if (path == nullptr) return std::nullopt;
+  std::istringstream dirs(path);
+  std::string dir;
+  while (std::getline(dirs, dir, ':')) {
+    if (dir.empty()) continue;
+    const fs::path candidate = fs::path(dir) / program;
+    if (access(candidate.c_str(), X_OK) == 0) return candidate;
+  }
+  return std::nullopt;
+}
+
+/// The executable's folder, from /proc/self/exe.
+fs::path OwnFolder() {
+  std::error_code error;
+  const fs::path self = fs::read_symlink("/proc/self/exe", error);
+  return error ? fs::current_path() : self.parent_path();
+}
+
+std::string Timestamp() {
+  const std::time_t now = std::time(nullptr);
+  std::tm local{};
+  localtime_r(&now, &local);
+  char buffer[32];
+  std::strftime(buffer, sizeof(buffer), "%Y%m%d-%H%M%S", &local);
+  return buffer;
+}
+
+/// runs/<name>-<YYYYmmdd-HHMMSS> under the current directory; -2, -3, ... if that exists.
+fs::path DefaultRunDir(const std::string& name) {
+  const fs::path base = fs::current_path() / "runs" / (name + "-" + Timestamp());
+  fs::path dir = base;
+  for (int i = 2; fs::exists(dir); ++i) dir = base.string() + "-" + std::to_string(i);
+  return dir;
+}
+
+const char* FaultActionName(FaultEvent::Action action) {
+  switch (action) {
+    case FaultEvent::Action::kKill:
+      return "kill";
+    case FaultEvent::Action::kStop:
+      return "stop";
+    case FaultEvent::Action::kResume:
+      return "resume";
+  }
+  return "?";
+}
+
+int FaultSignal(FaultEvent::Action action) {
+  switch (action) {
+    case FaultEvent::Action::kKill:
+      return SIGKILL;
+    case FaultEvent::Action::kStop:
+      return SIGSTOP;
+    case FaultEvent::Action::kResume:
+      return SIGCONT;
+  }
+  return 0;
+}
+
+std::string Join(const std::vector<std::string>& words) {
+  std::string out;
+  for (const std::string& w : words) out += (out.empty() ? "" : " ") + w;
+  return out;
+}
+
+std::string Fixed(double value, int digits, const std::string& unit = "") {
+  if (!std::isfinite(value)) return "n/a";
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(digits);
+  out << value << unit;
+  return out.str();
+}
+
+/// `fastdds shm clean` (if on PATH) when any process died by a signal: a killed Fast DDS
+/// participant leaves its shared-memory segments and locks in /dev/shm.
+void CleanSharedMemoryIfNeeded(const std::vector<ProcessOutcome>& outcomes, const fs::path& run_dir) {
+  const bool any_signalled = std::any_of(outcomes.begin(), outcomes.end(),
+                                         [](const ProcessOutcome& o) { return !o.exited; });
+  if (!any_signalled) return;
+  const std::optional<fs::path> fastdds = FindOnPath("fastdds");
+  if (!fastdds) return;
+  SystemProcesses system;
+  const pid_t pid =
+      system.Spawn({fastdds->string(), "shm", "clean"}, (run_dir / "shm_clean.log").string());
+  if (pid < 0) return;
+  SystemClock clock;
+  const std::int64_t deadline_ns = clock.NowNs() + SecondsToNs(kShmCleanTimeoutS);
+  int status = 0;
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (clock.NowNs() > deadline_ns) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      break;
+    }
+    clock.SleepForS(kPollPeriodS);
+  }
+}
+
+void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::path& run_dir,
+                int domain) {
+  const double r_s = scenario.mission.r_safe_m;
+  const auto verdict = [](double value, bool ok) {
+    return !std::isfinite(value) ? std::string("") : ok ? std::string("  OK") : "  BREACH";
+  };
+  std::ostringstream out;
+  out << "\n=== " << scenario.name << " (domain " << domain << ") ===\n";
+  out << "  phase                   " << (v.phase.empty() ? "n/a" : v.phase)
+      << (v.reason.empty() ? "" : " (" + v.reason + ")") << "\n";
+  out << "  captured                " << (v.captured ? "yes" : "no");
+  if (v.captured) {
+    out << " at " << Fixed(v.capture_time_s, 2, " s");
+    if (v.captured_by >= 0) out << " by drone " << v.captured_by;
+  }
+  out << "\n";
+  out << "  min pursuer separation  " << Fixed(v.min_pursuer_separation_m, 3, " m")
+      << "  (2 r_s = " << Fixed(2.0 * r_s, 3, " m") << ")"
+      << verdict(v.min_pursuer_separation_m, v.separation_ok) << "\n";
+  out << "  min obstacle clearance  " << Fixed(v.min_obstacle_clearance_m, 3, " m")
+      << "  (r_s = " << Fixed(r_s, 3, " m") << ")"
+      << verdict(v.min_obstacle_clearance_m, v.clearance_ok) << "\n";
+  out << "  rejected messages       " << v.rejected_messages << "\n";
+  out << "  replan_cycle            p50 " << Fixed(v.replan_p50_ms, 2, " ms") << ", p99 "
+      << Fixed(v.replan_p99_ms, 2, " ms") << "\n";
+  out << "  CPU per drone           mean " << Fixed(v.mean_cpu_percent, 1, " %") << " (";
+  for (std::size_t k = 0; k < v.cpu_percent_by_drone.size(); ++k)
+    out << (k == 0 ? "" : ", ") << k << ": " << Fixed(v.cpu_percent_by_drone[k], 1);
+  out << ")\n";
+  out << "  crashed processes       " << v.crashed_processes;
+  if (!v.crashed_names.empty()) out << " (" << Join(v.crashed_names) << ")";
+  out << "\n";
+  if (!v.missing_files.empty())
+    out << "  missing files           " << Join(v.missing_files) << "\n";
+  out << "  run folder              " << run_dir.string() << "\n";
+  std::cout << out.str() << std::flush;
+}
+
+}  // namespace
+
+/// launch_events.csv: wall_ns,kind,drone,detail; drone is empty for the referee and for
+/// launcher-wide events. Every line is flushed at once, so a killed launcher leaves a usable log.
+class Launcher::EventLog {
+ public:
+  EventLog(const fs::path& path, Clock* clock)
+      : file_(std::fopen(path.c_str(), "we")), clock_(clock) {
+    if (file_ == nullptr)
+      throw std::runtime_error(path.string() + ": cannot create: " + std::strerror(errno));
+    std::fputs("wall_ns,kind,drone,detail\n", file_);
+    std::fflush(file_);
+  }
+  ~EventLog() { std::fclose(file_); }
+  EventLog(const EventLog&) = delete;
+  EventLog& operator=(const EventLog&) = delete;
+
+  void Write(const std::string& kind, int drone, std::string detail) {
+    std::replace(detail.begin(), detail.end(), ',', ';');
+    std::replace(detail.begin(), detail.end(), '\n', ' ');
+    const std::string drone_field = drone >= 0 ? std::to_string(drone) : "";
+    std::fprintf(file_, "%lld,%s,%s,%s\n", static_cast<long long>(clock_->NowNs()), kind.c_str(),
+                 drone_field.c_str(), detail.c_str());
+    std::fflush(file_);
+  }
+
+ private:
+  std::FILE* file_;
+  Clock* clock_;
+};
+
+
+pid_t SystemProcesses::Spawn(const std::vector<std::string>& argv,
+                             const std::string& output_path) {
+  std::vector<char*> args;
+  args.reserve(argv.size() + 1);
+  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  const pid_t parent = getpid();
+
+  const pid_t pid = fork();
+  if (pid != 0) {
+    if (pid > 0) setpgid(pid, pid);  // also in the child: whichever runs first wins the race
+    return pid;
+  }
+  setpgid(0, 0);
+  prctl(PR_SET_PDEATHSIG, SIGTERM);
+  if (getppid() != parent) _exit(kExecFailedCode);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  sigset_t none;
+  sigemptyset(&none);
+  sigprocmask(SIG_SETMASK, &none, nullptr);
+  const int null_fd = open("/dev/null", O_RDONLY);
+  if (null_fd >= 0) {
+    dup2(null_fd, STDIN_FILENO);
+    close(null_fd);
+  }
+  if (!output_path.empty()) {
+    const int fd = open(output_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) {
+      dup2(fd, STDOUT_FILENO);
+      dup2(fd, STDERR_FILENO);
+      close(fd);
+    }
+  }
+  execv(args[0], args.data());
+  const std::string message =
+      std::string("sprr_launch: cannot run ") + args[0] + ": " + std::strerror(errno) + "\n";
+  const ssize_t ignored = write(STDERR_FILENO, message.data(), message.size());
+  static_cast<void>(ignored);
+  _exit(kExecFailedCode);
+}
+
+int SystemProcesses::Signal(pid_t pid, int sig) { return kill(pid, sig); }
+
+bool SystemProcesses::Reap(pid_t* pid, int* status) {
+  *pid = waitpid(-1, status, WNOHANG);
+  return *pid > 0;
+}
+
+Launcher::Launcher(const Scenario& scenario, fs::path run_dir, bool quiet,
+                   ProcessControl* processes, Clock* clock, std::function<int()> interrupts)
+    : scenario_(scenario),
+      run_dir_(std::move(run_dir)),
+      quiet_(quiet),
+      processes_(processes),
+      clock_(clock),
+      interrupts_(std::move(interrupts)),
+      log_(std::make_unique<EventLog>(run_dir_ / kLaunchEventsFile, clock)),
+      escalate_at_s_(std::numeric_limits<double>::infinity()) {}
+
+Launcher::~Launcher() = default;
+
+void Launcher::Add(Child child) { children_.push_back(std::move(child)); }
+
+double Launcher::Elapsed() const { return NsToSeconds(clock_->NowNs() - t0_ns_); }
+
+void Launcher::Run() {
+  Child& referee = children_.front();
+  StartChild(referee);
+  for (Child& c : children_)
+    if (c.drone >= 0 && c.start_delay_s <= 0.0) StartChild(c);
+  t0_ns_ = clock_->NowNs();
+  pending_faults_ = scenario_.launch.faults;
+  std::stable_sort(pending_faults_.begin(), pending_faults_.end(),
+                   [](const FaultEvent& a, const FaultEvent& b) { return a.at_s < b.at_s; });
+  const double safety_timeout_s =
+      scenario_.mission.peer_wait_s + scenario_.mission.t_limit_s + kSafetyMarginS;
+
+  int interrupts_seen = 0;
+  while (true) {
+    Reap();
+    const double t = Elapsed();
+
+    const int interrupts = interrupts_ ? interrupts_() : 0;
+    if (interrupts > interrupts_seen) {
+      interrupts_seen = interrupts;
+      if (interrupts == 1) {
+        log_->Write("interrupt", -1, "SIGINT forwarded to every live process");
+        Say("interrupted: SIGINT forwarded; again to kill every process");
+        SignalAll(SIGINT, "");
+        BeginShutdown(t);
+      } else {
+        log_->Write("interrupt", -1, "second interrupt: SIGKILL to every live process");
+        Say("second interrupt: killing every process");
+        SignalAll(SIGKILL, "forced_kill");
+        BeginShutdown(t);
+        stage_ = Stage::kKilled;
+      }
+    }
+
+    if (stage_ == Stage::kRunning) {
+      if (referee.reaped) {
+        Say("the referee has ended; the drones get " +
+            Fixed(scenario_.launch.shutdown_grace_s, 1, " s") + " to exit");
+        BeginShutdown(t);
+      } else if (t >= safety_timeout_s) {
+        log_->Write("interrupt", -1,
+                   "safety timeout after " + Fixed(t, 1, " s") + ": SIGINT to every process");
+        Say("safety timeout: SIGINT to every process");
+        SignalAll(SIGINT, "");
+        BeginShutdown(t);
+      }
+    }
+    if (stage_ == Stage::kRunning) {
+      for (Child& c : children_)
+        if (c.drone >= 0 && !c.started && !c.cancelled && t >= c.start_delay_s) StartChild(c);
+      ApplyDueFaults(t);
+    }
+    Escalate(t);
+
+    const bool all_done = std::all_of(children_.begin(), children_.end(), [](const Child& c) {
+      return c.reaped || (!c.started && c.cancelled);
+    });
+    if (all_done) break;
+    clock_->SleepForS(kPollPeriodS);
+  }
+}
+
+std::vector<ProcessOutcome> Launcher::Outcomes() const {
+  std::vector<ProcessOutcome> out;
+  for (const Child& c : children_) {
+    if (!c.reaped) continue;
+    ProcessOutcome o;
+    o.name = c.name;
+    o.drone = c.drone;
+    o.pid = static_cast<int>(c.pid);
+    o.exited = WIFEXITED(c.status);
+    o.exit_code = o.exited ? WEXITSTATUS(c.status) : 0;
+    o.signal = WIFSIGNALED(c.status) ? WTERMSIG(c.status) : 0;
+    o.expected = !o.exited && o.signal == SIGKILL && c.killed_by_fault;
+    out.push_back(o);
+  }
+  return out;
+}
+
+void Launcher::Say(const std::string& line) const {
+  if (!quiet_) std::cerr << "sprr_launch: " << line << std::endl;
+}
+
+void Launcher::StartChild(Child& c) {
+  const pid_t pid = processes_->Spawn(c.argv, c.output_path);
+  if (pid < 0) {
+    // Could not even fork: recorded as an exit with the exec-failure code, so it counts as
+    // a crash in the summary.
+    log_->Write("exit", c.drone, c.name + ": fork failed: " + std::strerror(errno));
+    c.started = c.reaped = true;
+    c.status = kExecFailedCode << 8;  // as waitpid reports exit(127)
+    return;
+  }
+  c.pid = pid;
+  c.started = true;
+  log_->Write("start", c.drone, c.name + " pid " + std::to_string(pid) + ": " + Join(c.argv));
+  Say("started " + c.name + " (pid " + std::to_string(pid) + ")" +
+      (c.output_path.empty() ? "" : ", log " + c.output_path));
+}
+
+Child* Launcher::Find(pid_t pid) {
+  for (Child& c : children_)
+    if (c.Live() && c.pid == pid) return &c;
+  return nullptr;
+}
+
+void Launcher::Reap() {
+  int status = 0;
+  pid_t pid = 0;
+  while (processes_->Reap(&pid, &status)) {
+    Child* c = Find(pid);
+    if (c == nullptr) continue;
+    c->reaped = true;
+    c->status = status;
+    if (WIFEXITED(status)) {
+      log_->Write("exit", c->drone, c->name + " code " + std::to_string(WEXITSTATUS(status)));
+      Say(c->name + " exited with code " + std::to_string(WEXITSTATUS(status)));
+    } else if (WIFSIGNALED(status)) {
+      const int sig = WTERMSIG(status);
+      const bool fault = sig == SIGKILL && c->killed_by_fault;
+      const std::string detail =
+          c->name + " " + SignalName(sig) + (fault ? " (scheduled fault)" : "");
+      log_->Write("signalled", c->drone, detail);
+      Say(detail);
+    }
+  }
+}
+
+/// Sends sig to every live child; a child the schedule froze also gets SIGCONT so that it
+/// can act on it. kind: the event to log per child, or empty for none.
+void Launcher::SignalAll(int sig, const std::string& kind) {
+  for (Child& c : children_) {
+    if (!c.Live()) continue;
+    processes_->Signal(c.pid, sig);
+    if (c.stopped_by_fault && sig != SIGKILL) processes_->Signal(c.pid, SIGCONT);
+    if (!kind.empty()) log_->Write(kind, c.drone, c.name + " " + SignalName(sig));
+  }
+}
+
+/// The mission is over (or being stopped): no more delayed starts or faults; escalation runs.
+void Launcher::BeginShutdown(double t) {
+  if (stage_ != Stage::kRunning) return;
+  stage_ = Stage::kGrace;
+  escalate_at_s_ = t + scenario_.launch.shutdown_grace_s;
+  for (Child& c : children_) {
+    if (c.started || c.cancelled) continue;
+    c.cancelled = true;
+    log_->Write("not_started", c.drone, c.name + ": the mission ended before its start delay");
+  }
+  for (const FaultEvent& f : pending_faults_)
+    log_->Write(std::string("fault_") + FaultActionName(f.action), f.drone,
+               "skipped: the mission ended before at_s " + Fixed(f.at_s, 3));
+  pending_faults_.clear();
+}
+
+void Launcher::Escalate(double t) {
+  if (t < escalate_at_s_) return;
+  if (stage_ == Stage::kGrace) {
+    if (AnyLive()) Say("processes still running: SIGTERM");
+    SignalAll(SIGTERM, "forced_term");
+    stage_ = Stage::kTerminated;
+    escalate_at_s_ = t + kTermToKillS;
+  } else if (stage_ == Stage::kTerminated) {
+    if (AnyLive()) Say("processes still running: SIGKILL");
+    SignalAll(SIGKILL, "forced_kill");
+    stage_ = Stage::kKilled;
+    escalate_at_s_ = std::numeric_limits<double>::infinity();
+  }
+}
+
+bool Launcher::AnyLive() const {
+  return std::any_of(children_.begin(), children_.end(), [](const Child& c) { return c.Live(); });
+}
+
+void Launcher::ApplyDueFaults(double t) {
+  while (!pending_faults_.empty() && pending_faults_.front().at_s <= t) {
+    const FaultEvent f = pending_faults_.front();
+    pending_faults_.erase(pending_faults_.begin());
+    const std::string kind = std::string("fault_") + FaultActionName(f.action);
+    Child* target = nullptr;
+    for (Child& c : children_)
+      if (c.drone == f.drone) target = &c;
+    if (target == nullptr || !target->Live()) {
+      log_->Write(kind, f.drone, "skipped: the drone is not running");
+      continue;
+    }
+    const int sig = FaultSignal(f.action);
+    const std::int64_t wall_ns = clock_->NowNs();
+    if (processes_->Signal(target->pid, sig) != 0) {
+      log_->Write(kind, f.drone, std::string("failed: ") + std::strerror(errno));
+      continue;
+    }
+    if (f.action == FaultEvent::Action::kKill) target->killed_by_fault = true;
+    if (f.action == FaultEvent::Action::kStop) target->stopped_by_fault = true;
+    if (f.action == FaultEvent::Action::kResume) target->stopped_by_fault = false;
+    log_->Write(kind, f.drone, target->name + " " + SignalName(sig) + " at " + Fixed(t, 3) + " s");
+    Say("fault: " + SignalName(sig) + " to " + target->name);
+    applied_faults_.push_back({wall_ns, f.drone, FaultActionName(f.action)});
+  }
+}
+
+int FreshDomain() {
+  const auto seconds = static_cast<std::uint64_t>(std::time(nullptr));
+  const auto pid = static_cast<std::uint64_t>(getpid());
+  return kMinFreshDomain + static_cast<int>((pid * 7919u + seconds) % kFreshDomainCount);
+}
+
+int LaunchRun(const LaunchArgs& args) {
+  Scenario scenario;
+  try {
+    scenario = LoadScenario(args.scenario);
+  } catch (const ScenarioError& e) {
+    std::cerr << "sprr_launch: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "sprr_launch: " << args.scenario << ": " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  // Everything the processes will load, loaded and checked once before any starts: a bad map,
+  // start or airframe is then one line and exit 2, not processes crashing one by one with the
+  // reason only in a drone's log.
+  try {
+    const perception::World world = LoadScenarioMap(scenario);
+    const perception::KdTree tree(world.points);
+    ScenarioStart(scenario, world, tree);
+  } catch (const std::exception& e) {
+    std::cerr << "sprr_launch: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+
+  const fs::path bin_dir = args.bin_dir.empty() ? OwnFolder() : fs::absolute(args.bin_dir);
+  const fs::path agent_bin = bin_dir / kAgentBinary;
+  const fs::path referee_bin = bin_dir / kRefereeBinary;
+  for (const fs::path& bin : {agent_bin, referee_bin}) {
+    if (access(bin.c_str(), X_OK) != 0) {
+      std::cerr << "sprr_launch: " << bin.string() << ": "
+                << (fs::exists(bin) ? "not executable" : "not found")
+                << " (build the sprr_agent and sprr_referee targets, or pass --bin-dir)\n";
+      return kExitBadInput;
+    }
+  }
+
+  const int domain = args.domain >= 0                   ? args.domain
+                     : scenario.network.domain_id >= 0 ? scenario.network.domain_id
+                                                       : FreshDomain();
+  const fs::path scenario_file = fs::absolute(args.scenario).lexically_normal();
+  fs::path run_dir;
+  try {
+    run_dir = args.out.empty() ? DefaultRunDir(scenario.name) : fs::absolute(args.out);
+    run_dir = run_dir.lexically_normal();
+    fs::create_directories(run_dir);
+    const fs::path copy = run_dir / kScenarioCopyFile;
+    if (!fs::exists(copy) || !fs::equivalent(copy, scenario_file))
+      fs::copy_file(scenario_file, copy, fs::copy_options::overwrite_existing);
+  } catch (const std::exception& e) {
+    std::cerr << "sprr_launch: run folder " << run_dir.string() << ": " << e.what() << "\n";
+    return kExitBadInput;
+  }
+
+  const std::string domain_text = std::to_string(domain);
+  const std::string out_text = run_dir.string();
+  SystemProcesses processes;
+  SystemClock clock;
+  std::optional<Launcher> launcher;
+  try {
+    launcher.emplace(scenario, run_dir, args.quiet, &processes, &clock);
+  } catch (const std::exception& e) {
+    std::cerr << "sprr_launch: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  Child referee;
+  referee.name = "referee";
+  referee.argv = {referee_bin.string(),
+                  "--scenario",
+                  scenario_file.string(),
+                  "--domain",
+                  domain_text,
+                  "--out",
+                  out_text};
+  if (args.quiet) referee.output_path = (run_dir / "referee.log").string();
+  launcher->Add(referee);
+  for (int k = 0; k < scenario.num_drones(); ++k) {
+    Child drone;
+    drone.drone = k;
+    drone.name = DroneName(k);
+    const bool evader = k == scenario.evader_id();
+    drone.argv = {agent_bin.string(),
+                  "--id",
+                  std::to_string(k),
+                  "--role",
+                  evader ? "evader" : "pursuer",
+                  "--scenario",
+                  scenario_file.string(),
+                  "--domain",
+                  domain_text,
+                  "--out",
+                  out_text};
+    drone.output_path = (run_dir / DroneLogFile(k)).string();
+    const auto& delays = scenario.launch.start_delay_s;
+    if (static_cast<std::size_t>(k) < delays.size())
+      drone.start_delay_s = delays[static_cast<std::size_t>(k)];
+    launcher->Add(drone);
+  }
+  if (!args.quiet)
+    std::cerr << "sprr_launch: scenario " << scenario.name << ", " << scenario.num_drones()
+              << " drones, domain " << domain << ", run folder " << out_text << "\n";
+
+  launcher->Run();
+  CleanSharedMemoryIfNeeded(launcher->Outcomes(), run_dir);
+
+  RunSummaryView view;
+  try {
+    view = WriteRunSummary(out_text, scenario, domain, launcher->Outcomes(),
+                                         launcher->Faults());
+  } catch (const std::exception& e) {
+    std::cerr << "sprr_launch: " << e.what() << "\n";
+    return kExitCrashed;
+  }
+  PrintTable(view, scenario, run_dir, domain);
+  if (view.crashed_processes > 0) return kExitCrashed;
+  return view.captured ? kExitCaptured : kExitNotCaptured;
+}
+
+}  // namespace sprr::agents

@@ -1,0 +1,388 @@
+#include "sprr/agents/launch/run_summary.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "sprr/agents/core/clock.h"
+#include "sprr/agents/core/judge.h"
+#include "sprr/agents/core/percentile.h"
+#include "sprr/agents/core/run_files.h"
+
+namespace sprr::agents {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr const char* kMsSuffix = "_ms";
+
+/// A file read from the run folder: absent, present but unusable, or parsed.
+enum class FileState { kAbsent, kTruncated, kOk };
+
+FileState StateOf(ReportFile f) {
+  switch (f) {
+    case ReportFile::kAbsent:
+      return FileState::kAbsent;
+    case ReportFile::kCutOff:
+      return FileState::kTruncated;
+    case ReportFile::kOk:
+      return FileState::kOk;
+  }
+  return FileState::kAbsent;
+}
+
+/// One stage's samples, by column name without the _ms suffix.
+using StageSamples = std::map<std::string, std::vector<double>>;
+
+struct TimingFile {
+  FileState state = FileState::kAbsent;
+  StageSamples stages;
+};
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> fields;
+  std::string field;
+  std::istringstream in(line);
+  while (std::getline(in, field, ',')) fields.push_back(field);
+  if (!line.empty() && line.back() == ',') fields.emplace_back();
+  return fields;
+}
+
+std::optional<double> ParseNumber(const std::string& text) {
+  if (text.empty()) return std::nullopt;
+  try {
+    std::size_t used = 0;
+    const double value = std::stod(text, &used);
+    if (used != text.size() || !std::isfinite(value)) return std::nullopt;
+    return value;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+/// Reads a timing CSV: a header row, then rows of numbers. A row is used only if it ends with a
+/// newline and has as many fields as the header (a killed writer leaves its last line cut off);
+/// within a used row, a field that is not a finite number is skipped for its column alone.
+TimingFile ReadTimingCsv(const fs::path& path) {
+  TimingFile file;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return file;
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+
+  std::vector<std::string> lines;
+  std::size_t start = 0;
+  bool cut = false;
+  while (start < text.size()) {
+    const std::size_t end = text.find('\n', start);
+    if (end == std::string::npos) {
+      cut = true;  // the last line lacks its newline: dropped
+      break;
+    }
+    std::string line = text.substr(start, end - start);
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    lines.push_back(line);
+    start = end + 1;
+  }
+  if (lines.empty()) {
+    file.state = FileState::kTruncated;
+    return file;
+  }
+  const std::vector<std::string> header = SplitCsv(lines.front());
+  std::vector<std::string> stage_of_column(header.size());
+  for (std::size_t c = 0; c < header.size(); ++c) {
+    const std::string& name = header[c];
+    const std::size_t suffix = std::char_traits<char>::length(kMsSuffix);
+    if (name.size() > suffix && name.compare(name.size() - suffix, suffix, kMsSuffix) == 0) {
+      stage_of_column[c] = name.substr(0, name.size() - suffix);
+      file.stages[stage_of_column[c]];  // a stage with no rows still appears, count 0
+    }
+  }
+  bool bad_row = false;
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    if (lines[i].empty()) continue;
+    const std::vector<std::string> fields = SplitCsv(lines[i]);
+    if (fields.size() != header.size()) {
+      bad_row = true;
+      continue;
+    }
+    for (std::size_t c = 0; c < fields.size(); ++c) {
+      if (stage_of_column[c].empty()) continue;
+      if (const auto value = ParseNumber(fields[c]))
+        file.stages[stage_of_column[c]].push_back(*value);
+    }
+  }
+  file.state = (cut || bad_row) ? FileState::kTruncated : FileState::kOk;
+  return file;
+}
+
+json OrNull(std::optional<double> value) { return value ? json(*value) : json(nullptr); }
+json OrNull(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
+
+json StageStats(std::vector<double> samples) {
+  std::sort(samples.begin(), samples.end());
+  json stats;
+  stats["p50"] = OrNull(NearestRankPercentile(samples, 50.0));
+  stats["p99"] = OrNull(NearestRankPercentile(samples, 99.0));
+  stats["max"] = samples.empty() ? json(nullptr) : json(samples.back());
+  stats["count"] = samples.size();
+  return stats;
+}
+
+/// A report's reject counts added into by_reason; returns its total.
+std::uint64_t AddRejects(const RejectReport& r, json& by_reason) {
+  for (const auto& [reason, count] : r.by_reason) {
+    const std::uint64_t previous =
+        by_reason.contains(reason) ? by_reason[reason].get<std::uint64_t>() : 0;
+    by_reason[reason] = previous + count;
+  }
+  return r.total;
+}
+
+json ProcessJson(const ProcessOutcome& p) {
+  json out;
+  out["name"] = p.name;
+  out["drone"] = p.drone >= 0 ? json(p.drone) : json(nullptr);
+  out["pid"] = p.pid;
+  out["exited"] = p.exited;
+  out["exit_code"] = p.exited ? json(p.exit_code) : json(nullptr);
+  out["signal"] = p.exited ? json(nullptr) : json(p.signal);
+  out["expected"] = p.expected;
+  out["crashed"] = IsCrash(p);
+  return out;
+}
+
+/// Seconds from a fault to a drone's first event of the given kind about the faulted drone.
+json NoticeDelay(const DroneReport& report, const FaultRecord& fault, const std::string& kind) {
+  std::optional<std::int64_t> first;
+  for (const PeerEventRecord& e : report.peer_events) {
+    if (e.kind != kind || e.id != fault.drone || e.wall_ns < fault.wall_ns) continue;
+    if (!first || e.wall_ns < *first) first = e.wall_ns;
+  }
+  if (!first) return nullptr;
+  return NsToSeconds(*first - fault.wall_ns);
+}
+
+}  // namespace
+
+bool IsCrash(const ProcessOutcome& outcome) {
+  if (outcome.exited) return outcome.exit_code != 0;
+  return !outcome.expected;
+}
+
+RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scenario, int domain_id,
+                               const std::vector<ProcessOutcome>& processes,
+                               const std::vector<FaultRecord>& faults) {
+  const fs::path dir(run_dir);
+  RunSummaryView view;
+  std::vector<std::string> missing;
+  std::vector<std::string> truncated;
+  // An unparseable JSON report gives nothing: missing (and truncated). A timing CSV with a cut
+  // or malformed row still gives its complete rows: truncated only.
+  const auto note = [&](const std::string& name, FileState state, bool partial_is_usable) {
+    if (state == FileState::kOk) return;
+    if (state == FileState::kAbsent || !partial_is_usable) missing.push_back(name);
+    if (state == FileState::kTruncated) truncated.push_back(name);
+  };
+
+  json referee_json;
+  const FileState referee_state = StateOf(ReadReport(dir / kRefereeReportFile, &referee_json));
+  note(kRefereeReportFile, referee_state, false);
+  RefereeReport referee;
+  if (referee_state == FileState::kOk) FromJson(referee_json, &referee);
+  const bool has_referee = referee_state == FileState::kOk;
+  const auto has = [&](const char* key) { return has_referee && referee.Has(key); };
+  const auto field = [&](const char* key) { return has(key) ? referee_json[key] : json(nullptr); };
+
+  json s;
+  s["scenario"] = scenario.name;
+  s["run_dir"] = run_dir;
+  s["domain_id"] = domain_id;
+  s["phase"] = field("phase");
+  s["reason"] = field("reason");
+  if (has("phase")) view.phase = referee.phase;
+  if (has("reason")) view.reason = referee.reason;
+  view.captured = has("captured") && referee.captured;
+  s["captured"] = view.captured;
+  view.capture_time_s = view.captured && has("capture_time_s") ? referee.capture_time_s : kNaN;
+  s["capture_time_s"] = OrNull(view.capture_time_s);
+  view.captured_by = view.captured && has("captured_by") ? referee.captured_by : -1;
+  s["captured_by"] = view.captured_by >= 0 ? json(view.captured_by) : json(nullptr);
+
+  const std::optional<double> separation = referee.min_pursuer_separation_m;
+  view.min_pursuer_separation_m = separation.value_or(kNaN);
+  s["min_pursuer_separation_m"] = OrNull(separation);
+
+  // Per drone: its report and its timing file.
+  const int num_drones = scenario.num_drones();
+  std::optional<double> clearance = referee.min_obstacle_clearance_m;
+  json rejected_by_reason = json::object();
+  json rejected_by_process = json::object();
+  std::uint64_t rejected = has_referee ? AddRejects(referee.rejected, rejected_by_reason) : 0;
+  if (has_referee) rejected_by_process["referee"] = rejected;
+  json drones = json::object();
+  std::vector<DroneReport> reports(static_cast<std::size_t>(num_drones));
+  std::vector<char> has_report(static_cast<std::size_t>(num_drones), 0);
+  StageSamples all_stages;
+  json timing_by_drone = json::object();
+  json cpu_by_drone = json::object();
+  std::vector<double> cpu_values;
+  view.cpu_percent_by_drone.assign(static_cast<std::size_t>(num_drones), kNaN);
+  for (int k = 0; k < num_drones; ++k) {
+    const std::string key = std::to_string(k);
+    const std::string report_name = DroneReportFile(k);
+    DroneReport& report = reports[static_cast<std::size_t>(k)];
+    json report_json;
+    const FileState state = StateOf(ReadReport(dir / report_name, &report_json));
+    note(report_name, state, false);
+    if (state == FileState::kOk) {
+      has_report[static_cast<std::size_t>(k)] = 1;
+      FromJson(report_json, &report);
+      drones[key] = report_json;
+      if (report.Has("min_obstacle_clearance_m")) {
+        const double c = report.min_obstacle_clearance_m;
+        clearance = clearance ? std::min(*clearance, c) : c;
+      }
+      const std::uint64_t n = AddRejects(report.rejected, rejected_by_reason);
+      rejected += n;
+      rejected_by_process[DroneName(k)] = n;
+      if (report.Has("cpu_percent")) {
+        cpu_by_drone[key] = report.cpu_percent;
+        cpu_values.push_back(report.cpu_percent);
+        view.cpu_percent_by_drone[static_cast<std::size_t>(k)] = report.cpu_percent;
+      }
+    } else {
+      drones[key] = nullptr;
+    }
+
+    const std::string timing_name = DroneTimingFile(k);
+    const TimingFile timing = ReadTimingCsv(dir / timing_name);
+    note(timing_name, timing.state, true);
+    if (timing.state == FileState::kAbsent) continue;
+    json per_stage = json::object();
+    for (const auto& [stage, samples] : timing.stages) {
+      per_stage[stage] = StageStats(samples);
+      auto& all = all_stages[stage];
+      all.insert(all.end(), samples.begin(), samples.end());
+    }
+    timing_by_drone[key] = per_stage;
+  }
+
+  view.min_obstacle_clearance_m = clearance.value_or(kNaN);
+  s["min_obstacle_clearance_m"] = OrNull(clearance);
+  const MissionConfig& mission = scenario.mission;
+  s["r_capture_m"] = mission.r_capture_m;
+  s["r_safe_m"] = mission.r_safe_m;
+  const Box& q = scenario.world.bounds;
+  s["world"] = {{"min_m", {q.min.x(), q.min.y(), q.min.z()}},
+                {"max_m", {q.max.x(), q.max.y(), q.max.z()}}};
+  s["num_pursuers"] = mission.num_pursuers;
+  s["t_limit_s"] = mission.t_limit_s;
+
+  const Judge judge(mission.num_pursuers, mission.r_capture_m, mission.r_safe_m);
+  view.separation_ok = separation && !judge.SeparationBreach(*separation);
+  view.clearance_ok = clearance && !judge.ClearanceBreach(*clearance);
+  s["safety"] = {
+      {"separation_ok", separation ? json(view.separation_ok) : json(nullptr)},
+      {"clearance_ok", clearance ? json(view.clearance_ok) : json(nullptr)},
+      {"separation_breaches", field("separation_breaches")},
+      {"clearance_breaches", field("clearance_breaches")},
+  };
+
+  view.rejected_messages = rejected;
+  s["rejected_messages"] = rejected;
+  s["rejected_by_reason"] = rejected_by_reason;
+  s["rejected_by_process"] = rejected_by_process;
+
+  json crashed = json::array();
+  json all_processes = json::array();
+  for (const ProcessOutcome& p : processes) {
+    all_processes.push_back(ProcessJson(p));
+    if (!IsCrash(p)) continue;
+    crashed.push_back({{"name", p.name},
+                       {"exit_code", p.exited ? json(p.exit_code) : json(nullptr)},
+                       {"signal", p.exited ? json(nullptr) : json(p.signal)}});
+    view.crashed_names.push_back(p.name);
+  }
+  view.crashed_processes = static_cast<int>(crashed.size());
+  s["crashed_processes"] = crashed;
+  s["processes"] = all_processes;
+
+  json timing = json::object();
+  for (const auto& [stage, samples] : all_stages) timing[stage] = StageStats(samples);
+  s["timing_ms"] = timing;
+  s["timing_ms_by_drone"] = timing_by_drone;
+  if (timing.contains("replan_cycle")) {
+    view.replan_p50_ms = timing["replan_cycle"]["p50"].is_number()
+                             ? timing["replan_cycle"]["p50"].get<double>()
+                             : kNaN;
+    view.replan_p99_ms = timing["replan_cycle"]["p99"].is_number()
+                             ? timing["replan_cycle"]["p99"].get<double>()
+                             : kNaN;
+  } else {
+    view.replan_p50_ms = view.replan_p99_ms = kNaN;
+  }
+
+  view.mean_cpu_percent = kNaN;
+  std::optional<double> cpu_max;
+  if (!cpu_values.empty()) {
+    double sum = 0.0;
+    for (const double c : cpu_values) sum += c;
+    view.mean_cpu_percent = sum / static_cast<double>(cpu_values.size());
+    cpu_max = *std::max_element(cpu_values.begin(), cpu_values.end());
+  }
+  s["cpu_percent"] = {{"mean", OrNull(view.mean_cpu_percent)},
+                      {"max", OrNull(cpu_max)},
+                      {"by_drone", cpu_by_drone}};
+  s["drones"] = drones;
+
+  json fault_list = json::array();
+  for (const FaultRecord& f : faults) {
+    const std::string kind = f.action == "resume" ? "peer_regained" : "peer_lost";
+    json noticed = json::object();
+    for (int k = 0; k < num_drones; ++k) {
+      if (k == f.drone || !has_report[static_cast<std::size_t>(k)]) continue;
+      noticed[std::to_string(k)] = NoticeDelay(reports[static_cast<std::size_t>(k)], f, kind);
+    }
+    fault_list.push_back({{"wall_ns", f.wall_ns},
+                          {"drone", f.drone},
+                          {"action", f.action},
+                          {"noticed_by", noticed}});
+  }
+  s["faults"] = fault_list;
+  s["lost_drones"] = field("lost_drones");
+  s["missing_at_start"] = field("missing_at_start");
+  s["missing_files"] = missing;
+  s["truncated_files"] = truncated;
+  view.missing_files = missing;
+
+  const fs::path final_path = dir / kSummaryFile;
+  const fs::path temp_path = dir / (std::string(kSummaryFile) + ".tmp");
+  {
+    std::ofstream out(temp_path, std::ios::trunc);
+    out << s.dump(2, ' ', false, json::error_handler_t::replace) << '\n';
+    if (!out) throw std::runtime_error(temp_path.string() + ": cannot write the run summary");
+  }
+  std::error_code error;
+  fs::rename(temp_path, final_path, error);
+  if (error)
+    throw std::runtime_error(final_path.string() +
+                             ": cannot write the run summary: " + error.message());
+  return view;
+}
+
+}  // namespace sprr::agents

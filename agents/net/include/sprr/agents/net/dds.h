@@ -1,0 +1,136 @@
+#pragma once
+// The Fast DDS side of the distributed stack (DESIGN.md section 7): one participant per
+// process, the four topics with their QoS, and the checks every incoming sample passes before
+// any handler sees it. Only this header's implementation includes Fast DDS; a user sees plain
+// message structs (messages.h).
+//
+// Topics and QoS:
+//   "sprr/state"       AgentState     best effort, keep last 1, volatile, MANUAL_BY_TOPIC
+//                                     liveliness with lease network.liveliness_lease_s (every
+//                                     write asserts it), on writers and readers alike
+//   "sprr/region"      Region         best effort, keep last 1
+//   "sprr/trajectory"  Trajectory     best effort, keep last 1
+//   "sprr/mission"     MissionStatus  reliable, transient local, keep last 1 (late joiners learn
+//                                     the mission's epoch and phase)
+// Keyed readers hold one sample per drone id and up to 2 kMaxDrones instances.
+//
+// Discovery: with UDP and initial peers, discovery is unicast only: announcements go to the
+// well-known metatraffic ports of participant ids 0..kMaxDrones+3 at every peer address, and
+// the node listens on its own well-known port only, not on the multicast group. Without peers
+// (or with shared memory or the builtin transports) Fast DDS's multicast discovery is used.
+//
+// An incoming sample passes, in order: (1) it is not the participant's own (dropped silently:
+// Fast DDS delivers a participant's publications to its own matching readers), (2) FromIdl's
+// structural checks (convert.h), (3) Validator::Check at now = SystemNowNs(), (4) ordering per
+// sender and topic: from the same writer as the last sample taken for that id, its seq must be
+// newer (serial-number arithmetic, so wrap-around is fine). A different writer under the same
+// id is an impostor (kSpoofedId) while the writer holding the id has been heard within the
+// last second; after that silence it is taken as the sender restarted (a drone: if its stamp
+// is newer than the last taken one's). The mission topic has one sender, ordered by seq, and
+// the same rule against a second referee. This stops a process on the domain from moving a
+// live drone or ending the mission; it cannot stop one that speaks first for an id nobody holds
+// yet (that needs DDS Security's authentication).
+// A failure is counted by reason and logged through one RateLimitedLog.
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sprr/agents/core/exchange.h"
+#include "sprr/agents/core/messages.h"
+#include "sprr/agents/config/scenario.h"
+#include "sprr/agents/core/validate.h"
+
+namespace sprr::agents {
+
+/// Which topics a node writes and reads, and how it joins the network.
+struct DdsOptions {
+  NetworkConfig network;
+  int domain_id = 0;  ///< 0..232 (the RTPS well-known ports run out above)
+  /// -1: let Fast DDS choose; set it from the drone id when initial peers are used. Within one
+  /// process an explicit id may be used by one node at a time (the constructor throws
+  /// otherwise); do not mix explicit and automatic ids in one process, as Fast DDS may have
+  /// given the automatic one the same number.
+  int participant_id = -1;
+  std::string name;  ///< the participant's name and the prefix of every log line
+  bool publish_state = false;
+  bool publish_region = false;
+  bool publish_trajectory = false;
+  bool publish_mission = false;
+  bool subscribe_state = false;
+  bool subscribe_region = false;
+  bool subscribe_trajectory = false;
+  bool subscribe_mission = false;
+};
+
+/// What a node does with the samples that passed every check. Each handler runs on a Fast DDS
+/// listener thread (one topic's handler is never run concurrently with itself; different
+/// topics' may be); received_ns is the system clock (SystemNowNs) when the sample was taken.
+/// An empty handler drops the topic's valid samples. A handler must not block for long and
+/// must not destroy the node.
+struct DdsHandlers {
+  std::function<void(const StateMsg&, std::int64_t received_ns)> on_state;
+  std::function<void(const RegionMsg&, std::int64_t received_ns)> on_region;
+  std::function<void(const TrajectoryMsg&, std::int64_t received_ns)> on_trajectory;
+  std::function<void(const MissionMsg&, std::int64_t received_ns)> on_mission;
+};
+
+/// One DDS participant with the writers and readers options asks for. Handlers are taken at
+/// construction and the readers are created last, so no sample arrives before they are set.
+class DdsNode {
+ public:
+  /// Throws std::runtime_error naming what failed, e.g. "DDS: domain id 300 is outside
+  /// 0..232" or "DDS: cannot create participant on domain 7".
+  DdsNode(const DdsOptions& options, const ValidationLimits& limits, DdsHandlers handlers = {});
+  /// Deletes every entity; no handler runs after it returns.
+  ~DdsNode();
+  DdsNode(const DdsNode&) = delete;
+  DdsNode& operator=(const DdsNode&) = delete;
+
+  /// Writes a sample. Returns false, without throwing, when the topic is not published by this
+  /// node or Fast DDS refused the write. Thread-safe.
+  bool Publish(const StateMsg& m);
+  bool Publish(const RegionMsg& m);
+  bool Publish(const TrajectoryMsg& m);
+  bool Publish(const MissionMsg& m);
+
+  /// Samples dropped so far, by reason (own samples are not counted). Thread-safe.
+  RejectCounters Rejected() const;
+  /// Remote state writers currently matched by the state reader (0 without one); for waits.
+  int MatchedPeers() const;
+  const DdsOptions& options() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The exchange a drone flies with (exchange.h): a DdsNode publishing state, region and
+/// trajectory and subscribing state and mission, which keeps the newest valid state of every
+/// peer and the newest mission status. The options' publish and subscribe flags are ignored.
+class DdsExchange : public Exchange {
+ public:
+  /// Throws std::runtime_error as DdsNode does.
+  DdsExchange(const DdsOptions& options, const ValidationLimits& limits);
+  ~DdsExchange() override;
+
+  void Publish(const StateMsg& m) override;
+  void Publish(const RegionMsg& m) override;
+  void Publish(const TrajectoryMsg& m) override;
+  void PeerStates(std::vector<StateMsg>* out) override;
+  std::optional<MissionMsg> Mission() override;
+  RejectCounters Rejected() override;
+
+  /// The node underneath (for waits on discovery).
+  const DdsNode& node() const { return *node_; }
+
+ private:
+  struct Store;
+  std::unique_ptr<Store> store_;  // written by the node's handlers, so it outlives node_
+  std::unique_ptr<DdsNode> node_;
+};
+
+}  // namespace sprr::agents

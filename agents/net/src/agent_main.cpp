@@ -1,0 +1,81 @@
+// sprr_agent: one quadrotor of the distributed stack (DESIGN.md sections 3 and 7): the
+// scenario's drone --id as agents::Agent over a DDS exchange, flown by the MissionRunner on the
+// system clock (core/mission_runner.h), its logs and report in --out.
+
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "sprr/agents/config/cli.h"
+#include "sprr/agents/config/scenario.h"
+#include "sprr/agents/core/mission_runner.h"
+#include "sprr/agents/net/dds.h"
+#include "sprr/agents/net/net_config.h"
+
+namespace sprr::agents {
+namespace {
+
+int Run(int id, const std::string& role, const std::string& scenario_path, int domain_arg,
+        const std::string& out) {
+  if (!out.empty()) CheckOutputFolder("--out", out);
+  const Scenario scenario = LoadScenario(scenario_path);
+  if (id < 0 || id >= scenario.num_drones())
+    throw InputError("--id " + std::to_string(id) + ": the scenario has drones 0.." +
+                     std::to_string(scenario.num_drones() - 1));
+  const char* scenario_role = scenario.RoleOf(id) == Role::kEvader ? "evader" : "pursuer";
+  if (role != scenario_role)
+    throw InputError("--role " + role + ": drone " + std::to_string(id) + " is the scenario's " +
+                     scenario_role);
+  const int domain = DomainFor(scenario, domain_arg);
+  const std::string name = "drone " + std::to_string(id);
+  const perception::World world = LoadScenarioMap(scenario);
+  const PlanningMap map(world.points, world.bounds);
+  const StartConfig start = ScenarioStart(scenario, world, map.tree);
+  const Eigen::Vector3d p0 = id == scenario.evader_id() ? start.evader
+                                                        : start.pursuers[static_cast<std::size_t>(id)];
+  DdsExchange exchange(DdsOptionsFor(scenario, domain, DroneParticipantId(id), name),
+                       ValidationLimitsFor(scenario.mission, id));
+  Agent agent(AgentConfigFor(scenario.mission, id, p0), &map, &exchange);
+  std::unique_ptr<DroneLogs> logs;
+  if (!out.empty()) logs = std::make_unique<DroneLogs>(out, id);
+  std::printf("%s (%s): ready at (%.2f, %.2f, %.2f), domain %d\n", name.c_str(), scenario_role,
+              p0.x(), p0.y(), p0.z(), domain);
+  std::fflush(stdout);
+  RunnerOptions options;
+  options.name = name;
+  options.peer_wait_s = scenario.mission.peer_wait_s;
+  options.t_limit_s = scenario.mission.t_limit_s;
+  options.peer_lost_after_s = scenario.mission.peer_lost_after_s;
+  SystemClock clock;
+  const FlightResult flight = MissionRunner(&agent, &exchange, &clock, options, logs.get()).Run();
+  if (!out.empty()) WriteReport(out + "/" + DroneReportFile(id), nlohmann::json(flight.report));
+  std::printf("%s: %s; %d replans, CPU %.1f %% of one core, %llu samples rejected\n",
+              name.c_str(), flight.report.exit_reason.c_str(), flight.report.replans,
+              flight.report.cpu_percent,
+              static_cast<unsigned long long>(flight.report.rejected.total));
+  return flight.exit_code;
+}
+
+}  // namespace
+}  // namespace sprr::agents
+
+int main(int argc, char** argv) {
+  namespace agents = sprr::agents;
+  int id = -1, domain = -1;
+  std::string role, scenario, out;
+  CLI::App app{
+      "sprr_agent: one quadrotor of the SPRR capture stack. It joins the scenario's DDS domain, "
+      "waits for the referee to start the mission, flies its own rigid-body model and exits 0 "
+      "when the mission ends.\nExit codes: 0 mission over (or Ctrl-C), 2 bad input, 3 no "
+      "referee, 1 any other error."};
+  app.add_option("--id", id, "drone id: 0..N-1 pursuers, N the evader")->required();
+  app.add_option("--role", role, "pursuer or evader (must match the scenario's role for --id)")
+      ->required()
+      ->check(CLI::IsMember({"pursuer", "evader"}));
+  agents::AddScenarioOptions(app, &scenario, &domain);
+  app.add_option("--out", out, "run folder for this drone's logs (none if absent)");
+  if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
+  agents::InstallStopHandlers();
+  return agents::RunTool("sprr_agent (drone " + std::to_string(id) + ")",
+                         [&] { return agents::Run(id, role, scenario, domain, out); });
+}

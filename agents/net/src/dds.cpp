@@ -1,0 +1,569 @@
+#include "sprr/agents/net/dds.h"
+
+#include <fastdds/rtps/common/InstanceHandle.h>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
+#include <sprr_msgsPubSubTypes.h>
+
+#include <algorithm>
+#include <cstring>
+#include <array>
+#include <atomic>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <mutex>
+#include <set>
+#include <stdexcept>
+#include <type_traits>
+
+#include "sprr/agents/core/clock.h"
+#include "sprr/agents/core/intake.h"
+#include "sprr/agents/net/convert.h"
+
+namespace sprr::agents {
+namespace {
+
+// Fast DDS delivers a process's own samples to its own readers synchronously, inside write():
+// a handler that publishes (an echo, a relay) would re-enter its reader and deadlock on the
+// reader's lock, and a drone would spend its cycle dropping its own samples. Every sample
+// goes through the transport instead; nodes of one process still hear each other that way.
+void DisableIntraprocessDelivery() {
+  namespace xml = eprosima::fastrtps::xmlparser;
+  eprosima::fastrtps::LibrarySettingsAttributes settings =
+      xml::XMLProfileManager::library_settings();
+  if (settings.intraprocess_delivery == eprosima::fastrtps::INTRAPROCESS_OFF) return;
+  settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  xml::XMLProfileManager::library_settings(settings);
+}
+
+namespace dds = eprosima::fastdds::dds;
+namespace rtps = eprosima::fastrtps::rtps;
+using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
+
+/// RTPS well-known ports (RTPS 2.x section 9.6.1.1): metatraffic unicast port of participant
+/// pid on domain d is kPortBase + kDomainGain d + kMetaUnicastOffset + kParticipantGain pid.
+constexpr std::uint32_t kPortBase = 7400;
+constexpr std::uint32_t kDomainGain = 250;
+constexpr std::uint32_t kParticipantGain = 2;
+constexpr std::uint32_t kMetaUnicastOffset = 10;
+constexpr std::uint32_t kMaxPort = 65535;
+/// Initial peers are tried at participant ids 0..kMaxDrones+3: every drone plus the referee,
+/// the launcher and a spare or two.
+constexpr int kPeerParticipantIds = kMaxDrones + 4;
+/// Keyed readers hold one sample per drone; room for twice the drones keeps a few rogue ids
+/// from crowding out real ones.
+constexpr int kMaxReaderInstances = 2 * kMaxDrones;
+/// Reliable mission writer: heartbeat period, so a lost status is repaired quickly.
+constexpr double kMissionHeartbeatPeriodS = 0.5;
+
+constexpr const char* kStateTopic = "sprr/state";
+constexpr const char* kRegionTopic = "sprr/region";
+constexpr const char* kTrajectoryTopic = "sprr/trajectory";
+constexpr const char* kMissionTopic = "sprr/mission";
+
+eprosima::fastrtps::Duration_t Seconds(double s) {
+  return eprosima::fastrtps::Duration_t(static_cast<long double>(s));
+}
+
+/// Forwards a reader's events to the node.
+class ReaderListener : public dds::DataReaderListener {
+ public:
+  ReaderListener(std::function<void(dds::DataReader*)> on_data,
+                 std::function<void(const dds::SubscriptionMatchedStatus&)> on_match)
+      : on_data_(std::move(on_data)), on_match_(std::move(on_match)) {}
+  void on_data_available(dds::DataReader* reader) override { on_data_(reader); }
+  void on_subscription_matched(dds::DataReader* /*reader*/,
+                               const dds::SubscriptionMatchedStatus& info) override {
+    if (on_match_) on_match_(info);
+  }
+
+ private:
+  std::function<void(dds::DataReader*)> on_data_;
+  std::function<void(const dds::SubscriptionMatchedStatus&)> on_match_;
+};
+
+/// One subscribed topic: its receive buffers. The mutex serialises takes (and so handler calls)
+/// of this topic.
+template <typename Idl, typename Plain>
+struct Inbox {
+  std::mutex mutex;
+  Idl idl;
+  Plain plain;
+};
+
+/// One published topic's writer and its send buffer.
+template <typename Idl>
+struct Outbox {
+  std::mutex mutex;
+  Idl idl;
+  dds::DataWriter* writer = nullptr;
+};
+
+/// The sender id a sample claims, for log lines (also when FromIdl rejected it).
+int SenderOf(const msgs::AgentState& m) { return m.id(); }
+int SenderOf(const msgs::Region& m) { return m.id(); }
+int SenderOf(const msgs::Trajectory& m) { return m.id(); }
+int SenderOf(const msgs::MissionStatus& /*m*/) { return -1; }
+
+/// The gate's name of a writer: its 16-byte GUID.
+WriterId WriterIdOf(const rtps::GUID_t& guid) {
+  WriterId id{};
+  std::memcpy(id.data(), guid.guidPrefix.value, 12);
+  std::memcpy(id.data() + 12, guid.entityId.value, 4);
+  return id;
+}
+
+/// The RTPS well-known metatraffic unicast port of a participant.
+std::uint32_t MetatrafficUnicastPort(int domain_id, int participant_id) {
+  return kPortBase + kDomainGain * static_cast<std::uint32_t>(domain_id) + kMetaUnicastOffset +
+         kParticipantGain * static_cast<std::uint32_t>(participant_id);
+}
+
+void AddInitialPeers(const NetworkConfig& network, int domain_id, dds::DomainParticipantQos* qos) {
+  for (const std::string& address : network.initial_peers) {
+    if (!rtps::IPLocator::isIPv4(address)) {
+      throw std::runtime_error("DDS: initial peer '" + address + "' is not an IPv4 address");
+    }
+    for (int pid = 0; pid < kPeerParticipantIds; ++pid) {
+      const std::uint32_t port = MetatrafficUnicastPort(domain_id, pid);
+      if (port > kMaxPort) break;
+      rtps::Locator_t locator;
+      rtps::IPLocator::setIPv4(locator, address);
+      locator.port = port;
+      qos->wire_protocol().builtin.initialPeersList.push_back(locator);
+    }
+  }
+}
+
+/// Participant ids set explicitly by DdsNodes of this process. Fast DDS 2.9 refuses a second
+/// participant with a taken id, and then deletes the FIRST one too (delete_participant matches
+/// by GUID), so a duplicate must never reach it.
+class ExplicitIds {
+ public:
+  static bool Reserve(int id) {
+    std::lock_guard<std::mutex> lock(Mutex());
+    return Ids().insert(id).second;
+  }
+  static void Release(int id) {
+    std::lock_guard<std::mutex> lock(Mutex());
+    Ids().erase(id);
+  }
+
+ private:
+  static std::mutex& Mutex() {
+    static std::mutex mutex;
+    return mutex;
+  }
+  static std::set<int>& Ids() {
+    static std::set<int> ids;
+    return ids;
+  }
+};
+
+// Best effort, the newest sample only: what a periodic topic wants (state, region, trajectory).
+template <typename Qos>
+Qos KeepLastBestEffort(Qos qos) {
+  qos.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
+  qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+  qos.history().depth = 1;
+  qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+  return qos;
+}
+
+// One sample per drone, for every drone a scenario may have (the default is 10 instances).
+dds::DataReaderQos PerDroneReader(dds::DataReaderQos qos) {
+  qos.resource_limits().max_instances = kMaxReaderInstances;
+  qos.resource_limits().max_samples_per_instance = 1;
+  qos.resource_limits().max_samples = kMaxReaderInstances;
+  qos.resource_limits().allocated_samples = kMaxDrones;
+  return qos;
+}
+
+// MANUAL_BY_TOPIC: every write asserts liveliness (AUTOMATIC is broken in Fast DDS 2.9).
+template <typename Qos>
+Qos ManualByTopic(Qos qos, const NetworkConfig& network) {
+  qos.liveliness().kind = dds::MANUAL_BY_TOPIC_LIVELINESS_QOS;
+  qos.liveliness().lease_duration = Seconds(network.liveliness_lease_s);
+  return qos;
+}
+
+dds::DataWriterQos StateWriterQos(const NetworkConfig& network) {
+  return ManualByTopic(KeepLastBestEffort(dds::DATAWRITER_QOS_DEFAULT), network);
+}
+
+dds::DataReaderQos StateReaderQos(const NetworkConfig& network) {
+  return PerDroneReader(ManualByTopic(KeepLastBestEffort(dds::DATAREADER_QOS_DEFAULT), network));
+}
+
+dds::DataWriterQos BestEffortWriterQos() { return KeepLastBestEffort(dds::DATAWRITER_QOS_DEFAULT); }
+
+dds::DataReaderQos BestEffortReaderQos() {
+  return PerDroneReader(KeepLastBestEffort(dds::DATAREADER_QOS_DEFAULT));
+}
+
+dds::DataWriterQos MissionWriterQos() {
+  dds::DataWriterQos qos = dds::DATAWRITER_QOS_DEFAULT;
+  qos.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+  qos.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
+  qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+  qos.history().depth = 1;
+  qos.reliable_writer_qos().times.heartbeatPeriod = Seconds(kMissionHeartbeatPeriodS);
+  return qos;
+}
+
+dds::DataReaderQos MissionReaderQos() {
+  dds::DataReaderQos qos = dds::DATAREADER_QOS_DEFAULT;
+  qos.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+  qos.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
+  qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+  qos.history().depth = 1;
+  return qos;
+}
+
+}  // namespace
+
+struct DdsNode::Impl {
+  Impl(const DdsOptions& o, const ValidationLimits& limits, DdsHandlers h)
+      : options(o), gate(limits, o.name), handlers(std::move(h)) {}
+
+  DdsOptions options;
+  SampleGate gate;
+  DdsHandlers handlers;
+  std::atomic<bool> closing{false};
+  bool reserved_id = false;  // options.participant_id is reserved in ExplicitIds
+
+  dds::DomainParticipant* participant = nullptr;
+  dds::Publisher* publisher = nullptr;
+  dds::Subscriber* subscriber = nullptr;
+  dds::DataReader* state_reader = nullptr;
+  std::vector<std::unique_ptr<ReaderListener>> listeners;
+  rtps::GuidPrefix_t own_prefix;
+
+  Outbox<msgs::AgentState> state_out;
+  Outbox<msgs::Region> region_out;
+  Outbox<msgs::Trajectory> trajectory_out;
+  Outbox<msgs::MissionStatus> mission_out;
+  Inbox<msgs::AgentState, StateMsg> state_in;
+  Inbox<msgs::Region, RegionMsg> region_in;
+  Inbox<msgs::Trajectory, TrajectoryMsg> trajectory_in;
+  Inbox<msgs::MissionStatus, MissionMsg> mission_in;
+
+  mutable std::mutex match_mutex;
+  std::vector<rtps::GUID_t> matched_state_writers;  // under match_mutex
+
+  void Create();
+  void Destroy();
+  dds::DomainParticipantQos ParticipantQos() const;
+  dds::Topic* MakeTopic(dds::TopicDataType* type, const char* name);
+  dds::DataWriter* MakeWriter(dds::Topic* topic, const dds::DataWriterQos& qos);
+  template <typename Idl, typename Plain, typename Handler>
+  void MakeReader(dds::Topic* topic, const dds::DataReaderQos& qos, Inbox<Idl, Plain>* box,
+                  const char* what, const Handler* handler, dds::DataReader** out);
+  template <typename Idl, typename Plain, typename Handler>
+  void Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const char* what,
+             const Handler& handler);
+  void OnStateMatched(const dds::SubscriptionMatchedStatus& info);
+  template <typename Idl, typename Plain>
+  bool Write(Outbox<Idl>* box, const Plain& m);
+};
+
+dds::DomainParticipantQos DdsNode::Impl::ParticipantQos() const {
+  const NetworkConfig& net = options.network;
+  dds::DomainParticipantQos qos = dds::PARTICIPANT_QOS_DEFAULT;
+  qos.name(options.name);
+  qos.wire_protocol().builtin.discovery_config.leaseDuration = Seconds(net.participant_lease_s);
+  qos.wire_protocol().builtin.discovery_config.leaseDuration_announcementperiod =
+      Seconds(net.announcement_period_s);
+  if (options.participant_id >= 0) qos.wire_protocol().participant_id = options.participant_id;
+  switch (net.transport) {
+    case NetworkConfig::Transport::kUdp: {
+      auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+      if (!net.interface.empty()) {
+        if (!rtps::IPLocator::isIPv4(net.interface)) {
+          throw std::runtime_error("DDS: interface '" + net.interface + "' is not an IPv4 address");
+        }
+        udp->interfaceWhiteList.push_back(net.interface);
+      }
+      qos.transport().use_builtin_transports = false;
+      qos.transport().user_transports.push_back(udp);
+      break;
+    }
+    case NetworkConfig::Transport::kShm:
+      qos.transport().use_builtin_transports = false;
+      qos.transport().user_transports.push_back(
+          std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>());
+      break;
+    case NetworkConfig::Transport::kBuiltin:
+      break;
+  }
+  AddInitialPeers(net, options.domain_id, &qos);
+  if (net.transport == NetworkConfig::Transport::kUdp && !net.initial_peers.empty()) {
+    // Unicast discovery only: an explicit metatraffic unicast locator keeps Fast DDS from
+    // listening on (and announcing to) the multicast group, so the peers list is the whole
+    // truth and a cut link really cuts discovery too.
+    rtps::Locator_t locator;
+    rtps::IPLocator::setIPv4(locator, net.interface.empty() ? "0.0.0.0" : net.interface);
+    locator.port = options.participant_id >= 0
+                       ? MetatrafficUnicastPort(options.domain_id, options.participant_id)
+                       : 0;
+    qos.wire_protocol().builtin.metatrafficUnicastLocatorList.push_back(locator);
+  }
+  return qos;
+}
+
+dds::Topic* DdsNode::Impl::MakeTopic(dds::TopicDataType* type, const char* name) {
+  dds::TypeSupport support(type);
+  if (support.register_type(participant) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error(std::string("DDS: cannot register type ") + support.get_type_name());
+  }
+  dds::Topic* topic =
+      participant->create_topic(name, support.get_type_name(), dds::TOPIC_QOS_DEFAULT);
+  if (topic == nullptr) throw std::runtime_error(std::string("DDS: cannot create topic ") + name);
+  return topic;
+}
+
+dds::DataWriter* DdsNode::Impl::MakeWriter(dds::Topic* topic, const dds::DataWriterQos& qos) {
+  dds::DataWriter* writer = publisher->create_datawriter(topic, qos, nullptr);
+  if (writer == nullptr) {
+    throw std::runtime_error("DDS: cannot create writer on " + topic->get_name());
+  }
+  return writer;
+}
+
+template <typename Idl, typename Plain, typename Handler>
+void DdsNode::Impl::MakeReader(dds::Topic* topic, const dds::DataReaderQos& qos,
+                               Inbox<Idl, Plain>* box, const char* what, const Handler* handler,
+                               dds::DataReader** out) {
+  std::function<void(const dds::SubscriptionMatchedStatus&)> on_match;
+  if (out == &state_reader) {
+    on_match = [this](const dds::SubscriptionMatchedStatus& info) { OnStateMatched(info); };
+  }
+  listeners.push_back(std::make_unique<ReaderListener>(
+      [this, box, what, handler](dds::DataReader* reader) { Drain(reader, box, what, *handler); },
+      std::move(on_match)));
+  dds::DataReader* reader = subscriber->create_datareader(
+      topic, qos, listeners.back().get(),
+      dds::StatusMask::data_available() << dds::StatusMask::subscription_matched());
+  if (reader == nullptr) {
+    throw std::runtime_error("DDS: cannot create reader on " + topic->get_name());
+  }
+  *out = reader;
+}
+
+void DdsNode::Impl::Create() {
+  const int domain = options.domain_id;
+  if (domain < 0 || domain > kMaxDomainId) {
+    throw std::runtime_error("DDS: domain id " + std::to_string(domain) + " is outside 0.." +
+                             std::to_string(kMaxDomainId));
+  }
+  if (options.participant_id >= 0 &&
+      MetatrafficUnicastPort(domain, options.participant_id) + 1 > kMaxPort) {
+    throw std::runtime_error("DDS: participant id " + std::to_string(options.participant_id) +
+                             " on domain " + std::to_string(domain) +
+                             " is beyond the UDP port range");
+  }
+  const dds::DomainParticipantQos participant_qos = ParticipantQos();
+  if (options.participant_id >= 0) {
+    if (!ExplicitIds::Reserve(options.participant_id)) {
+      throw std::runtime_error("DDS: participant id " + std::to_string(options.participant_id) +
+                               " is already used by another node of this process");
+    }
+    reserved_id = true;
+  }
+  DisableIntraprocessDelivery();
+  participant = dds::DomainParticipantFactory::get_instance()->create_participant(
+      static_cast<dds::DomainId_t>(domain), participant_qos, nullptr, dds::StatusMask::none());
+  if (participant == nullptr) {
+    std::string what = "DDS: cannot create participant";
+    if (!options.name.empty()) what += " '" + options.name + "'";
+    what += " on domain " + std::to_string(domain);
+    if (options.participant_id >= 0) {
+      what += " with participant id " + std::to_string(options.participant_id);
+    }
+    throw std::runtime_error(what);
+  }
+  own_prefix = participant->guid().guidPrefix;
+
+  dds::Topic* state = MakeTopic(new msgs::AgentStatePubSubType(), kStateTopic);
+  dds::Topic* region = MakeTopic(new msgs::RegionPubSubType(), kRegionTopic);
+  dds::Topic* trajectory = MakeTopic(new msgs::TrajectoryPubSubType(), kTrajectoryTopic);
+  dds::Topic* mission = MakeTopic(new msgs::MissionStatusPubSubType(), kMissionTopic);
+
+  publisher = participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT, nullptr);
+  subscriber = participant->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT, nullptr);
+  if (publisher == nullptr || subscriber == nullptr) {
+    throw std::runtime_error("DDS: cannot create publisher or subscriber on domain " +
+                             std::to_string(domain));
+  }
+  const NetworkConfig& net = options.network;
+  if (options.publish_state) state_out.writer = MakeWriter(state, StateWriterQos(net));
+  if (options.publish_region) region_out.writer = MakeWriter(region, BestEffortWriterQos());
+  if (options.publish_trajectory) {
+    trajectory_out.writer = MakeWriter(trajectory, BestEffortWriterQos());
+  }
+  if (options.publish_mission) mission_out.writer = MakeWriter(mission, MissionWriterQos());
+
+  // Readers last: from here on samples flow, and everything they touch exists.
+  dds::DataReader* unused = nullptr;
+  if (options.subscribe_state) {
+    MakeReader(state, StateReaderQos(net), &state_in, "state", &handlers.on_state, &state_reader);
+  }
+  if (options.subscribe_region) {
+    MakeReader(region, BestEffortReaderQos(), &region_in, "region", &handlers.on_region, &unused);
+  }
+  if (options.subscribe_trajectory) {
+    MakeReader(trajectory, BestEffortReaderQos(), &trajectory_in, "trajectory",
+               &handlers.on_trajectory, &unused);
+  }
+  if (options.subscribe_mission) {
+    MakeReader(mission, MissionReaderQos(), &mission_in, "mission", &handlers.on_mission, &unused);
+  }
+}
+
+void DdsNode::Impl::Destroy() {
+  closing = true;
+  if (reserved_id) {
+    ExplicitIds::Release(options.participant_id);
+    reserved_id = false;
+  }
+  if (participant == nullptr) return;
+  // Deleting a reader waits for a listener call in progress; Drain returns early once closing.
+  participant->delete_contained_entities();
+  dds::DomainParticipantFactory::get_instance()->delete_participant(participant);
+  participant = nullptr;
+}
+
+void DdsNode::Impl::OnStateMatched(const dds::SubscriptionMatchedStatus& info) {
+  const rtps::GUID_t writer = rtps::iHandle2GUID(info.last_publication_handle);
+  if (writer.guidPrefix == own_prefix) return;
+  std::lock_guard<std::mutex> lock(match_mutex);
+  auto it = std::find(matched_state_writers.begin(), matched_state_writers.end(), writer);
+  if (info.current_count_change > 0 && it == matched_state_writers.end()) {
+    matched_state_writers.push_back(writer);
+  } else if (info.current_count_change < 0 && it != matched_state_writers.end()) {
+    matched_state_writers.erase(it);
+  }
+}
+
+template <typename Idl, typename Plain, typename Handler>
+void DdsNode::Impl::Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const char* what,
+                          const Handler& handler) {
+  std::lock_guard<std::mutex> lock(box->mutex);
+  dds::SampleInfo info;
+  while (!closing && reader->take_next_sample(&box->idl, &info) == ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    const rtps::GUID_t writer = rtps::iHandle2GUID(info.publication_handle);
+    if (writer.guidPrefix == own_prefix) continue;
+    const std::int64_t now_ns = SystemNowNs();
+    const Reject converted = FromIdl(box->idl, &box->plain);
+    if (converted != Reject::kNone) {
+      gate.Refuse(converted, what, SenderOf(box->idl), now_ns);
+      continue;
+    }
+    if (gate.Admit(box->plain, WriterIdOf(writer), now_ns) != Reject::kNone) continue;
+    if (handler) handler(box->plain, now_ns);
+  }
+}
+
+template <typename Idl, typename Plain>
+bool DdsNode::Impl::Write(Outbox<Idl>* box, const Plain& m) {
+  if (box->writer == nullptr || closing) return false;
+  std::lock_guard<std::mutex> lock(box->mutex);
+  ToIdl(m, &box->idl);
+  return box->writer->write(&box->idl);
+}
+
+DdsNode::DdsNode(const DdsOptions& options, const ValidationLimits& limits, DdsHandlers handlers)
+    : impl_(std::make_unique<Impl>(options, limits, std::move(handlers))) {
+  try {
+    impl_->Create();
+  } catch (...) {
+    impl_->Destroy();
+    throw;
+  }
+}
+
+DdsNode::~DdsNode() { impl_->Destroy(); }
+
+bool DdsNode::Publish(const StateMsg& m) { return impl_->Write(&impl_->state_out, m); }
+bool DdsNode::Publish(const RegionMsg& m) { return impl_->Write(&impl_->region_out, m); }
+bool DdsNode::Publish(const TrajectoryMsg& m) { return impl_->Write(&impl_->trajectory_out, m); }
+bool DdsNode::Publish(const MissionMsg& m) { return impl_->Write(&impl_->mission_out, m); }
+
+RejectCounters DdsNode::Rejected() const { return impl_->gate.rejected(); }
+
+int DdsNode::MatchedPeers() const {
+  std::lock_guard<std::mutex> lock(impl_->match_mutex);
+  return static_cast<int>(impl_->matched_state_writers.size());
+}
+
+const DdsOptions& DdsNode::options() const { return impl_->options; }
+
+struct DdsExchange::Store {
+  std::mutex mutex;
+  std::array<std::optional<StateMsg>, kMaxDrones> peers;
+  std::optional<MissionMsg> mission;
+};
+
+namespace {
+
+DdsOptions DroneOptions(DdsOptions options) {
+  options.publish_state = options.publish_region = options.publish_trajectory = true;
+  options.publish_mission = false;
+  options.subscribe_state = options.subscribe_mission = true;
+  options.subscribe_region = options.subscribe_trajectory = false;
+  return options;
+}
+
+}  // namespace
+
+DdsExchange::DdsExchange(const DdsOptions& options, const ValidationLimits& limits)
+    : store_(std::make_unique<Store>()) {
+  Store* store = store_.get();
+  DdsHandlers handlers;
+  handlers.on_state = [store](const StateMsg& m, std::int64_t /*received_ns*/) {
+    std::lock_guard<std::mutex> lock(store->mutex);
+    store->peers[static_cast<std::size_t>(m.id)] = m;
+  };
+  handlers.on_mission = [store](const MissionMsg& m, std::int64_t /*received_ns*/) {
+    std::lock_guard<std::mutex> lock(store->mutex);
+    store->mission = m;
+  };
+  node_ = std::make_unique<DdsNode>(DroneOptions(options), limits, std::move(handlers));
+}
+
+DdsExchange::~DdsExchange() { node_.reset(); }
+
+void DdsExchange::Publish(const StateMsg& m) { node_->Publish(m); }
+void DdsExchange::Publish(const RegionMsg& m) { node_->Publish(m); }
+void DdsExchange::Publish(const TrajectoryMsg& m) { node_->Publish(m); }
+
+void DdsExchange::PeerStates(std::vector<StateMsg>* out) {
+  out->clear();
+  std::lock_guard<std::mutex> lock(store_->mutex);
+  for (const std::optional<StateMsg>& s : store_->peers) {
+    if (s) out->push_back(*s);
+  }
+}
+
+std::optional<MissionMsg> DdsExchange::Mission() {
+  std::lock_guard<std::mutex> lock(store_->mutex);
+  return store_->mission;
+}
+
+RejectCounters DdsExchange::Rejected() { return node_->Rejected(); }
+
+}  // namespace sprr::agents

@@ -1,0 +1,245 @@
+// The referee's verdicts from the drones' states alone, on a fake timeline (no processes, no
+// DDS): when it starts, capture, the two safety breaches, a lost drone, the time limit, and
+// that what it publishes is what a drone accepts.
+
+#include "sprr/agents/core/referee.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "sprr/agents/core/clock.h"
+#include "sprr/agents/core/mission_config.h"
+#include "sprr/agents/core/validate.h"
+#include "sprr/perception/world.h"
+#include "sprr/planner/sprr.h"
+#include "support/scenes.h"
+
+namespace sprr::agents {
+namespace {
+
+constexpr std::int64_t kT0_ns = 1'700'000'000 * kNsPerS;
+constexpr std::int64_t kTick_ns = 20'000'000;  // the drones' state period
+
+/// Two pursuers and an evader; the map is one wall at x = 12.
+struct Fixture {
+  MissionConfig mission = [] {
+    MissionConfig m = MissionConfig::ForFidelity(dynamics::Fidelity::kFull);
+    m.num_pursuers = 2;
+    m.peer_wait_s = 2.0;
+    m.t_limit_s = 10.0;
+    return m;
+  }();
+  perception::PointCloud wall = test::WallAtX(12.0, 0.0, 25.0);
+  perception::KdTree tree{wall};
+  Referee referee{mission, &tree, kT0_ns};
+
+  StateMsg State(int id, const Eigen::Vector3d& p, std::int64_t stamp_ns,
+                 Health health = Health::kFlying) const {
+    StateMsg m;
+    m.id = id;
+    m.role = mission.RoleOf(id);
+    m.stamp_ns = stamp_ns;
+    m.p = p;
+    m.health = health;
+    return m;
+  }
+  /// Every drone ready at its place; returns the epoch of the mission the referee starts.
+  std::int64_t Start(const std::vector<Eigen::Vector3d>& at) {
+    for (int id = 0; id < mission.num_drones(); ++id)
+      referee.OnState(State(id, at[static_cast<std::size_t>(id)], kT0_ns, Health::kReady));
+    EXPECT_TRUE(referee.Update(kT0_ns));
+    EXPECT_EQ(referee.Status().phase, MissionPhase::kRunning);
+    return referee.Status().epoch_ns;
+  }
+  /// The drones report `at` at stamp t and the referee judges then.
+  void Report(const std::vector<Eigen::Vector3d>& at, std::int64_t t,
+              const std::vector<int>& silent = {}) {
+    for (int id = 0; id < mission.num_drones(); ++id)
+      if (std::find(silent.begin(), silent.end(), id) == silent.end())
+        referee.OnState(State(id, at[static_cast<std::size_t>(id)], t));
+    referee.Update(t);
+  }
+  std::vector<std::string> EventKinds() {
+    std::vector<std::string> kinds;
+    for (const RefereeEvent& e : referee.TakeEvents()) kinds.push_back(e.kind);
+    return kinds;
+  }
+};
+
+const std::vector<Eigen::Vector3d> kApart = {{4, 4, 2}, {4, 20, 2}, {20, 12, 2.5}};
+
+bool Has(const std::vector<std::string>& kinds, const std::string& kind) {
+  return std::find(kinds.begin(), kinds.end(), kind) != kinds.end();
+}
+
+TEST(RefereeTest, StartsWhenEveryDroneIsReadyAtALeadTime) {
+  Fixture f;
+  const std::int64_t epoch = f.Start(kApart);
+  EXPECT_EQ(epoch, kT0_ns + SecondsToNs(kStartLeadS));
+  EXPECT_TRUE(f.referee.result().missing_at_start.empty());
+}
+
+TEST(RefereeTest, StartsWithoutAMissingPursuerAfterTheWaitButNeverWithoutTheEvader) {
+  // GIVEN pursuer 1 never comes
+  Fixture f;
+  f.referee.OnState(f.State(0, kApart[0], kT0_ns, Health::kReady));
+  f.referee.OnState(f.State(2, kApart[2], kT0_ns, Health::kReady));
+  EXPECT_FALSE(f.referee.Update(kT0_ns + kNsPerS));  // still waiting
+  // WHEN the wait is over THEN it starts and says who was missing
+  EXPECT_TRUE(f.referee.Update(kT0_ns + 2 * kNsPerS));
+  EXPECT_EQ(f.referee.Status().phase, MissionPhase::kRunning);
+  EXPECT_EQ(f.referee.result().missing_at_start, std::vector<int>{1});
+  // AND without the evader the wait ends in an abort
+  Fixture g;
+  g.referee.OnState(g.State(0, kApart[0], kT0_ns, Health::kReady));
+  g.referee.Update(kT0_ns + 3 * kNsPerS);
+  EXPECT_EQ(g.referee.Status().phase, MissionPhase::kAborted);
+}
+
+TEST(RefereeTest, CaptureIsAPursuerWithinTheCaptureRadiusAndNamesIt) {
+  Fixture f;
+  const std::int64_t epoch = f.Start(kApart);
+  std::vector<Eigen::Vector3d> at = kApart;
+  // GIVEN pursuer 1 at r_c + 1 cm from the evader: not yet
+  at[1] = at[2] + Eigen::Vector3d(0, f.mission.r_capture_m + 0.01, 0);
+  f.Report(at, epoch + kNsPerS);
+  EXPECT_FALSE(f.referee.ended());
+  // WHEN it comes to r_c - 1 cm THEN the mission is captured by drone 1, at that stamp
+  at[1] = at[2] + Eigen::Vector3d(0, f.mission.r_capture_m - 0.01, 0);
+  f.Report(at, epoch + kNsPerS + kTick_ns);
+  ASSERT_EQ(f.referee.Status().phase, MissionPhase::kCaptured);
+  EXPECT_EQ(f.referee.result().captured_by, 1);
+  EXPECT_NEAR(f.referee.result().capture_time_s, 1.02, 1e-9);
+  EXPECT_TRUE(f.referee.result().captured);
+  EXPECT_EQ(f.referee.result().separation_breaches, 0);
+}
+
+TEST(RefereeTest, CountsEachSeparationAndClearanceBreachOnceWhileItLasts) {
+  Fixture f;
+  const std::int64_t epoch = f.Start(kApart);
+  std::vector<Eigen::Vector3d> at = kApart;
+  // GIVEN the pursuers closer than 2 r_s for three samples and pursuer 0 within r_s of the wall
+  at[1] = at[0] + Eigen::Vector3d(0, 2 * f.mission.r_safe_m - 0.05, 0);
+  for (int k = 1; k <= 3; ++k) f.Report(at, epoch + k * kTick_ns);
+  at[1] = kApart[1];
+  f.Report(at, epoch + 4 * kTick_ns);
+  at[1] = at[0] + Eigen::Vector3d(0, 0.1, 0);  // a second breach
+  f.Report(at, epoch + 5 * kTick_ns);
+  at = kApart;
+  at[0] = Eigen::Vector3d(12.0 - f.mission.r_safe_m + 0.05, 4, 2);
+  f.Report(at, epoch + 6 * kTick_ns);
+  f.Report(at, epoch + 7 * kTick_ns);
+  // THEN two separation breaches and one clearance breach, with the minima seen
+  const RefereeResult& r = f.referee.result();
+  EXPECT_EQ(r.separation_breaches, 2);
+  EXPECT_EQ(r.clearance_breaches, 1);
+  EXPECT_NEAR(r.min_pursuer_separation_m, 0.1, 1e-9);
+  EXPECT_NEAR(r.min_obstacle_clearance_m, f.mission.r_safe_m - 0.05, 1e-6);
+  const std::vector<std::string> kinds = f.EventKinds();
+  EXPECT_TRUE(Has(kinds, "separation_breach"));
+  EXPECT_TRUE(Has(kinds, "clearance_breach"));
+  EXPECT_FALSE(f.referee.ended());  // a breach is recorded, the mission flies on
+}
+
+TEST(RefereeTest, ALostPursuerIsNotJudgedAndALostEvaderAbortsTheMission) {
+  Fixture f;
+  const std::int64_t epoch = f.Start(kApart);
+  std::vector<Eigen::Vector3d> at = kApart;
+  f.Report(at, epoch);
+  // GIVEN pursuer 1 falls silent; its last sample is stale after peer_lost_after_s
+  std::int64_t t = epoch;
+  for (int k = 1; k * kTick_ns <= SecondsToNs(f.mission.peer_lost_after_s) + kTick_ns; ++k) {
+    t = epoch + k * kTick_ns;
+    f.Report(at, t, {1});
+  }
+  EXPECT_EQ(f.referee.result().lost_drones, std::vector<int>{1});
+  EXPECT_TRUE(Has(f.EventKinds(), "drone_lost"));
+  // WHEN the evader comes within r_c of where the lost pursuer was THEN that is no capture
+  at[2] = at[1] + Eigen::Vector3d(0.1, 0, 0);
+  t += kTick_ns;
+  f.Report(at, t, {1});
+  EXPECT_FALSE(f.referee.ended());
+  // AND when the evader falls silent, the mission is aborted
+  for (int k = 1; k * kTick_ns <= SecondsToNs(f.mission.peer_lost_after_s) + kTick_ns; ++k)
+    f.Report(at, t + k * kTick_ns, {1, 2});
+  EXPECT_EQ(f.referee.Status().phase, MissionPhase::kAborted);
+  EXPECT_EQ(f.referee.result().reason, "the evader was lost");
+}
+
+TEST(RefereeTest, TimesOutAtTheLimit) {
+  Fixture f;
+  const std::int64_t epoch = f.Start(kApart);
+  f.Report(kApart, epoch + SecondsToNs(f.mission.t_limit_s) - kTick_ns);
+  EXPECT_FALSE(f.referee.ended());
+  f.Report(kApart, epoch + SecondsToNs(f.mission.t_limit_s));
+  EXPECT_EQ(f.referee.Status().phase, MissionPhase::kTimeout);
+  EXPECT_FALSE(f.referee.result().captured);
+}
+
+/// What a drone accepts from the referee (validate.h), for drone 0.
+Validator DroneValidator(const MissionConfig& m) { return Validator(ValidationLimitsFor(m, 0)); }
+
+TEST(RefereeTest, AbortBeforeTheStartPassesTheDronesValidator) {
+  // GIVEN a referee whose drones never come
+  Fixture f;
+  // WHEN the wait runs out, THEN the abort it publishes is one every drone accepts (it was
+  // dropped as malformed, for want of an epoch, and the drones timed out instead)
+  const std::int64_t now = kT0_ns + 3 * kNsPerS;
+  EXPECT_TRUE(f.referee.Update(now));
+  ASSERT_EQ(f.referee.Status().phase, MissionPhase::kAborted);
+  EXPECT_EQ(DroneValidator(f.mission).Check(f.referee.Status(), now), Reject::kNone);
+  // AND a Ctrl-C before the start gives an acceptable abort too
+  Fixture g;
+  g.referee.Update(kT0_ns + kNsPerS);
+  g.referee.Abort(kT0_ns + kNsPerS, "interrupted (Ctrl-C)");
+  g.referee.Update(kT0_ns + kNsPerS + kTick_ns);
+  EXPECT_EQ(DroneValidator(g.mission).Check(g.referee.Status(), kT0_ns + kNsPerS + kTick_ns),
+            Reject::kNone);
+}
+
+TEST(RefereeTest, EvaderRegionVolumeIsTheRefereesOwn) {
+  // GIVEN a referee of the default mission whose five drones are ready at known places
+  const MissionConfig mission = MissionConfig::ForFidelity(dynamics::Fidelity::kFull);
+  const perception::World world = perception::GenerateWorld({});
+  const perception::KdTree tree(world.points);
+  Referee referee(mission, &tree, kT0_ns);
+  const std::vector<Eigen::Vector3d> at = {
+      {4, 4, 2}, {20, 4, 2}, {4, 20, 2}, {20, 20, 2}, {12.5, 12.5, 2.5}};
+  const auto state = [&](int id, std::int64_t stamp_ns) {
+    StateMsg m;
+    m.id = id;
+    m.role = mission.RoleOf(id);
+    m.stamp_ns = stamp_ns;
+    m.p = at[static_cast<std::size_t>(id)];
+    m.health = Health::kReady;
+    return m;
+  };
+  for (int id = 0; id < mission.num_drones(); ++id) referee.OnState(state(id, kT0_ns));
+  ASSERT_TRUE(referee.Update(kT0_ns));
+  const std::int64_t epoch = referee.Status().epoch_ns;
+  // WHEN they report from the running mission
+  const std::int64_t now = epoch + kNsPerS;
+  for (int id = 0; id < mission.num_drones(); ++id) referee.OnState(state(id, now));
+  referee.Update(now);
+  // THEN the volume it shows is the evader's SPRR as the referee builds it from the states
+  planner::SprrParams params;
+  params.world = mission.world;
+  params.r_plan_m = mission.r_plan_m();
+  params.sensing_range_m = mission.sensing_range_m;
+  const planner::SprrBuilder builder(&tree, params);
+  std::vector<planner::AgentPosition> pursuers;
+  for (int id = 0; id < mission.num_pursuers; ++id)
+    pursuers.push_back({id, Role::kPursuer, at[static_cast<std::size_t>(id)], 0});
+  planner::Region region;
+  builder.Build({mission.evader_id(), Role::kEvader, at.back(), 0}, pursuers, &region);
+  ASSERT_FALSE(region.polytope.empty());
+  ASSERT_TRUE(referee.has_sample());
+  EXPECT_GT(referee.sample().evader_volume_m3, 1.0);
+  EXPECT_NEAR(referee.sample().evader_volume_m3, region.polytope.Volume(), 1e-9);
+  EXPECT_NEAR(referee.Status().evader_volume_m3, region.polytope.Volume(), 1e-9);
+}
+
+}  // namespace
+}  // namespace sprr::agents

@@ -1,0 +1,306 @@
+// The distributed stack end to end: sprr_launch runs the referee and one sprr_agent process per
+// drone over Fast DDS on loopback (UDPv4 only, initial peers 127.0.0.1), in real time. Each test
+// uses a DDS domain no other test uses (220..229) and a fresh run folder; the launcher kills
+// only its own children, and each test ends any process it started itself.
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "support/process.h"
+#include "support/repo.h"
+
+namespace sprr::agents {
+namespace {
+
+namespace fs = std::filesystem;
+
+using test::RepoRoot;
+fs::path BinDir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// The default scenario with its airframe made absolute and the launch section replaced.
+fs::path WriteScenario(const fs::path& dir, const std::string& start_delays,
+                       const std::string& faults, double peer_wait_s = 20.0, int pursuers = 4,
+                       int t_limit_s = 120) {
+  std::string text = ReadFile(RepoRoot() / "deploy/scenarios/default.yaml");
+  text = std::regex_replace(text, std::regex("pursuers: 4 "),
+                            "pursuers: " + std::to_string(pursuers) + " ");
+  text = std::regex_replace(text, std::regex("t_limit_s: 120 "),
+                            "t_limit_s: " + std::to_string(t_limit_s) + " ");
+  text = std::regex_replace(text, std::regex("wait_s: 20 "),
+                            "wait_s: " + std::to_string(peer_wait_s) + " ");
+  text = std::regex_replace(text, std::regex("airframe: \\.\\./airframes/default\\.yaml"),
+                            "airframe: " + (RepoRoot() / "deploy/airframes/default.yaml").string());
+  text = std::regex_replace(text, std::regex("start_delay_s: \\{\\}"),
+                            "start_delay_s: " + start_delays);
+  text = std::regex_replace(text, std::regex("faults: \\[\\]"), "faults: " + faults);
+  fs::create_directories(dir);
+  const fs::path path = dir / "scenario.yaml";
+  std::ofstream(path) << text;
+  return path;
+}
+
+// Runs a command to completion; returns its exit code (128 + signal if killed, -2 if it
+// outlived the longest mission a test plans, with the launcher's own grace periods).
+int RunCommand(const std::vector<std::string>& args, const fs::path& log) {
+  return test::RunProcess(args, log, std::chrono::seconds(600));
+}
+
+struct LaunchRun {
+  int exit_code = -1;
+  nlohmann::json summary;
+  fs::path dir;
+};
+
+LaunchRun Launch(const std::string& name, int domain, const std::string& start_delays = "{}",
+                 const std::string& faults = "[]", double peer_wait_s = 20.0, int pursuers = 4,
+                 int t_limit_s = 120) {
+  LaunchRun run;
+  const fs::path base = fs::path(::testing::TempDir()) / ("sprr_launch_" + name);
+  fs::remove_all(base);
+  const fs::path scenario =
+      WriteScenario(base, start_delays, faults, peer_wait_s, pursuers, t_limit_s);
+  run.dir = base / "run";
+  run.exit_code = RunCommand({(BinDir() / "sprr_launch").string(), scenario.string(), "--out",
+                              run.dir.string(), "--domain", std::to_string(domain)},
+                             base / "launch.log");
+  const fs::path summary = run.dir / "summary.json";
+  if (fs::exists(summary)) run.summary = nlohmann::json::parse(ReadFile(summary), nullptr, false);
+  return run;
+}
+
+// What every run of the default scenario must show, whatever was done to it.
+void ExpectSafeCapture(const LaunchRun& run) {
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object()) << "no summary.json in " << run.dir << "\n"
+                             << ReadFile(run.dir.parent_path() / "launch.log");
+  EXPECT_TRUE(s.value("captured", false)) << s.dump(2);
+  EXPECT_LE(s.value("capture_time_s", 1e9), s.value("t_limit_s", 0.0));
+  const double r_s = s.value("r_safe_m", 0.0);
+  EXPECT_GT(r_s, 0.0);
+  EXPECT_GE(s.value("min_pursuer_separation_m", 0.0), 2 * r_s);
+  EXPECT_GE(s.value("min_obstacle_clearance_m", 0.0), r_s);
+  EXPECT_TRUE(s["crashed_processes"].is_array());
+  EXPECT_TRUE(s["crashed_processes"].empty()) << s["crashed_processes"].dump();
+}
+
+TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
+  // GIVEN the default scenario: 4 pursuers and an MCP evader, each its own process
+  // WHEN the launcher runs it
+  const LaunchRun run = Launch("default", 220);
+  // THEN the evader is captured within the limit with 2 r_s between pursuers and r_s from the
+  // map, every process exits 0, and the run folder has everything a user looks at
+  EXPECT_EQ(run.exit_code, 0);
+  ExpectSafeCapture(run);
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object());
+  for (const auto& p : s["processes"]) {
+    EXPECT_TRUE(p.value("exited", false)) << p.dump();
+    EXPECT_EQ(p.value("exit_code", -1), 0) << p.dump();
+  }
+  EXPECT_EQ(s["processes"].size(), 6u);
+  EXPECT_EQ(s.value("rejected_messages", -1), 0);
+  for (const char* stage :
+       {"own_region", "evader_region", "strategy", "front_end", "back_end", "replan_cycle"}) {
+    ASSERT_TRUE(s["timing_ms"].contains(stage)) << stage;
+    EXPECT_GT(s["timing_ms"][stage].value("count", 0), 0) << stage;
+    EXPECT_LE(s["timing_ms"][stage].value("p50", 1e9), s["timing_ms"][stage].value("p99", -1.0));
+  }
+  EXPECT_GT(s["cpu_percent"].value("mean", 0.0), 0.0);
+  for (int id = 0; id < 5; ++id) {
+    const std::string k = std::to_string(id);
+    EXPECT_TRUE(fs::exists(run.dir / ("drone_" + k + ".csv"))) << id;
+    EXPECT_TRUE(fs::exists(run.dir / ("drone_" + k + "_timing.csv"))) << id;
+  }
+  for (const char* f : {"referee.csv", "events.csv", "scenario.yaml", "launch_events.csv"})
+    EXPECT_TRUE(fs::exists(run.dir / f)) << f;
+}
+
+TEST(LaunchTest, LateDroneJoinsInFlightAndMalformedSamplesAreDroppedAndCounted) {
+  // GIVEN the default scenario whose referee waits only 3 s, with pursuer 2 started 8 s after
+  // the others (so after the start), and a rogue process publishing malformed samples into
+  // the same domain throughout the run, among them samples under drone 0's id
+  constexpr int kDomain = 221;
+  const fs::path base = fs::path(::testing::TempDir()) / "sprr_launch_rogue";
+  fs::remove_all(base);
+  const fs::path scenario = WriteScenario(base / "rogue", "{2: 8.0}", "[]", 3.0);
+  const pid_t rogue = fork();
+  if (rogue == 0) {
+    const std::string bin = (BinDir() / "sprr_rogue").string();
+    const std::string sc = scenario.string();
+    std::FILE* f = std::fopen((base / "rogue.log").c_str(), "w");
+    if (f != nullptr) dup2(fileno(f), STDOUT_FILENO);
+    execl(bin.c_str(), bin.c_str(), "--scenario", sc.c_str(), "--domain", "221", "--duration", "40",
+          "--rate", "20", "--target", "0", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // WHEN the launcher runs it
+  const LaunchRun run = Launch("late", kDomain, "{2: 8.0}", "[]", 3.0);
+  kill(rogue, SIGINT);
+  int status = 0;
+  waitpid(rogue, &status, 0);
+  // THEN the mission started without pursuer 2, which joined in flight; the run still
+  // captures safely with every process exiting 0; and the malformed samples were dropped and
+  // counted by their reasons
+  EXPECT_EQ(run.exit_code, 0);
+  ExpectSafeCapture(run);
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object());
+  EXPECT_EQ(s["missing_at_start"], nlohmann::json::array({2})) << s["missing_at_start"].dump();
+  EXPECT_TRUE(s["drones"]["2"].value("joined_late", false)) << s["drones"]["2"].dump();
+  EXPECT_GT(s.value("rejected_messages", 0), 0);
+  const auto& by = s["rejected_by_reason"];
+  for (const char* reason : {"nan", "outside_q", "speed", "future_stamp", "unknown_role",
+                             "role_mismatch", "bad_id", "oversized", "spoofed_id"})
+    EXPECT_GT(by.value(reason, 0), 0) << reason << ": " << by.dump();
+}
+
+TEST(LaunchTest, KilledDroneIsNoticedWithinASecondAndTheRestCapture) {
+  // GIVEN the default scenario with five pursuers, pursuer 4 killed (SIGKILL) 8 s after the
+  // start. (Four survivors: three SPRR pursuers capture too, but in 3-D they enclose the
+  // evader only against walls and obstacles, and at full fidelity took up to 120 s and more
+  // in 4 of 20 simulated trials, so they would make this test a lottery.) The limit is 240 s:
+  // what is tested is that the rest capture, and an MCP evader that slips out of a closing
+  // ring (as one did at 55 s in a clean run) takes a while to corner again.
+  // WHEN the launcher runs it
+  const LaunchRun run = Launch("kill", 222, "{}", "[{at_s: 8.0, drone: 4, action: kill}]", 20.0,
+                               /*pursuers=*/5, /*t_limit_s=*/240);
+  // THEN every surviving drone noticed the loss within 1 s, the scheduled kill is no crash,
+  // and the other four pursuers still capture safely
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object());
+  ExpectSafeCapture(run);
+  ASSERT_EQ(s["faults"].size(), 1u);
+  const auto& noticed = s["faults"][0]["noticed_by"];
+  for (int id : {0, 1, 2, 3, 5}) {
+    const std::string k = std::to_string(id);
+    ASSERT_TRUE(noticed.contains(k) && noticed[k].is_number())
+        << "drone " << id << " never noticed: " << s["faults"].dump();
+    EXPECT_LE(noticed[k].get<double>(), 1.0) << "drone " << id;
+  }
+  EXPECT_EQ(run.exit_code, 0);
+  for (const auto& p : s["processes"])
+    if (p.value("name", "") == "drone_4") {
+      EXPECT_TRUE(p.value("expected", false)) << p.dump();
+    }
+}
+
+TEST(LaunchTest, FrozenDroneIsDroppedThenRejoinsWhenResumed) {
+  // GIVEN the default scenario with pursuer 2 frozen (SIGSTOP) 6 s after the start and thawed
+  // (SIGCONT) 3 s later, as a hung flight computer that recovers would be
+  // WHEN the launcher runs it
+  const LaunchRun run =
+      Launch("freeze", 224, "{}",
+             "[{at_s: 6.0, drone: 2, action: stop}, {at_s: 9.0, drone: 2, action: resume}]");
+  // THEN every peer dropped the frozen drone within 1 s and took it back within 1 s of the
+  // thaw; the thawed drone knew it had been away, threw away the samples that went stale
+  // while it slept (counted, not used), and the team still captured safely with every process
+  // exiting 0
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object());
+  ExpectSafeCapture(run);
+  EXPECT_EQ(run.exit_code, 0);
+  ASSERT_EQ(s["faults"].size(), 2u) << s["faults"].dump();
+  for (const auto& fault : s["faults"]) {
+    const auto& noticed = fault["noticed_by"];
+    for (int id : {0, 1, 3, 4}) {
+      const std::string k = std::to_string(id);
+      ASSERT_TRUE(noticed.contains(k) && noticed[k].is_number())
+          << "drone " << id << " never noticed the " << fault.value("action", "?") << ": "
+          << s["faults"].dump();
+      EXPECT_LE(noticed[k].get<double>(), 1.0) << "drone " << id << ", " << fault.dump();
+    }
+  }
+  ASSERT_TRUE(s["drones"].contains("2")) << "no record of the frozen drone: " << s.dump();
+  const auto& thawed = s["drones"]["2"];
+  bool resumed = false;
+  for (const auto& e : thawed["peer_events"]) resumed |= e.value("kind", "") == "resumed";
+  EXPECT_TRUE(resumed) << thawed["peer_events"].dump();
+  EXPECT_GT(thawed["rejected_by_reason"].value("stale_stamp", 0), 0) << thawed.dump();
+  for (const auto& p : s["processes"]) EXPECT_EQ(p.value("exit_code", -1), 0) << p.dump();
+}
+
+TEST(LaunchTest, BadScenarioFailsAtStartNamingTheKey) {
+  // GIVEN a scenario whose r_safe_m is negative
+  const fs::path dir = fs::path(::testing::TempDir()) / "sprr_launch_bad";
+  fs::remove_all(dir);
+  fs::path scenario = WriteScenario(dir, "{}", "[]");
+  std::string text = ReadFile(scenario);
+  text = std::regex_replace(text, std::regex("r_safe_m: 0\\.3"), "r_safe_m: -1");
+  std::ofstream(scenario) << text;
+  // WHEN the launcher and an agent are started on it
+  const int launch = RunCommand({(BinDir() / "sprr_launch").string(), scenario.string(), "--out",
+                                 (dir / "run").string(), "--domain", "223"},
+                                dir / "launch.log");
+  const int agent = RunCommand({(BinDir() / "sprr_agent").string(), "--id", "0", "--role",
+                                "pursuer", "--scenario", scenario.string(), "--domain", "223"},
+                               dir / "agent.log");
+  // THEN both fail at once with exit code 2 and a message naming the file and the key
+  EXPECT_EQ(launch, 2);
+  EXPECT_EQ(agent, 2);
+  for (const char* log : {"launch.log", "agent.log"}) {
+    const std::string out = ReadFile(dir / log);
+    EXPECT_NE(out.find("limits.r_safe_m"), std::string::npos) << out;
+    EXPECT_NE(out.find(scenario.string()), std::string::npos) << out;
+  }
+}
+
+TEST(LaunchTest, EveryToolAnswersABadCommandLineWithCodeTwoAndHelpWithZero) {
+  // GIVEN each of the stack's tools with the options it requires (the scenario need not exist:
+  // the command line is judged before any file is read)
+  const fs::path dir = fs::path(::testing::TempDir()) / "sprr_cli";
+  fs::create_directories(dir);
+  const std::string scenario = (dir / "never_read.yaml").string();
+  const std::vector<std::pair<std::string, std::vector<std::string>>> tools = {
+      {"sprr_agent", {"--id", "0", "--role", "pursuer", "--scenario", scenario}},
+      {"sprr_referee", {"--scenario", scenario}},
+      {"sprr_rogue", {"--scenario", scenario}},
+      {"sprr_launch", {scenario}},
+      {"sprr_sim", {"--out", (dir / "sim").string()}},
+  };
+  for (const auto& [tool, required] : tools) {
+    const std::string bin = (BinDir() / tool).string();
+    const fs::path log = dir / (tool + ".log");
+    // WHEN it is given an option it does not know
+    std::vector<std::string> args = {bin};
+    args.insert(args.end(), required.begin(), required.end());
+    args.push_back("--no-such-option");
+    const int unknown = RunCommand(args, log);
+    const std::string said_unknown = ReadFile(log);
+    // THEN it exits 2 naming the option
+    EXPECT_EQ(unknown, 2) << tool << ": " << said_unknown;
+    EXPECT_NE(said_unknown.find("--no-such-option"), std::string::npos)
+        << tool << ": " << said_unknown;
+    // WHEN a required option is missing THEN it exits 2 saying so and pointing at --help
+    const int missing = RunCommand({bin}, log);
+    const std::string said_missing = ReadFile(log);
+    EXPECT_EQ(missing, 2) << tool << ": " << said_missing;
+    EXPECT_NE(said_missing.find("is required"), std::string::npos) << tool << ": " << said_missing;
+    EXPECT_NE(said_missing.find("--help"), std::string::npos) << tool << ": " << said_missing;
+    // WHEN it is asked for --help THEN it exits 0 with a usage text
+    EXPECT_EQ(RunCommand({bin, "--help"}, log), 0) << tool;
+    EXPECT_NE(ReadFile(log).find("Usage"), std::string::npos) << tool;
+  }
+}
+
+}  // namespace
+}  // namespace sprr::agents
