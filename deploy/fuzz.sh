@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets (fuzz/) with clang into build-fuzz/ and runs each for SECONDS
+# Builds the libFuzzer targets (tests/fuzz/) with clang into build-fuzz/ and runs each for SECONDS
 # (default 60): fuzz_pcd (the PCD loader), fuzz_scenario (the scenario loader), fuzz_wire (IDL
-# bytes -> conversion -> validation). Each starts from the seed corpus in fuzz/corpus/<name>
+# bytes -> conversion -> validation). Each starts from the seed corpus in tests/fuzz/corpus/<name>
 # plus what earlier runs kept in build-fuzz/corpus/<name>. A crash, a hang (one input > 10 s),
 # a leak, a sanitizer report or a broken invariant is a finding: the input is saved to
 # build-fuzz/findings/<name>/ and the script exits 1.
@@ -18,7 +18,7 @@ build_dir=${FUZZ_BUILD_DIR:-$root/build-fuzz}
 jobs=${JOBS:-$(nproc)}
 
 command -v clang++ >/dev/null || { echo "fuzz: clang++ not found (deploy/install-deps.sh installs it)" >&2; exit 1; }
-cmake -S "$root/fuzz" -B "$build_dir" -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ >/dev/null
+cmake -S "$root/tests/fuzz" -B "$build_dir" -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ >/dev/null
 cmake --build "$build_dir" -j "$jobs" --target "${targets[@]/#/fuzz_}"
 
 status=0
@@ -26,7 +26,7 @@ for t in "${targets[@]}"; do
   corpus="$build_dir/corpus/$t"
   findings="$build_dir/findings/$t"
   mkdir -p "$corpus" "$findings"
-  seeds=("$root/fuzz/corpus/$t")
+  seeds=("$root/tests/fuzz/corpus/$t")
   [ -d "${seeds[0]}" ] || { echo "fuzz: $t: no seed corpus ${seeds[0]}, starting empty" >&2; seeds=(); }
   echo "fuzz: $t for ${seconds} s"
   # -timeout: one input running longer is a hang; -rss_limit_mb: a memory blow-up is a finding.

@@ -17,6 +17,7 @@ packages=(
   python3 python3-matplotlib python3-yaml    # run plots
   iproute2               # network namespaces in multi-host tests
   clang libclang-rt-14-dev  # libFuzzer and the sanitizers of the fuzz targets (deploy/fuzz.sh)
+  clang-tidy             # deploy/lint.sh
 )
 
 missing=()

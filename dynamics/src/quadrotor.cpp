@@ -12,9 +12,9 @@
 namespace sprr::dynamics {
 namespace {
 
-using Vector17d = Eigen::Matrix<double, 17, 1>;
-
 constexpr int kStateSize = 17;
+using Vector17d = Eigen::Matrix<double, kStateSize, 1>;
+
 // What CVODE integrates: the first 13 components; the rotor speeds (the last 4) are solved
 // in closed form.
 constexpr int kIntegrated = 13;

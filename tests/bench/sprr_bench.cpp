@@ -332,7 +332,10 @@ Stats BenchReplanCycle(const Scene& scene, int configs) {
   constexpr double kStartAccelMaxMps2 = 1.0;
   const auto tc = sprr::agents::MissionConfig::ForFidelity(sprr::dynamics::Fidelity::kTrajectory);
   const std::size_t count = static_cast<std::size_t>(scene.num_pursuers) + 1;
-  std::vector<DroneLogic> drones = sprr::agents::MakeDrones(scene.planning, tc);
+  std::vector<DroneLogic> drones;
+  for (int k = 0; k < tc.num_drones(); ++k)
+    drones.emplace_back(sprr::agents::DroneConfigFor(tc, k), &scene.planning.tree,
+                        &scene.planning.route_voxels);
   std::vector<std::unique_ptr<sprr::planner::LocalPlanner>> planners;
   for (std::size_t k = 0; k < count; ++k)
     planners.push_back(std::make_unique<sprr::planner::LocalPlanner>(

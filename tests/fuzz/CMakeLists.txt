@@ -8,7 +8,7 @@ cmake_minimum_required(VERSION 3.22)
 project(sprr_fuzz LANGUAGES C CXX)
 
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-  message(FATAL_ERROR "fuzz/: configure with clang (CMAKE_CXX_COMPILER=clang++); deploy/fuzz.sh does")
+  message(FATAL_ERROR "tests/fuzz/: configure with clang (CMAKE_CXX_COMPILER=clang++); deploy/fuzz.sh does")
 endif()
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -17,7 +17,7 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 
-set(root ${CMAKE_CURRENT_SOURCE_DIR}/..)
+set(root ${CMAKE_CURRENT_SOURCE_DIR}/../..)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(fastcdr REQUIRED)
@@ -39,7 +39,7 @@ add_custom_command(
   VERBATIM)
 
 set(includes ${root}/perception/include ${root}/planner/include ${root}/dynamics/include
-             ${root}/agents/include)
+             ${root}/agents/core/include ${root}/agents/config/include ${root}/agents/net/include)
 
 add_executable(fuzz_pcd pcd_fuzz.cpp ${root}/perception/src/pcd_reader.cpp)
 target_include_directories(fuzz_pcd PRIVATE ${includes})
@@ -48,7 +48,8 @@ target_link_options(fuzz_pcd PRIVATE ${sanitize})
 
 # scenario.cpp also holds the map and start helpers; what they reach is compiled (small
 # perception and planner sources) or stubbed (scenario_stubs.cpp: the closed loop).
-add_executable(fuzz_scenario scenario_fuzz.cpp scenario_stubs.cpp ${root}/agents/src/scenario.cpp
+add_executable(fuzz_scenario scenario_fuzz.cpp scenario_stubs.cpp ${root}/agents/config/src/scenario.cpp
+               ${root}/agents/core/src/mission_config.cpp
                ${root}/dynamics/src/params.cpp ${root}/planner/src/strategy.cpp
                ${root}/planner/src/polytope.cpp ${root}/perception/src/world.cpp
                ${root}/perception/src/kdtree.cpp ${root}/perception/src/voxel_map.cpp
@@ -57,8 +58,8 @@ target_include_directories(fuzz_scenario PRIVATE ${includes})
 target_link_libraries(fuzz_scenario PRIVATE Eigen3::Eigen yaml-cpp)
 target_link_options(fuzz_scenario PRIVATE ${sanitize})
 
-set(wire_sources ${SPRR_IDL_OUT_DIR}/sprr_msgs.cxx ${root}/agents/src/convert.cpp
-                 ${root}/agents/src/validate.cpp ${root}/agents/src/messages.cpp
+set(wire_sources ${SPRR_IDL_OUT_DIR}/sprr_msgs.cxx ${root}/agents/net/src/convert.cpp
+                 ${root}/agents/core/src/validate.cpp ${root}/agents/core/src/messages.cpp
                  ${root}/planner/src/trajectory.cpp)
 add_executable(fuzz_wire wire_fuzz.cpp ${wire_sources})
 target_include_directories(fuzz_wire PRIVATE ${includes})
@@ -66,7 +67,7 @@ target_include_directories(fuzz_wire SYSTEM PRIVATE ${SPRR_IDL_OUT_DIR})
 target_link_libraries(fuzz_wire PRIVATE Eigen3::Eigen fastcdr)
 target_link_options(fuzz_wire PRIVATE ${sanitize})
 
-# The wire seed corpus generator (not a fuzz target): build-fuzz/wire_seeds fuzz/corpus/wire
+# The wire seed corpus generator (not a fuzz target): build-fuzz/wire_seeds tests/fuzz/corpus/wire
 add_executable(wire_seeds wire_seeds.cpp ${wire_sources})
 target_include_directories(wire_seeds PRIVATE ${includes})
 target_include_directories(wire_seeds SYSTEM PRIVATE ${SPRR_IDL_OUT_DIR})

@@ -1,7 +1,7 @@
-// Writes the wire fuzzer's seed corpus (fuzz/corpus/wire): one valid sample of each topic, as
+// Writes the wire fuzzer's seed corpus (tests/fuzz/corpus/wire): one valid sample of each topic, as
 // the stack's own ToIdl and the generated serializer put it on the wire, with the fuzz input's
 // header (topic byte, receiver clock offset 0). Run by hand after an IDL change:
-//   build-fuzz/wire_seeds fuzz/corpus/wire
+//   build-fuzz/wire_seeds tests/fuzz/corpus/wire
 
 #include <fastcdr/Cdr.h>
 #include <fastcdr/FastBuffer.h>

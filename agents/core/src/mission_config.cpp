@@ -93,14 +93,6 @@ AgentConfig AgentConfigFor(const MissionConfig& mission, int id, const Eigen::Ve
   return c;
 }
 
-std::vector<DroneLogic> MakeDrones(const PlanningMap& map, const MissionConfig& mission) {
-  std::vector<DroneLogic> drones;
-  drones.reserve(static_cast<std::size_t>(mission.num_drones()));
-  for (int k = 0; k < mission.num_drones(); ++k)
-    drones.emplace_back(DroneConfigFor(mission, k), &map.tree, &map.route_voxels);
-  return drones;
-}
-
 ValidationLimits ValidationLimitsFor(const MissionConfig& mission, int self_id) {
   ValidationLimits limits;
   limits.world = mission.world;

@@ -1,5 +1,7 @@
-// DroneLogic's motion layer: the same for every pursuer method (goal lookahead, planning past
-// the evader's bisector, the endgame's points kept exact).
+// DroneLogic: the goal each role and method chooses (the paper's eq. 13 for SPRR, the
+// evader's policy, hold without a usable region), and the motion layer, the same for every
+// pursuer method (goal lookahead, planning past the evader's bisector, the endgame's points
+// kept exact).
 
 #include "sprr/agents/core/drone_logic.h"
 
@@ -120,6 +122,82 @@ TEST(DroneLogicTest, EndgamePointsAreNotMovedByTheLookahead) {
   const planner::Goal g = logic.Decide(holder, ring).goal;
   EXPECT_EQ(g.kind, GoalKind::kMakeRoom);
   EXPECT_LT((g.point - ring[1].position).norm(), 0.5);
+}
+
+// Four pursuers around an evader in the middle of an empty Q, none close enough for the endgame.
+const Eigen::Vector3d kEvaderAt(12.5, 12.5, 2.5);
+std::vector<AgentPosition> Ring() {
+  return {{0, Role::kPursuer, {7.5, 12.5, 2.5}},
+          {1, Role::kPursuer, {17.5, 12.5, 2.5}},
+          {2, Role::kPursuer, {12.5, 7.5, 2.5}},
+          {3, Role::kPursuer, {12.5, 17.5, 2.5}},
+          {4, Role::kEvader, kEvaderAt}};
+}
+
+TEST(DroneLogicTest, AnSprrPursuerHeadsForTheCentroidOfTheFaceItSharesWithTheEvader) {
+  // GIVEN pursuer 0 of the ring, with the paper's goal (no lookahead)
+  const std::vector<AgentPosition> ring = Ring();
+  DroneLogic logic(PursuerConfig(PursuerMethod::kSprr, 0.0, false), &kEmptyMap);
+  const std::vector<AgentPosition> others(ring.begin() + 1, ring.end());
+  const Decision& d = logic.Decide(ring[0].position, others);
+  // THEN (eq. 13) its goal is the centroid of its face of the evader's region: on the
+  // bisector x = 10 between it and the evader, level with both
+  ASSERT_EQ(d.goal.kind, GoalKind::kSharedFace);
+  const planner::Polytope& evader = logic.evader_region().polytope;
+  const int face = evader.FindFace({FaceKind::kPeer, 0});
+  ASSERT_GE(face, 0);
+  EXPECT_LT((d.goal.point - evader.FaceCentroid(face)).norm(), 1e-9);
+  EXPECT_NEAR(d.goal.point.x(), 10.0, 1e-6);
+  EXPECT_NEAR(d.goal.point.y(), 12.5, 1e-6);
+  EXPECT_GT(d.evader_volume_m3, 0.0);
+}
+
+TEST(DroneLogicTest, APursuerWithoutASharedFaceChasesTheEvader) {
+  // GIVEN pursuer 0 behind teammate 1 on the line to the evader: its cell does not touch the
+  // evader's
+  DroneLogic logic(PursuerConfig(PursuerMethod::kSprr, 0.0, false), &kEmptyMap);
+  const std::vector<AgentPosition> peers = {{1, Role::kPursuer, {9.0, 12.5, 2.5}},
+                                            {2, Role::kEvader, kEvaderAt}};
+  const Decision& d = logic.Decide({4.0, 12.5, 2.5}, peers);
+  // THEN it heads for the evader (projected into its own cell)
+  EXPECT_EQ(d.goal.kind, GoalKind::kChaseEvader);
+  EXPECT_GT(d.goal.point.x(), 4.0);
+}
+
+TEST(DroneLogicTest, AnMcpEvaderHeadsForItsRegionsCentroidAndABvcgPursuerForTheEvader) {
+  const std::vector<AgentPosition> ring = Ring();
+  // GIVEN the evader in the middle of the ring with the MCP policy
+  DroneConfig ec;
+  ec.id = 4;
+  ec.role = Role::kEvader;
+  ec.policy = planner::EvaderPolicy::kMoveToCentroid;
+  ec.sprr.r_plan_m = 0.36;
+  DroneLogic evader(ec, &kEmptyMap);
+  const std::vector<AgentPosition> pursuers(ring.begin(), ring.begin() + 4);
+  const Decision& e = evader.Decide(kEvaderAt, pursuers);
+  // THEN its goal is the centroid of its own region
+  EXPECT_EQ(e.goal.kind, GoalKind::kEvasion);
+  EXPECT_LT((e.goal.point - evader.own_region().polytope.Centroid()).norm(), 1e-6);
+  // AND a BVC-G pursuer aims at the point of its own cell closest to the evader
+  DroneLogic bvcg(PursuerConfig(PursuerMethod::kBvcG, 0.0, false), &kEmptyMap);
+  const std::vector<AgentPosition> others(ring.begin() + 1, ring.end());
+  const Decision& b = bvcg.Decide(ring[0].position, others);
+  EXPECT_EQ(b.goal.kind, GoalKind::kClosestToEvader);
+  EXPECT_TRUE(bvcg.own_region().polytope.Contains(b.goal.point, 1e-6));
+  EXPECT_LT(b.goal.point.x(), 10.0 + 1e-6);  // not past the bisector with the evader
+  EXPECT_GT(b.goal.point.x(), 9.0);
+}
+
+TEST(DroneLogicTest, HoldsWhereItIsWithoutAUsableRegion) {
+  // GIVEN a pursuer standing on a teammate (coincident peers: no region)
+  DroneLogic logic(PursuerConfig(PursuerMethod::kSprr, 1.0, true), &kEmptyMap);
+  const std::vector<AgentPosition> peers = {{1, Role::kPursuer, kSelf},
+                                            {2, Role::kEvader, kEvaderAt}};
+  const Decision& d = logic.Decide(kSelf, peers);
+  // THEN it holds where it is
+  EXPECT_FALSE(logic.own_region().usable());
+  EXPECT_EQ(d.goal.kind, GoalKind::kHold);
+  EXPECT_EQ(d.goal.point, kSelf);
 }
 
 }  // namespace

@@ -83,8 +83,6 @@ DroneConfig DroneConfigFor(const MissionConfig& mission, int id);
 planner::LocalPlannerConfig LocalPlannerFor(const MissionConfig& mission);
 /// Drone `id`'s whole settings, starting at `start`: the one place rates become ticks.
 AgentConfig AgentConfigFor(const MissionConfig& mission, int id, const Eigen::Vector3d& start);
-/// The drones' logic as the closed loop builds them: pursuers 0..n-1, the evader n.
-std::vector<DroneLogic> MakeDrones(const PlanningMap& map, const MissionConfig& mission);
 
 /// The replan phase of drone `id`: 2 ticks after a state tick, then 4 ticks (8 ms at 500 Hz)
 /// further per id, so that the drones of one host do not all plan at the same instant and

@@ -1,0 +1,183 @@
+// A drone's mission life cycle on a ManualClock over a scripted exchange (no processes, no
+// DDS): it says it is ready until the start, flies on the mission clock's grid, ends with the
+// mission, joins late, resumes after a freeze, and gives up on a silent referee.
+
+#include "sprr/agents/core/mission_runner.h"
+
+#include <gtest/gtest.h>
+
+#include <optional>
+#include <vector>
+
+#include "sprr/agents/core/mission_config.h"
+
+namespace sprr::agents {
+namespace {
+
+constexpr std::int64_t kT0_ns = 1'700'000'000 * kNsPerS;
+
+// The referee's side, scripted: the test sets the mission status the drone reads.
+class ScriptedExchange : public Exchange {
+ public:
+  void Publish(const StateMsg& m) override { states.push_back(m); }
+  void Publish(const RegionMsg& /*m*/) override { ++regions; }
+  void Publish(const TrajectoryMsg& /*m*/) override {}
+  void PeerStates(std::vector<StateMsg>* out) override { out->clear(); }
+  std::optional<MissionMsg> Mission() override { return mission; }
+  RejectCounters Rejected() override { return {}; }
+
+  std::optional<MissionMsg> mission;
+  std::vector<StateMsg> states;
+  int regions = 0;
+};
+
+MissionMsg Status(MissionPhase phase, std::int64_t epoch_ns, std::int64_t stamp_ns) {
+  MissionMsg m;
+  m.phase = phase;
+  m.epoch_ns = epoch_ns;
+  m.stamp_ns = stamp_ns;
+  return m;
+}
+
+// Pursuer 0 of a kinematic mission (10 Hz ticks) over an empty map, started at kT0_ns.
+struct Drone {
+  MissionConfig mission = [] {
+    MissionConfig m = MissionConfig::ForFidelity(dynamics::Fidelity::kKinematic);
+    m.num_pursuers = 1;
+    m.peer_wait_s = 3.0;
+    m.t_limit_s = 60.0;
+    return m;
+  }();
+  PlanningMap map{perception::PointCloud{}, mission.world};
+  ScriptedExchange exchange;
+  ManualClock clock{kT0_ns};
+  Agent agent{AgentConfigFor(mission, 0, Eigen::Vector3d(5, 5, 2)), &map, &exchange};
+  bool stop = false;
+
+  FlightResult Fly() {
+    RunnerOptions options;
+    options.peer_wait_s = mission.peer_wait_s;
+    options.t_limit_s = mission.t_limit_s;
+    options.peer_lost_after_s = mission.peer_lost_after_s;
+    options.out = nullptr;
+    options.stop = [this] { return stop; };
+    return MissionRunner(&agent, &exchange, &clock, options).Run();
+  }
+};
+
+TEST(MissionRunnerTest, SaysItIsReadyUntilTheStartThenFliesOnTheGridUntilTheEnd) {
+  // GIVEN a referee that starts the mission 1 s in (epoch 1 s later), speaks every second and
+  // declares capture 3 s into the mission
+  Drone d;
+  const std::int64_t epoch = kT0_ns + 2 * kNsPerS;
+  d.clock.on_advance = [&](std::int64_t now) {
+    if (now < kT0_ns + kNsPerS) return;
+    const std::int64_t second = now - (now - kT0_ns) % kNsPerS;
+    const MissionPhase phase =
+        now >= epoch + 3 * kNsPerS ? MissionPhase::kCaptured : MissionPhase::kRunning;
+    d.exchange.mission = Status(phase, epoch, second);
+  };
+  // WHEN the drone flies
+  const FlightResult r = d.Fly();
+  // THEN it ended with the mission
+  EXPECT_EQ(r.exit_code, kExitMissionOver);
+  EXPECT_EQ(r.report.exit_reason, "mission captured");
+  EXPECT_FALSE(r.report.joined_late);
+  EXPECT_GT(r.report.replans, 20);
+  // AND before the epoch every state said ready, after it every state lies on the 10 Hz grid
+  ASSERT_GT(d.exchange.states.size(), 40u);
+  int flying = 0;
+  for (std::size_t i = 0; i + 1 < d.exchange.states.size(); ++i) {
+    const StateMsg& s = d.exchange.states[i];
+    if (s.stamp_ns < epoch) {
+      EXPECT_EQ(s.health, Health::kReady) << i;
+    } else {
+      EXPECT_EQ((s.stamp_ns - epoch) % SecondsToNs(0.1), 0) << i;
+      ++flying;
+    }
+    EXPECT_GT(d.exchange.states[i + 1].seq, s.seq);
+  }
+  EXPECT_GE(flying, 29);
+  // AND its last word is goodbye
+  EXPECT_EQ(d.exchange.states.back().health, Health::kDone);
+}
+
+TEST(MissionRunnerTest, JoinsAMissionAlreadyRunning) {
+  // GIVEN a mission that began 5 s before the drone came up
+  Drone d;
+  const std::int64_t epoch = kT0_ns - 5 * kNsPerS;
+  d.clock.on_advance = [&](std::int64_t now) {
+    const MissionPhase phase =
+        now >= kT0_ns + 2 * kNsPerS ? MissionPhase::kTimeout : MissionPhase::kRunning;
+    d.exchange.mission = Status(phase, epoch, now);
+  };
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  const FlightResult r = d.Fly();
+  // THEN it says it joined late and flies from the mission's current tick, not from zero
+  EXPECT_TRUE(r.report.joined_late);
+  EXPECT_EQ(r.report.exit_reason, "mission timeout");
+  ASSERT_FALSE(d.exchange.states.empty());
+  EXPECT_GE(d.exchange.states.front().stamp_ns, kT0_ns);
+}
+
+TEST(MissionRunnerTest, ResumesHoveringWhereItWasAfterAFreeze) {
+  // GIVEN a running mission in which the drone's process is frozen for 2 s at 1 s
+  Drone d;
+  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+  bool frozen = false;
+  d.clock.on_advance = [&](std::int64_t now) {
+    const MissionPhase phase =
+        now >= epoch + 5 * kNsPerS ? MissionPhase::kCaptured : MissionPhase::kRunning;
+    d.exchange.mission = Status(phase, epoch, now);
+    if (!frozen && now >= epoch + kNsPerS) {
+      frozen = true;
+      d.clock.AdvanceS(2.0);
+    }
+  };
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  const FlightResult r = d.Fly();
+  // THEN it says it resumed about 2 s behind and does not replay the missed ticks
+  ASSERT_FALSE(r.report.peer_events.empty());
+  const PeerEventRecord& e = r.report.peer_events.front();
+  EXPECT_EQ(e.kind, "resumed");
+  EXPECT_NEAR(e.age_s, 2.0, 0.11);
+  for (std::size_t i = 1; i < d.exchange.states.size(); ++i)
+    EXPECT_LT(d.exchange.states[i].stamp_ns - d.exchange.states[i - 1].stamp_ns,
+              SecondsToNs(2.5));
+  EXPECT_EQ(r.report.exit_reason, "mission captured");
+}
+
+TEST(MissionRunnerTest, GivesUpOnASilentRefereeAndOnAStartThatNeverComes) {
+  // GIVEN a referee that starts the mission and then never speaks again
+  Drone d;
+  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  const FlightResult r = d.Fly();
+  EXPECT_EQ(r.exit_code, kExitNoReferee);
+  EXPECT_EQ(r.report.exit_reason, "lost the referee");
+  EXPECT_NEAR(NsToSeconds(d.clock.NowNs() - kT0_ns), kRefereeSilenceS, 0.2);
+  // AND with no referee at all it waits a bounded time, then exits saying so
+  Drone lonely;
+  const FlightResult n = lonely.Fly();
+  EXPECT_EQ(n.exit_code, kExitNoReferee);
+  EXPECT_EQ(n.report.exit_reason, "no mission start from the referee");
+  EXPECT_NEAR(NsToSeconds(lonely.clock.NowNs() - kT0_ns),
+              lonely.mission.peer_wait_s + kRefereeSilenceS + 2 * kStartLeadS, 0.1);
+}
+
+TEST(MissionRunnerTest, AStopRequestEndsTheFlight) {
+  Drone d;
+  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+  d.clock.on_advance = [&](std::int64_t now) {
+    d.exchange.mission = Status(MissionPhase::kRunning, epoch, now);
+    if (now >= epoch + kNsPerS) d.stop = true;
+  };
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  const FlightResult r = d.Fly();
+  EXPECT_EQ(r.exit_code, kExitMissionOver);
+  EXPECT_EQ(r.report.exit_reason, "interrupted");
+  EXPECT_EQ(d.exchange.states.back().health, Health::kDone);
+}
+
+}  // namespace
+}  // namespace sprr::agents

@@ -1,0 +1,184 @@
+// The launcher's schedule against fake processes on a ManualClock (nothing is forked): start
+// order and delays, the fault schedule, the shutdown escalation, Ctrl-C, and how each process's
+// end is judged.
+#include "sprr/agents/launch/launcher.h"
+#include "sprr/agents/core/run_files.h"
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <csignal>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace sprr::agents {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr std::int64_t kT0_ns = 1'700'000'000 * kNsPerS;
+
+/// Processes that do what the test says: each ends when it gets a deadly signal or when the
+/// test ends it; every spawn and signal is recorded with its time.
+class FakeProcesses : public ProcessControl {
+ public:
+  explicit FakeProcesses(Clock* clock) : clock_(clock) {}
+  pid_t Spawn(const std::vector<std::string>& argv, const std::string& /*output*/) override {
+    const pid_t pid = next_pid_++;
+    names[pid] = argv.front();
+    spawned.push_back({NsToSeconds(clock_->NowNs() - kT0_ns), argv});
+    return pid;
+  }
+  int Signal(pid_t pid, int sig) override {
+    signals.push_back({NsToSeconds(clock_->NowNs() - kT0_ns), pid, sig});
+    if (sig == SIGKILL || (sig == SIGTERM && !ignores_term.count(pid)) ||
+        (sig == SIGINT && exits_on_int.count(pid)))
+      End(pid, sig == SIGINT ? 0 : -sig);
+    return 0;
+  }
+  bool Reap(pid_t* pid, int* status) override {
+    if (ended_.empty()) return false;
+    *pid = ended_.front().first;
+    *status = ended_.front().second;
+    ended_.erase(ended_.begin());
+    return true;
+  }
+  /// Ends pid: code >= 0 an exit with that code, < 0 death by signal -code.
+  void End(pid_t pid, int code) {
+    if (gone_.count(pid)) return;
+    gone_.insert({pid, true});
+    ended_.push_back({pid, code >= 0 ? W_EXITCODE(code, 0) : W_EXITCODE(0, -code)});
+  }
+  struct Spawned {
+    double t_s;
+    std::vector<std::string> argv;
+  };
+  struct Sent {
+    double t_s;
+    pid_t pid;
+    int sig;
+  };
+  std::vector<Spawned> spawned;
+  std::vector<Sent> signals;
+  std::map<pid_t, std::string> names;
+  std::map<pid_t, bool> ignores_term, exits_on_int;
+
+ private:
+  Clock* clock_;
+  pid_t next_pid_ = 100;
+  std::vector<std::pair<pid_t, int>> ended_;
+  std::map<pid_t, bool> gone_;
+};
+
+struct LaunchFixture {
+  Scenario scenario = [] {
+    Scenario s;
+    s.mission.num_pursuers = 2;
+    s.launch.start_delay_s = {0.0, 2.0, 0.0};
+    s.launch.shutdown_grace_s = 4.0;
+    s.launch.faults = {{3.0, 0, FaultEvent::Action::kStop},
+                       {1.0, 2, FaultEvent::Action::kKill},
+                       {4.0, 0, FaultEvent::Action::kResume}};
+    return s;
+  }();
+  fs::path dir = fs::path(testing::TempDir()) / "launcher_test";
+  ManualClock clock{kT0_ns};
+  FakeProcesses processes{&clock};
+  int interrupts = 0;
+  std::unique_ptr<Launcher> launcher;
+
+  LaunchFixture() {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    launcher = std::make_unique<Launcher>(scenario, dir, true, &processes, &clock,
+                                          [this] { return interrupts; });
+    launcher->Add({"referee", -1, {"referee"}, "", 0.0});
+    for (int k = 0; k < scenario.num_drones(); ++k)
+      launcher->Add({DroneName(k), k, {DroneName(k)}, "",
+                     scenario.launch.start_delay_s[static_cast<std::size_t>(k)]});
+  }
+  pid_t Pid(const std::string& name) const {
+    for (const auto& [pid, n] : processes.names)
+      if (n == name) return pid;
+    return -1;
+  }
+  std::vector<int> SignalsTo(const std::string& name) const {
+    std::vector<int> out;
+    for (const auto& s : processes.signals)
+      if (s.pid == Pid(name)) out.push_back(s.sig);
+    return out;
+  }
+};
+
+TEST(LauncherTest, StartsInOrderAppliesTheFaultsAndEscalatesAfterTheReferee) {
+  // GIVEN a referee that ends at 6 s, drone 1 that exits on its own 1 s later, and drone 0
+  // that hangs (ignores SIGTERM)
+  LaunchFixture f;
+  f.clock.on_advance = [&](std::int64_t now) {
+    const double t = NsToSeconds(now - kT0_ns);
+    if (t >= 6.0) f.processes.End(f.Pid("referee"), 0);
+    if (t >= 7.0 && f.Pid("drone_1") > 0) f.processes.End(f.Pid("drone_1"), 0);
+    if (f.Pid("drone_0") > 0) f.processes.ignores_term[f.Pid("drone_0")] = true;
+  };
+  f.launcher->Run();
+  // THEN the referee started first, drones 0 and 2 at once, drone 1 after its 2 s delay
+  ASSERT_EQ(f.processes.spawned.size(), 4u);
+  EXPECT_EQ(f.processes.spawned[0].argv.front(), "referee");
+  EXPECT_EQ(f.processes.spawned[1].argv.front(), "drone_0");
+  EXPECT_EQ(f.processes.spawned[2].argv.front(), "drone_2");
+  EXPECT_EQ(f.processes.spawned[3].argv.front(), "drone_1");
+  EXPECT_NEAR(f.processes.spawned[3].t_s, 2.0, 0.02);
+  // AND the faults, in time order whatever their order in the file: SIGKILL to drone 2 at 1 s,
+  // SIGSTOP then SIGCONT to drone 0 at 3 s and 4 s
+  ASSERT_GE(f.processes.signals.size(), 3u);
+  EXPECT_EQ(f.processes.signals[0].sig, SIGKILL);
+  EXPECT_EQ(f.processes.signals[0].pid, f.Pid("drone_2"));
+  EXPECT_NEAR(f.processes.signals[0].t_s, 1.0, 0.02);
+  EXPECT_EQ(f.processes.signals[1].sig, SIGSTOP);
+  EXPECT_NEAR(f.processes.signals[1].t_s, 3.0, 0.02);
+  EXPECT_EQ(f.processes.signals[2].sig, SIGCONT);
+  EXPECT_NEAR(f.processes.signals[2].t_s, 4.0, 0.02);
+  ASSERT_EQ(f.launcher->Faults().size(), 3u);
+  EXPECT_EQ(f.launcher->Faults()[0].action, "kill");
+  // AND after the referee's end the hanging drone got the grace (4 s), SIGTERM, then SIGKILL
+  // 3 s later; drone 1, gone by itself, got nothing
+  EXPECT_EQ(f.SignalsTo("drone_0"), (std::vector<int>{SIGSTOP, SIGCONT, SIGTERM, SIGKILL}));
+  EXPECT_TRUE(f.SignalsTo("drone_1").empty());
+  const auto& sig = f.processes.signals;
+  EXPECT_NEAR(sig[sig.size() - 2].t_s, 10.0, 0.05);
+  EXPECT_NEAR(sig.back().t_s, 13.0, 0.05);
+  // AND how each ended: the scheduled kill is expected, the launcher's SIGKILL of a hung
+  // process is a crash, clean exits are not
+  std::map<std::string, ProcessOutcome> by_name;
+  for (const ProcessOutcome& o : f.launcher->Outcomes()) by_name[o.name] = o;
+  ASSERT_EQ(by_name.size(), 4u);
+  EXPECT_TRUE(by_name["drone_2"].expected);
+  EXPECT_FALSE(IsCrash(by_name["drone_2"]));
+  EXPECT_TRUE(IsCrash(by_name["drone_0"]));
+  EXPECT_FALSE(IsCrash(by_name["drone_1"]));
+  EXPECT_FALSE(IsCrash(by_name["referee"]));
+  // AND everything is in launch_events.csv
+  EXPECT_TRUE(fs::exists(f.dir / kLaunchEventsFile));
+}
+
+TEST(LauncherTest, CtrlCForwardsSigintOnceAndASecondKillsEverything) {
+  // GIVEN a run interrupted at 1.5 s, where only the referee exits on SIGINT, and again at 2 s
+  LaunchFixture f;
+  f.scenario.launch.faults.clear();
+  f.clock.on_advance = [&](std::int64_t now) {
+    const double t = NsToSeconds(now - kT0_ns);
+    if (f.Pid("referee") > 0) f.processes.exits_on_int[f.Pid("referee")] = true;
+    f.interrupts = t >= 2.0 ? 2 : t >= 1.5 ? 1 : 0;
+  };
+  f.launcher->Run();
+  // THEN every live drone got SIGINT at 1.5 s, then SIGKILL at 2 s; drone 1 (delayed) was
+  // never started; the run ended at 2 s, not after the grace
+  EXPECT_EQ(f.SignalsTo("drone_0"), (std::vector<int>{SIGINT, SIGKILL}));
+  EXPECT_EQ(f.SignalsTo("referee"), (std::vector<int>{SIGINT}));
+  EXPECT_EQ(f.Pid("drone_1"), -1);
+  EXPECT_NEAR(NsToSeconds(f.clock.NowNs() - kT0_ns), 2.0, 0.05);
+}
+
+}  // namespace
+}  // namespace sprr::agents
