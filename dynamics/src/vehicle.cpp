@@ -87,9 +87,10 @@ Status KinematicVehicle::Step(const Reference& reference, double dt_s) {
   const Eigen::Vector3d delta = reference.p_world - state_.p_world;
   const double distance_m = delta.norm();
   const double reach_m = params_.v_max_mps * dt_s;
-  const Eigen::Vector3d next = distance_m <= reach_m * (1.0 + kReachTolerance)
-                                   ? reference.p_world
-                                   : Eigen::Vector3d(state_.p_world + delta * (reach_m / distance_m));
+  const Eigen::Vector3d next =
+      distance_m <= reach_m * (1.0 + kReachTolerance)
+          ? reference.p_world
+          : Eigen::Vector3d(state_.p_world + delta * (reach_m / distance_m));
   state_.v_world = (next - state_.p_world) / dt_s;
   state_.p_world = next;
   state_.q_world_body = YawQuaternion(reference.yaw_rad);

@@ -28,15 +28,15 @@
 #include <string>
 #include <vector>
 
+#include "sprr/agents/config/cli.h"
 #include "sprr/agents/core/clock.h"
+#include "sprr/agents/core/drone_logic.h"
 #include "sprr/agents/core/mission_config.h"
 #include "sprr/agents/core/percentile.h"
-#include "sprr/agents/net/net_config.h"
-#include "sprr/agents/config/cli.h"
-#include "sprr/agents/sim/closed_loop.h"
 #include "sprr/agents/net/convert.h"
 #include "sprr/agents/net/dds.h"
-#include "sprr/agents/core/drone_logic.h"
+#include "sprr/agents/net/net_config.h"
+#include "sprr/agents/sim/closed_loop.h"
 #include "sprr/dynamics/figure_eight.h"
 #include "sprr/dynamics/vehicle.h"
 #include "sprr/perception/kdtree.h"
@@ -491,7 +491,8 @@ int RunDdsEcho() {
     echo.role = Role::kEvader;
     if (node) node->Publish(echo);
   };
-  node = std::make_unique<DdsNode>(EchoOptions(1), ValidationLimitsFor(EchoScenario().mission, 1), h);
+  node =
+      std::make_unique<DdsNode>(EchoOptions(1), ValidationLimitsFor(EchoScenario().mission, 1), h);
   bool idle = false;
   while (!StopRequested() && !idle) {
     sprr::agents::SystemClock().SleepUntilNs(SystemNowNs() + 10'000'000);

@@ -14,7 +14,7 @@
 
 namespace {
 
-constexpr double kToleranceM = 1e-3;    // the loader's own bound on a point outside Q
+constexpr double kToleranceM = 1e-3;       // the loader's own bound on a point outside Q
 constexpr std::size_t kMaxMessage = 1024;  // one line, cut values
 
 }  // namespace

@@ -42,15 +42,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     const Scenario s = LoadScenario(path);
     const MissionConfig& m = s.mission;
-    const bool ok = m.num_pursuers >= 1 && m.num_pursuers <= 16 && s.world.bounds.Valid() &&
-                    m.world.min == s.world.bounds.min && m.world.max == s.world.bounds.max &&
-                    Positive(m.r_safe_m) && Positive(m.r_capture_m) && Positive(m.v_max_mps) &&
-                    Positive(m.t_limit_s) && m.sensing_range_m > m.r_plan_m() &&
-                    std::isfinite(m.planning_margin_m) && m.planning_margin_m >= 0.0 &&
-                    Positive(m.control_rate_hz) && m.state_rate_hz <= m.control_rate_hz &&
-                    s.name.size() <= 64 && s.network.initial_peers.size() <= 256 &&
-                    (s.start_positions.empty() ||
-                     static_cast<int>(s.start_positions.size()) == s.num_drones());
+    const bool ok =
+        m.num_pursuers >= 1 && m.num_pursuers <= 16 && s.world.bounds.Valid() &&
+        m.world.min == s.world.bounds.min && m.world.max == s.world.bounds.max &&
+        Positive(m.r_safe_m) && Positive(m.r_capture_m) && Positive(m.v_max_mps) &&
+        Positive(m.t_limit_s) && m.sensing_range_m > m.r_plan_m() &&
+        std::isfinite(m.planning_margin_m) && m.planning_margin_m >= 0.0 &&
+        Positive(m.control_rate_hz) && m.state_rate_hz <= m.control_rate_hz &&
+        s.name.size() <= 64 && s.network.initial_peers.size() <= 256 &&
+        (s.start_positions.empty() || static_cast<int>(s.start_positions.size()) == s.num_drones());
     if (!ok) std::abort();
   } catch (const ScenarioError& e) {
     const std::size_t n = std::strlen(e.what());

@@ -16,8 +16,8 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "sprr/agents/net/convert.h"
 #include "sprr/agents/core/validate.h"
+#include "sprr/agents/net/convert.h"
 
 namespace {
 

@@ -65,7 +65,8 @@ std::vector<planner::AgentPosition> Team(const DefaultMap& m, std::uint64_t seed
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<planner::AgentPosition> team;
   while (static_cast<int>(team.size()) <= kNumPursuers) {
-    const Eigen::Vector3d p = inner.min + Eigen::Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(inner.Size());
+    const Eigen::Vector3d p =
+        inner.min + Eigen::Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(inner.Size());
     const bool evader = static_cast<int>(team.size()) == kNumPursuers;
     bool ok = m.tree.NearestDistance(p) >= kClearanceM && !m.world.InsideObstacle(p);
     for (const planner::AgentPosition& q : team)

@@ -508,13 +508,13 @@ void ReadRates(const Reader& r, const YAML::Node& root, Scenario* s) {
   ReadTableKeys(r, n, "rates", s);
   const MissionConfig& m = s->mission;
   if (m.state_rate_hz > m.control_rate_hz)
-    r.Fail("rates.state_hz", "must be at most rates.control_hz = " +
-                                 WithUnit(m.control_rate_hz, "Hz") + ", got " +
-                                 WithUnit(m.state_rate_hz, "Hz"));
+    r.Fail("rates.state_hz",
+           "must be at most rates.control_hz = " + WithUnit(m.control_rate_hz, "Hz") + ", got " +
+               WithUnit(m.state_rate_hz, "Hz"));
   const auto not_multiple = [&](const char* key, double rate_hz) {
     std::ostringstream out;
-    out << "rates.control_hz = " << m.control_rate_hz
-        << " Hz must be an integer multiple of rates." << key << " = " << rate_hz << " Hz";
+    out << "rates.control_hz = " << m.control_rate_hz << " Hz must be an integer multiple of rates."
+        << key << " = " << rate_hz << " Hz";
     r.Fail(std::string("rates.") + key, out.str());
   };
   if (!IntegerMultiple(m.control_rate_hz, m.state_rate_hz))
@@ -547,8 +547,8 @@ void ReadAirframe(const Reader& r, const YAML::Node& root, Scenario* s) {
 
 void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
   const std::string p = "network";
-  const YAML::Node n =
-      r.Section(root, "", p, SectionKeys(p, {"transport", "interface", "initial_peers", "domain_id"}));
+  const YAML::Node n = r.Section(
+      root, "", p, SectionKeys(p, {"transport", "interface", "initial_peers", "domain_id"}));
   NetworkConfig& net = s->network;
   if (Reader::Present(n, "transport")) {
     const std::string text = r.String(n["transport"], "network.transport");
@@ -594,10 +594,9 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
   }
   ReadTableKeys(r, n, p, s);
   if (!(net.announcement_period_s < net.participant_lease_s))
-    r.Fail("network.announcement_period_s",
-           "must be less than network.participant_lease_s = " +
-               WithUnit(net.participant_lease_s, "s") + ", got " +
-               WithUnit(net.announcement_period_s, "s"));
+    r.Fail("network.announcement_period_s", "must be less than network.participant_lease_s = " +
+                                                WithUnit(net.participant_lease_s, "s") + ", got " +
+                                                WithUnit(net.announcement_period_s, "s"));
 }
 
 int DroneId(const Reader& r, const YAML::Node& node, const std::string& key, const Scenario& s) {

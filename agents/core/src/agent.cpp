@@ -34,8 +34,6 @@ Agent::Agent(const AgentConfig& config, const PlanningMap* map, Exchange* exchan
     throw std::invalid_argument(
         "Agent: control_dt_s must be > 0, the tick periods >= 1 and 0 <= replan phase < replan "
         "period");
-  if (!(config_.v_max_mps > 0.0) || !(config_.peer_lost_after_s > 0.0))
-    throw std::invalid_argument("Agent: v_max_mps and peer_lost_after_s must be > 0");
   if (!config_.start.allFinite() || !config_.drone.sprr.world.Contains(config_.start))
     throw std::invalid_argument("Agent: start position must be inside Q");
   peer_states_.reserve(kMaxDrones);

@@ -20,10 +20,12 @@ extern "C" void OnStopSignal(int /*signal*/) {
 }  // namespace
 
 std::int64_t SecondsToNs(double t_s) {
+  if (std::isnan(t_s)) return 0;
   const double ns = t_s * 1e9;
   constexpr auto kMax = static_cast<double>(std::numeric_limits<std::int64_t>::max());
-  if (!(std::abs(ns) < kMax)) return ns > 0 ? std::numeric_limits<std::int64_t>::max()
-                                            : std::numeric_limits<std::int64_t>::min();
+  if (!(std::abs(ns) < kMax))
+    return ns > 0 ? std::numeric_limits<std::int64_t>::max()
+                  : std::numeric_limits<std::int64_t>::min();
   return static_cast<std::int64_t>(std::llround(ns));
 }
 

@@ -6,7 +6,8 @@
 
 namespace sprr::agents {
 
-Measurement Judge::Measure(const std::vector<Eigen::Vector3d>& p, const std::vector<char>* live) const {
+Measurement Judge::Measure(const std::vector<Eigen::Vector3d>& p,
+                           const std::vector<char>* live) const {
   const auto n = static_cast<std::size_t>(n_);
   const auto judged = [live](std::size_t id) { return live == nullptr || (*live)[id] != 0; };
   Measurement m;
@@ -23,7 +24,8 @@ Measurement Judge::Measure(const std::vector<Eigen::Vector3d>& p, const std::vec
       }
     }
     for (std::size_t j = i + 1; j < n; ++j)
-      if (judged(j)) m.min_pursuer_separation_m = std::min(m.min_pursuer_separation_m, (p[i] - p[j]).norm());
+      if (judged(j))
+        m.min_pursuer_separation_m = std::min(m.min_pursuer_separation_m, (p[i] - p[j]).norm());
   }
   return m;
 }

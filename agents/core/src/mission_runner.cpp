@@ -44,9 +44,12 @@ void DroneLogs::Flush() {
   timing_.Flush();
 }
 
-MissionRunner::MissionRunner(Agent* agent, Exchange* exchange, Clock* clock,
-                             RunnerOptions options, DroneLogs* logs)
-    : agent_(agent), exchange_(exchange), clock_(clock), options_(std::move(options)),
+MissionRunner::MissionRunner(Agent* agent, Exchange* exchange, Clock* clock, RunnerOptions options,
+                             DroneLogs* logs)
+    : agent_(agent),
+      exchange_(exchange),
+      clock_(clock),
+      options_(std::move(options)),
       logs_(logs) {}
 
 void MissionRunner::Say(const char* fmt, ...) const {

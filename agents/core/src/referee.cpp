@@ -1,11 +1,11 @@
 #include "sprr/agents/core/referee.h"
 
-#include "sprr/agents/core/clock.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+
+#include "sprr/agents/core/clock.h"
 
 namespace sprr::agents {
 namespace {
@@ -83,8 +83,7 @@ void Referee::Start(std::int64_t now_ns) {
         missing.empty() ? "every drone ready" : "starting without drones " + missing);
 }
 
-void Referee::End(MissionPhase phase, double t_s, const std::string& reason,
-                  std::int64_t now_ns) {
+void Referee::End(MissionPhase phase, double t_s, const std::string& reason, std::int64_t now_ns) {
   // An ended status carries an epoch (Validator: kMalformed without one).
   if (status_.epoch_ns == 0) status_.epoch_ns = now_ns;
   status_.phase = phase;
@@ -103,8 +102,7 @@ void Referee::Abort(std::int64_t now_ns, const std::string& reason) {
   End(MissionPhase::kAborted, MissionTime(now_ns), reason, now_ns);
 }
 
-double Referee::EvaderVolume(const std::vector<Eigen::Vector3d>& p,
-                             const std::vector<char>& live) {
+double Referee::EvaderVolume(const std::vector<Eigen::Vector3d>& p, const std::vector<char>& live) {
   const auto evader = static_cast<std::size_t>(mission_.num_pursuers);
   if (!live[evader]) return 0.0;
   planner::AgentPosition self{static_cast<int>(evader), Role::kEvader, p[evader], 0.0};
@@ -214,8 +212,7 @@ bool Referee::Update(std::int64_t now_ns) {
       Start(now_ns);
     } else if (waited_s >= mission_.peer_wait_s) {
       End(MissionPhase::kAborted, -1.0,
-          "drones missing after " + Format("%.0f s of waiting", mission_.peer_wait_s, 0),
-          now_ns);
+          "drones missing after " + Format("%.0f s of waiting", mission_.peer_wait_s, 0), now_ns);
     }
   } else if (status_.phase == MissionPhase::kRunning && now_ns >= status_.epoch_ns) {
     Evaluate(now_ns);

@@ -67,8 +67,7 @@ void RefereeNode::Say(const char* fmt, ...) const {
 
 RefereeReport RefereeNode::Run() {
   Say("referee: %s%swaiting up to %.0f s for %d drones\n", options_.network.c_str(),
-      options_.network.empty() ? "" : ", ", mission_.peer_wait_s,
-      mission_.num_drones());
+      options_.network.empty() ? "" : ", ", mission_.peer_wait_s, mission_.num_drones());
   std::uint32_t seq = 0;
   std::int64_t last_status_ns = 0, last_progress_ns = 0, ended_ns = 0;
   double last_sample_t = -1e300;

@@ -29,8 +29,8 @@ StartConfig SampleStart(const perception::World& world, const perception::KdTree
   while (static_cast<int>(placed.size()) < wanted) {
     if (++attempts > sampling.max_attempts) {
       std::ostringstream out;
-      out << "no start found for " << wanted << " drones: " << placed.size()
-          << " placed after " << sampling.max_attempts << " draws (seed " << seed << ") with "
+      out << "no start found for " << wanted << " drones: " << placed.size() << " placed after "
+          << sampling.max_attempts << " draws (seed " << seed << ") with "
           << sampling.min_clearance_m << " m from the map and Q's walls, pursuers "
           << sampling.min_pursuer_gap_m << " m apart, the evader " << sampling.min_evader_gap_m
           << " m from every pursuer; fewer pursuers, smaller radii or explicit start.positions "

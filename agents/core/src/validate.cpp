@@ -13,13 +13,14 @@
 #include <limits>
 #include <utility>
 
+#include "sprr/agents/core/clock.h"
+
 namespace sprr::agents {
 namespace {
 
 using planner::SprrStatus;
 using planner::Trajectory;
 
-constexpr double kNsPerSecond = 1e9;
 /// How far a received attitude quaternion's norm may be from 1.
 constexpr double kQuaternionNormTolerance = 1e-3;
 /// How far a received halfspace normal's length may be from 1.
@@ -30,14 +31,8 @@ constexpr int kTrajectorySpeedSamples = 20;
 /// RateLimitedLog's "no line written yet for this reason".
 constexpr std::int64_t kNeverLogged_ns = std::numeric_limits<std::int64_t>::min();
 
-std::int64_t SecondsToNs(double t_s) {
-  if (!(t_s > 0.0)) return 0;
-  const double ns = t_s * kNsPerSecond;
-  if (!(ns < static_cast<double>(std::numeric_limits<std::int64_t>::max()))) {
-    return std::numeric_limits<std::int64_t>::max();
-  }
-  return std::llround(ns);
-}
+/// A limit in seconds as nanoseconds; a non-positive (or NaN) limit is 0.
+std::int64_t LimitNs(double t_s) { return SecondsToNs(std::max(0.0, t_s)); }
 
 // Enum ranges by exhaustive switch: a value added to an enum makes -Wswitch flag these.
 bool Known(Role r) {
@@ -127,8 +122,8 @@ bool Within(double x, double limit) { return x <= limit; }
 // The stamp step: not beyond the clock tolerance in the future, not older than the stale limit,
 // and positive. Only the receiver's own now_ns enters arithmetic.
 Reject CheckStamp(const ValidationLimits& limits, std::int64_t stamp_ns, std::int64_t now_ns) {
-  if (stamp_ns > now_ns + SecondsToNs(limits.future_tolerance_s)) return Reject::kFutureStamp;
-  if (stamp_ns <= 0 || stamp_ns < now_ns - SecondsToNs(limits.stale_after_s)) {
+  if (stamp_ns > now_ns + LimitNs(limits.future_tolerance_s)) return Reject::kFutureStamp;
+  if (stamp_ns <= 0 || stamp_ns < now_ns - LimitNs(limits.stale_after_s)) {
     return Reject::kStaleStamp;
   }
   return Reject::kNone;
@@ -244,10 +239,10 @@ Reject Validator::Check(const MissionMsg& m, std::int64_t now_ns) const {
   if (m.phase != MissionPhase::kWaiting && m.epoch_ns <= 0) return Reject::kMalformed;
   // Mission time zero lies at most the start lead ahead of the status, and no further back
   // than the longest mission (a far-future epoch would keep a drone waiting for ever).
-  constexpr std::int64_t kMaxLeadNs = static_cast<std::int64_t>(2 * kStartLeadS * 1e9);
+  const std::int64_t max_lead_ns = SecondsToNs(2 * kStartLeadS);
   constexpr std::int64_t kMaxMissionNs = 4'200'000'000'000;  // t_limit <= 3600 s, + waits
   if (m.epoch_ns > 0 &&
-      (m.epoch_ns > m.stamp_ns + kMaxLeadNs || m.epoch_ns < m.stamp_ns - kMaxMissionNs))
+      (m.epoch_ns > m.stamp_ns + max_lead_ns || m.epoch_ns < m.stamp_ns - kMaxMissionNs))
     return Reject::kMalformed;
   if (m.captured_by < -1 || m.captured_by >= kMaxDrones) return Reject::kMalformed;
   return Reject::kNone;
@@ -256,8 +251,7 @@ Reject Validator::Check(const MissionMsg& m, std::int64_t now_ns) const {
 Reject Validator::CheckMotion(const Eigen::Vector3d& prev_p, std::int64_t prev_stamp_ns,
                               const StateMsg& next) const {
   // Both stamps passed CheckStamp, so their difference is within a few seconds.
-  const double elapsed_s =
-      std::max(0.0, static_cast<double>(next.stamp_ns - prev_stamp_ns) / kNsPerSecond);
+  const double elapsed_s = std::max(0.0, NsToSeconds(next.stamp_ns - prev_stamp_ns));
   const double reach_m = limits_.max_speed_mps * elapsed_s + limits_.motion_tolerance_m;
   return Within((next.p - prev_p).norm(), reach_m) ? Reject::kNone : Reject::kMotion;
 }
@@ -275,7 +269,7 @@ void RejectCounters::Add(const RejectCounters& other) {
 }
 
 RateLimitedLog::RateLimitedLog(std::string prefix, double period_s, std::FILE* out)
-    : prefix_(std::move(prefix)), period_ns_(SecondsToNs(period_s)), out_(out) {
+    : prefix_(std::move(prefix)), period_ns_(LimitNs(period_s)), out_(out) {
   last_ns_.fill(kNeverLogged_ns);
 }
 

@@ -125,7 +125,8 @@ std::string Fixed(double value, int digits, const std::string& unit = "") {
 
 /// `fastdds shm clean` (if on PATH) when any process died by a signal: a killed Fast DDS
 /// participant leaves its shared-memory segments and locks in /dev/shm.
-void CleanSharedMemoryIfNeeded(const std::vector<ProcessOutcome>& outcomes, const fs::path& run_dir) {
+void CleanSharedMemoryIfNeeded(const std::vector<ProcessOutcome>& outcomes,
+                               const fs::path& run_dir) {
   const bool any_signalled = std::any_of(outcomes.begin(), outcomes.end(),
                                          [](const ProcessOutcome& o) { return !o.exited; });
   if (!any_signalled) return;
@@ -217,9 +218,7 @@ class Launcher::EventLog {
   Clock* clock_;
 };
 
-
-pid_t SystemProcesses::Spawn(const std::vector<std::string>& argv,
-                             const std::string& output_path) {
+pid_t SystemProcesses::Spawn(const std::vector<std::string>& argv, const std::string& output_path) {
   std::vector<char*> args;
   args.reserve(argv.size() + 1);
   for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
@@ -325,7 +324,7 @@ void Launcher::Run() {
         BeginShutdown(t);
       } else if (t >= safety_timeout_s) {
         log_->Write("interrupt", -1,
-                   "safety timeout after " + Fixed(t, 1, " s") + ": SIGINT to every process");
+                    "safety timeout after " + Fixed(t, 1, " s") + ": SIGINT to every process");
         Say("safety timeout: SIGINT to every process");
         SignalAll(SIGINT, "");
         BeginShutdown(t);
@@ -435,7 +434,7 @@ void Launcher::BeginShutdown(double t) {
   }
   for (const FaultEvent& f : pending_faults_)
     log_->Write(std::string("fault_") + FaultActionName(f.action), f.drone,
-               "skipped: the mission ended before at_s " + Fixed(f.at_s, 3));
+                "skipped: the mission ended before at_s " + Fixed(f.at_s, 3));
   pending_faults_.clear();
 }
 
@@ -526,7 +525,7 @@ int LaunchRun(const LaunchArgs& args) {
     }
   }
 
-  const int domain = args.domain >= 0                   ? args.domain
+  const int domain = args.domain >= 0                  ? args.domain
                      : scenario.network.domain_id >= 0 ? scenario.network.domain_id
                                                        : FreshDomain();
   const fs::path scenario_file = fs::absolute(args.scenario).lexically_normal();
@@ -596,8 +595,7 @@ int LaunchRun(const LaunchArgs& args) {
 
   RunSummaryView view;
   try {
-    view = WriteRunSummary(out_text, scenario, domain, launcher->Outcomes(),
-                                         launcher->Faults());
+    view = WriteRunSummary(out_text, scenario, domain, launcher->Outcomes(), launcher->Faults());
   } catch (const std::exception& e) {
     std::cerr << "sprr_launch: " << e.what() << "\n";
     return kExitCrashed;

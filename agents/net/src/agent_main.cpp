@@ -31,8 +31,8 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   const perception::World world = LoadScenarioMap(scenario);
   const PlanningMap map(world.points, world.bounds);
   const StartConfig start = ScenarioStart(scenario, world, map.tree);
-  const Eigen::Vector3d p0 = id == scenario.evader_id() ? start.evader
-                                                        : start.pursuers[static_cast<std::size_t>(id)];
+  const Eigen::Vector3d p0 =
+      id == scenario.evader_id() ? start.evader : start.pursuers[static_cast<std::size_t>(id)];
   DdsExchange exchange(DdsOptionsFor(scenario, domain, DroneParticipantId(id), name),
                        ValidationLimitsFor(scenario.mission, id));
   Agent agent(AgentConfigFor(scenario.mission, id, p0), &map, &exchange);
@@ -49,9 +49,8 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   SystemClock clock;
   const FlightResult flight = MissionRunner(&agent, &exchange, &clock, options, logs.get()).Run();
   if (!out.empty()) WriteReport(out + "/" + DroneReportFile(id), nlohmann::json(flight.report));
-  std::printf("%s: %s; %d replans, CPU %.1f %% of one core, %llu samples rejected\n",
-              name.c_str(), flight.report.exit_reason.c_str(), flight.report.replans,
-              flight.report.cpu_percent,
+  std::printf("%s: %s; %d replans, CPU %.1f %% of one core, %llu samples rejected\n", name.c_str(),
+              flight.report.exit_reason.c_str(), flight.report.replans, flight.report.cpu_percent,
               static_cast<unsigned long long>(flight.report.rejected.total));
   return flight.exit_code;
 }

@@ -8,9 +8,9 @@
 #include <sprr_msgsPubSubTypes.h>
 
 #include <algorithm>
-#include <cstring>
 #include <array>
 #include <atomic>
+#include <cstring>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>

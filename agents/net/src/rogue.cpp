@@ -136,4 +136,3 @@ int RunRogue(const Scenario& scenario, int domain, const RogueOptions& opt) {
 }
 
 }  // namespace sprr::agents
-

@@ -15,6 +15,7 @@
 
 #include "sprr/agents/config/cli.h"
 #include "sprr/agents/config/scenario.h"
+#include "sprr/agents/core/csv_log.h"
 #include "sprr/agents/core/percentile.h"
 #include "sprr/agents/sim/closed_loop.h"
 #include "sprr/perception/free_space.h"
@@ -65,16 +66,18 @@ std::string HistoryName(const Job& job) {
          std::to_string(job.pursuers) + "p_" + std::to_string(job.trial) + ".csv";
 }
 
+/// One trial's 10 Hz series; throws std::runtime_error naming the file if it cannot be written.
 void WriteHistory(const fs::path& path, const TrialResult& r) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (f == nullptr) return;
-  std::fprintf(f,
-               "t_s,capture_distance_m,min_obstacle_clearance_m,min_pursuer_separation_m,"
-               "evader_volume_m3\n");
-  for (const TrialSample& s : r.history)
-    std::fprintf(f, "%.17g,%.17g,%.17g,%.17g,%.17g\n", s.t_s, s.capture_distance_m,
-                 s.min_obstacle_clearance_m, s.min_pursuer_separation_m, s.evader_volume_m3);
-  std::fclose(f);
+  CsvLog csv(path.string(),
+             "t_s,capture_distance_m,min_obstacle_clearance_m,min_pursuer_separation_m,"
+             "evader_volume_m3");
+  char line[160];
+  for (const TrialSample& s : r.history) {
+    std::snprintf(line, sizeof(line), "%.17g,%.17g,%.17g,%.17g,%.17g", s.t_s,
+                  s.capture_distance_m, s.min_obstacle_clearance_m, s.min_pursuer_separation_m,
+                  s.evader_volume_m3);
+    csv.Line(line);
+  }
 }
 
 // Runs work on `threads` threads and prints a progress line a second on a terminal, one every
@@ -147,9 +150,9 @@ BatchPlan PlanBatch(const SimArgs& a) {
     b.fixed_start = s.start_positions;
     b.sampling = StartSamplingFor(s);
     b.starts_in_main_free_space = true;
-    b.map_name = s.map_pcd.empty() ? "scenario " + s.name + " (seed " +
-                                         std::to_string(s.world.seed) + ")"
-                                   : s.map_pcd;
+    b.map_name = s.map_pcd.empty()
+                     ? "scenario " + s.name + " (seed " + std::to_string(s.world.seed) + ")"
+                     : s.map_pcd;
     if (!b.fixed_start.empty() && (!a.pursuers.empty() || a.seed0))
       throw InputError("--pursuers/--seed0: the scenario gives start.positions for " +
                        std::to_string(s.mission.num_pursuers) + " pursuers");
@@ -188,8 +191,7 @@ BatchPlan PlanBatch(const SimArgs& a) {
   for (std::size_t i = 0; i < b.pursuers.size(); ++i)
     for (std::size_t j = 0; j < i; ++j)
       if (b.pursuers[i] == b.pursuers[j])
-        throw InputError("--pursuers: team size " + std::to_string(b.pursuers[i]) +
-                         " given twice");
+        throw InputError("--pursuers: team size " + std::to_string(b.pursuers[i]) + " given twice");
   if (a.trials) b.trials = *a.trials;
   if (a.seed0) b.seed0 = *a.seed0;
   if (a.t_limit_s) b.mission.t_limit_s = *a.t_limit_s;
@@ -219,8 +221,8 @@ int RunBatch(const Batch& batch, const perception::World& world) {
         s.evader = batch.fixed_start.back();
         starts.push_back(s);
       } else {
-        starts.push_back(SampleStart(world, map.tree, n,
-                                     batch.seed0 + static_cast<std::uint64_t>(t), sampling));
+        starts.push_back(
+            SampleStart(world, map.tree, n, batch.seed0 + static_cast<std::uint64_t>(t), sampling));
       }
     }
     for (auto m : batch.methods)
@@ -251,16 +253,20 @@ int RunBatch(const Batch& batch, const perception::World& world) {
         outcomes[i].error = e.what();
       }
       outcomes[i].wall_s = std::chrono::duration<double>(SteadyClock::now() - t0).count();
-      WriteHistory(out / "history" / HistoryName(job), outcomes[i].result);
+      try {
+        WriteHistory(out / "history" / HistoryName(job), outcomes[i].result);
+      } catch (const std::exception& e) {
+        if (outcomes[i].error.empty()) outcomes[i].error = e.what();
+      }
       ++done;
     }
   };
   const double wall_s = RunPool(threads, jobs.size(), &done, batch.quiet, work);
 
-  std::ofstream csv(out / "trials.csv");
-  csv << "method,policy,fidelity,trial,seed,captured,capture_time_s,min_pursuer_separation_m,"
-         "min_obstacle_clearance_m,unusable_regions,failed_plans,braking_plans,vehicle_faults,"
-         "replan_p50_ms,replan_p99_ms,wall_s,pursuers\n";
+  CsvLog csv((out / "trials.csv").string(),
+             "method,policy,fidelity,trial,seed,captured,capture_time_s,"
+             "min_pursuer_separation_m,min_obstacle_clearance_m,unusable_regions,failed_plans,"
+             "braking_plans,vehicle_faults,replan_p50_ms,replan_p99_ms,wall_s,pursuers");
   int errors = 0;
   std::uint64_t rejected = 0;
   char line[512];
@@ -277,7 +283,7 @@ int RunBatch(const Batch& batch, const perception::World& world) {
     const TrialResult& r = o.result;
     rejected += r.rejected_messages;
     std::snprintf(
-        line, sizeof(line), "%s,%s,%s,%d,%llu,%d,%.17g,%.17g,%.17g,%d,%d,%d,%d,%.4g,%.4g,%.3f,%d\n",
+        line, sizeof(line), "%s,%s,%s,%d,%llu,%d,%.17g,%.17g,%.17g,%d,%d,%d,%d,%.4g,%.4g,%.3f,%d",
         Slug(planner::ToString(job.method)).c_str(), Slug(planner::ToString(job.policy)).c_str(),
         dynamics::ToString(batch.mission.fidelity), job.trial,
         static_cast<unsigned long long>(batch.seed0 + static_cast<std::uint64_t>(job.trial)),
@@ -285,9 +291,9 @@ int RunBatch(const Batch& batch, const perception::World& world) {
         r.min_obstacle_clearance_m, r.unusable_regions, r.failed_plans, r.braking_plans,
         r.vehicle_faults, Percentile(r.plan_ms, 50.0), Percentile(r.plan_ms, 99.0), o.wall_s,
         job.pursuers);
-    csv << line;
+    csv.Line(line);
   }
-  if (!csv) throw std::runtime_error((out / "trials.csv").string() + ": cannot write");
+  csv.Flush();
   nlohmann::json meta;
   meta["fidelity"] = dynamics::ToString(batch.mission.fidelity);
   meta["pursuers"] = batch.pursuers;  // a list: the team sizes played

@@ -79,8 +79,8 @@ TrialResult RunAgents(const PlanningMap& map, const MissionConfig& mission,
     const int k = static_cast<int>(id);
     exchanges.push_back(
         std::make_unique<MemoryExchange>(&board, k, ValidationLimitsFor(mission, k)));
-    agents.push_back(std::make_unique<Agent>(AgentConfigFor(mission, k, pos[id]), &map,
-                                             exchanges.back().get()));
+    agents.push_back(
+        std::make_unique<Agent>(AgentConfigFor(mission, k, pos[id]), &map, exchanges.back().get()));
   }
   const AgentConfig& ac = agents.front()->config();
   const double dt_s = ac.control_dt_s;
@@ -112,7 +112,8 @@ TrialResult RunAgents(const PlanningMap& map, const MissionConfig& mission,
     result.vehicle_faults += st.vehicle_faults;
     result.rejected_messages += exchanges[id]->Rejected().total();
     if (mission.fidelity != dynamics::Fidelity::kKinematic)
-      for (const ReplanTiming& t : agents[id]->timing()) result.plan_ms.push_back(t.replan_cycle_ms);
+      for (const ReplanTiming& t : agents[id]->timing())
+        result.plan_ms.push_back(t.replan_cycle_ms);
   }
   return result;
 }

@@ -11,8 +11,8 @@
 
 #include "sprr/perception/kdtree.h"
 #include "sprr/perception/map_io.h"
-#include "support/trunk.h"
 #include "support/repo.h"
+#include "support/trunk.h"
 
 namespace sprr::agents {
 namespace {
@@ -422,8 +422,10 @@ TEST_F(ScenarioTest, TheDefaultScenarioDocumentsEveryNumericKeyWithItsDefault) {
     value = value.substr(0, value.find('#'));
     value.erase(0, value.find_first_not_of(' '));
     value.erase(value.find_last_not_of(' ') + 1);
-    if (indent == 0) section = key;
-    else if (indent == 2) values[section + "." + key] = value;
+    if (indent == 0)
+      section = key;
+    else if (indent == 2)
+      values[section + "." + key] = value;
   }
   // THEN every numeric key is there with the default the code uses, and a scenario file that
   // sets every key of the table to its default reads back as the default scenario
@@ -491,10 +493,9 @@ TEST_F(ScenarioTest, SampledStartNeverLandsInsideAClosedObstacle) {
 
 TEST_F(ScenarioTest, WallsOfQCountForTheClearanceOfAnExplicitStart) {
   // GIVEN a pursuer given 5 cm from the floor and from two walls of Q
-  const std::string message =
-      StartError(LoadScenario(Write("s.yaml", std::string(kMinimal) +
-                                                  "start: {positions: [[0.05, 0.05, 0.05], "
-                                                  "[5, 5, 2], [10, 10, 2]]}\n")));
+  const std::string message = StartError(LoadScenario(
+      Write("s.yaml", std::string(kMinimal) + "start: {positions: [[0.05, 0.05, 0.05], "
+                                              "[5, 5, 2], [10, 10, 2]]}\n")));
   // THEN it is refused like a start next to an obstacle
   EXPECT_NE(message.find("start.positions[0]:"), std::string::npos) << message;
   EXPECT_NE(message.find("0.05 m from a wall of Q"), std::string::npos) << message;
@@ -503,8 +504,8 @@ TEST_F(ScenarioTest, WallsOfQCountForTheClearanceOfAnExplicitStart) {
 TEST_F(ScenarioTest, SampledStartHonoursTheScenarioRadii) {
   // GIVEN 16 pursuers with r_safe_m 1.2 (r_s + margin = 1.26 m): the old sampler kept 2 m
   // spacing and 1 m clearance whatever the radii, and the referee saw breaches from t = 0
-  const Scenario s = LoadScenario(Write(
-      "s.yaml", "team: {pursuers: 16}\nworld: {map: {seed: 1}}\nlimits: {r_safe_m: 1.2}\n"));
+  const Scenario s = LoadScenario(
+      Write("s.yaml", "team: {pursuers: 16}\nworld: {map: {seed: 1}}\nlimits: {r_safe_m: 1.2}\n"));
   const perception::World world = LoadScenarioMap(s);
   const perception::KdTree tree(world.points);
   const StartConfig start = ScenarioStart(s, world, tree);
@@ -528,16 +529,17 @@ TEST_F(ScenarioTest, SampledStartHonoursTheScenarioRadii) {
 
 TEST_F(ScenarioTest, NoStartIsSaidPlainly) {
   // GIVEN radii too large for Q's height
-  const std::string tall = StartError(LoadScenario(Write(
-      "tall.yaml", "team: {pursuers: 2}\nworld: {max_m: [25, 25, 2], map: {seed: 1}}\n"
-                   "limits: {r_safe_m: 1.0, sensing_range_m: 6}\n")));
+  const std::string tall = StartError(
+      LoadScenario(Write("tall.yaml",
+                         "team: {pursuers: 2}\nworld: {max_m: [25, 25, 2], map: {seed: 1}}\n"
+                         "limits: {r_safe_m: 1.0, sensing_range_m: 6}\n")));
   EXPECT_NE(tall.find("start.seed: no start exists"), std::string::npos) << tall;
   // GIVEN more pursuers than fit at their spacing
-  const std::string crowded = StartError(LoadScenario(Write(
-      "crowd.yaml", "team: {pursuers: 16}\nworld: {max_m: [6, 6, 3], map: {seed: 1}}\n"
-                    "limits: {r_safe_m: 0.9}\n")));
-  EXPECT_NE(crowded.find("start.seed: no start found for 17 drones"), std::string::npos)
-      << crowded;
+  const std::string crowded = StartError(
+      LoadScenario(Write("crowd.yaml",
+                         "team: {pursuers: 16}\nworld: {max_m: [6, 6, 3], map: {seed: 1}}\n"
+                         "limits: {r_safe_m: 0.9}\n")));
+  EXPECT_NE(crowded.find("start.seed: no start found for 17 drones"), std::string::npos) << crowded;
 }
 
 TEST_F(ScenarioTest, IntegersArePlainDecimal) {
@@ -580,8 +582,7 @@ TEST_F(ScenarioTest, OversizedFileIsRefusedBeforeParsing) {
 TEST_F(ScenarioTest, SecondYamlDocumentIsRefused) {
   const std::string message =
       LoadError("two.yaml", std::string(kMinimal) + "---\nteam: {pursuers: 9}\n");
-  EXPECT_NE(message.find("two.yaml:3: a scenario file holds one YAML document"),
-            std::string::npos)
+  EXPECT_NE(message.find("two.yaml:3: a scenario file holds one YAML document"), std::string::npos)
       << message;
 }
 
@@ -593,9 +594,9 @@ TEST_F(ScenarioTest, EmptyAirframeFileIsAnError) {
 }
 
 TEST_F(ScenarioTest, QFarFromTheOriginIsRefused) {
-  const std::string message = LoadError(
-      "utm.yaml", "team: {pursuers: 2}\nworld: {min_m: [500000, 4000000, 0], "
-                  "max_m: [500025, 4000025, 5], map: {seed: 1}}\n");
+  const std::string message = LoadError("utm.yaml",
+                                        "team: {pursuers: 2}\nworld: {min_m: [500000, 4000000, 0], "
+                                        "max_m: [500025, 4000025, 5], map: {seed: 1}}\n");
   EXPECT_NE(message.find("world.min_m: every coordinate must be within +-16384 m"),
             std::string::npos)
       << message;

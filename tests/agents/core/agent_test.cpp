@@ -1,6 +1,4 @@
 #include "sprr/agents/core/agent.h"
-#include "sprr/agents/core/mission_config.h"
-#include "sprr/agents/core/start.h"
 
 #include <gtest/gtest.h>
 
@@ -9,6 +7,8 @@
 #include <memory>
 #include <vector>
 
+#include "sprr/agents/core/mission_config.h"
+#include "sprr/agents/core/start.h"
 #include "support/default_map.h"
 
 namespace sprr::agents {

@@ -142,8 +142,7 @@ TEST(MissionRunnerTest, ResumesHoveringWhereItWasAfterAFreeze) {
   EXPECT_EQ(e.kind, "resumed");
   EXPECT_NEAR(e.age_s, 2.0, 0.11);
   for (std::size_t i = 1; i < d.exchange.states.size(); ++i)
-    EXPECT_LT(d.exchange.states[i].stamp_ns - d.exchange.states[i - 1].stamp_ns,
-              SecondsToNs(2.5));
+    EXPECT_LT(d.exchange.states[i].stamp_ns - d.exchange.states[i - 1].stamp_ns, SecondsToNs(2.5));
   EXPECT_EQ(r.report.exit_reason, "mission captured");
 }
 

@@ -125,7 +125,8 @@ TEST(RefereeNodeTest, PublishesFromWaitingToCaptureThenLingersUntilTheDronesHave
   for (const char* f : {kRefereeSeriesFile, kRefereeEventsFile, kMapPointsFile})
     EXPECT_TRUE(fs::exists(run.dir / f)) << f;
   std::ifstream events(run.dir / kRefereeEventsFile);
-  const std::string text((std::istreambuf_iterator<char>(events)), std::istreambuf_iterator<char>());
+  const std::string text((std::istreambuf_iterator<char>(events)),
+                         std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("mission_captured"), std::string::npos);
 }
 

@@ -194,18 +194,19 @@ TEST_F(BadInputTest, Float64CopyOfTheDefaultMapFliesTheSameTrial) {
   for (const Eigen::Vector3f& p : world.points)
     rows << double{p.x()} << " " << double{p.y()} << " " << double{p.z()} << "\n";
   const std::string n = std::to_string(world.points.size());
-  const std::string f8 = Write("f8.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\n"
-                                         "TYPE F F F\nCOUNT 1 1 1\nWIDTH " + n +
-                                             "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + n +
-                                             "\nDATA ascii\n" + rows.str());
+  const std::string f8 = Write("f8.pcd",
+                               "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\n"
+                               "TYPE F F F\nCOUNT 1 1 1\nWIDTH " +
+                                   n + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + n +
+                                   "\nDATA ascii\n" + rows.str());
   // WHEN sprr_sim flies the same full-fidelity trial on each
   std::vector<std::string> trial[2];
   for (int k = 0; k < 2; ++k) {
     const fs::path out = dir_ / (k == 0 ? "sim_f4" : "sim_f8");
-    const Outcome o = RunBinary({(BinDir() / "sprr_sim").string(), "--fidelity", "full",
-                                 "--trials", "1", "--seed0", "3", "--map", k == 0 ? f4 : f8,
-                                 "--quiet", "--out", out.string()},
-                                dir_ / "sim.log");
+    const Outcome o =
+        RunBinary({(BinDir() / "sprr_sim").string(), "--fidelity", "full", "--trials", "1",
+                   "--seed0", "3", "--map", k == 0 ? f4 : f8, "--quiet", "--out", out.string()},
+                  dir_ / "sim.log");
     ASSERT_EQ(o.code, 0) << o.output;
     std::ifstream csv(out / "trials.csv");
     std::string header, row;

@@ -2,7 +2,6 @@
 // order and delays, the fault schedule, the shutdown escalation, Ctrl-C, and how each process's
 // end is judged.
 #include "sprr/agents/launch/launcher.h"
-#include "sprr/agents/core/run_files.h"
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -12,6 +11,8 @@
 #include <map>
 #include <string>
 #include <vector>
+
+#include "sprr/agents/core/run_files.h"
 
 namespace sprr::agents {
 namespace {
@@ -95,7 +96,10 @@ struct LaunchFixture {
                                           [this] { return interrupts; });
     launcher->Add({"referee", -1, {"referee"}, "", 0.0});
     for (int k = 0; k < scenario.num_drones(); ++k)
-      launcher->Add({DroneName(k), k, {DroneName(k)}, "",
+      launcher->Add({DroneName(k),
+                     k,
+                     {DroneName(k)},
+                     "",
                      scenario.launch.start_delay_s[static_cast<std::size_t>(k)]});
   }
   pid_t Pid(const std::string& name) const {

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
 #include "support/repo.h"
 
 namespace sprr::agents {

@@ -45,7 +45,7 @@ struct SprrParams {
   /// The planning radius every halfspace keeps free: the paper's r_s, plus whatever margin the
   /// caller keeps for what its motion layer cannot promise exactly (agents: r_s + margin).
   double r_plan_m = 0.3;
-  double sensing_range_m = 6.0;     ///< half-width of the sensing box
+  double sensing_range_m = 6.0;  ///< half-width of the sensing box
   int max_obstacle_halfspaces = 256;
   /// Buffer pursuer-pursuer bisectors by r_s. Off gives the plain Voronoi partition of eq. 4-5
   /// (the cells then tile Q), for tests and plots; never off for flight.

@@ -46,7 +46,7 @@ struct AgentConfig {
   int replan_every_ticks = 50;  ///< 10 Hz
   int replan_phase_ticks = 2;   ///< replan at ticks k with k % replan_every == this
   /// A replan starts from the reference being flown while the measured position is within this
-  /// of it, from the measured state otherwise (see closed_loop.h).
+  /// of it, from the measured state otherwise (see sim/closed_loop.h).
   double replan_from_measured_m = 0.1;
   double v_max_mps = 1.0;  ///< peer growth and the kinematic step
   double peer_lost_after_s = 0.5;

@@ -11,7 +11,7 @@ namespace sprr::agents {
 
 inline constexpr std::int64_t kNsPerS = 1'000'000'000;
 
-/// Seconds as nanoseconds, rounded to the nearest.
+/// Seconds as nanoseconds, rounded to the nearest; saturates at the int64 range, NaN is 0.
 std::int64_t SecondsToNs(double t_s);
 /// Nanoseconds as seconds.
 inline double NsToSeconds(std::int64_t ns) { return static_cast<double>(ns) / 1e9; }

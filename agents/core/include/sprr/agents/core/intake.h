@@ -55,7 +55,7 @@ class SampleGate {
     WriterId writer{};
     std::uint32_t seq = 0;
     std::int64_t stamp_ns = 0;
-    std::int64_t taken_ns = 0;  ///< receiver's clock when it was taken
+    std::int64_t taken_ns = 0;                           ///< receiver's clock when it was taken
     Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< states: where it was
   };
   using Slots = std::array<LastTaken, kMaxDrones>;

@@ -24,7 +24,7 @@ class Judge {
   /// Measures positions[0..n] (pursuers, then the evader). `live`, when given, masks drones
   /// that are not judged (lost, not yet heard): they count for nothing.
   Measurement Measure(const std::vector<Eigen::Vector3d>& positions,
-                  const std::vector<char>* live = nullptr) const;
+                      const std::vector<char>* live = nullptr) const;
 
   bool Captured(const Measurement& m) const { return m.capture_distance_m < r_capture_m_; }
   bool SeparationBreach(double separation_m) const { return separation_m < 2.0 * r_safe_m_; }

@@ -1,7 +1,7 @@
 #pragma once
 // What drones, the referee and the launcher tell each other (DESIGN.md section 7), as plain C++
 // over Eigen. The DDS types generated from idl/sprr_msgs.idl mirror these field for field;
-// agents/convert.h is the one place that translates between the two, and the in-memory
+// agents/net/convert.h is the one place that translates between the two, and the in-memory
 // exchange of the batch simulator passes these structs directly.
 //
 // Frames and units: positions, velocities, accelerations and halfspaces are in the world frame

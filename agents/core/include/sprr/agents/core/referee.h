@@ -23,8 +23,8 @@
 #include <string>
 #include <vector>
 
-#include "sprr/agents/core/messages.h"
 #include "sprr/agents/core/judge.h"
+#include "sprr/agents/core/messages.h"
 #include "sprr/agents/core/mission_config.h"
 #include "sprr/perception/kdtree.h"
 #include "sprr/planner/sprr.h"

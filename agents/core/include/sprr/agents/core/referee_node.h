@@ -36,8 +36,8 @@ class RefereeLink {
 };
 
 struct RefereeOptions {
-  std::string out_dir;  ///< run folder for the referee's files; empty for none
-  std::string network;  ///< where it listens, for the first line (e.g. "domain 7")
+  std::string out_dir;      ///< run folder for the referee's files; empty for none
+  std::string network;      ///< where it listens, for the first line (e.g. "domain 7")
   std::FILE* out = stdout;  ///< progress lines; null for none
   /// Polled every period; a true aborts the mission ("interrupted (Ctrl-C)").
   std::function<bool()> stop = StopRequested;

@@ -76,8 +76,7 @@ class Launcher {
   /// Throws std::runtime_error naming launch_events.csv if it cannot be created. interrupts
   /// says how many Ctrl-Cs have arrived (StopSignals by default).
   Launcher(const Scenario& scenario, std::filesystem::path run_dir, bool quiet,
-           ProcessControl* processes, Clock* clock,
-           std::function<int()> interrupts = StopSignals);
+           ProcessControl* processes, Clock* clock, std::function<int()> interrupts = StopSignals);
   ~Launcher();
   Launcher(const Launcher&) = delete;
   Launcher& operator=(const Launcher&) = delete;

@@ -21,16 +21,12 @@
 //
 // An incoming sample passes, in order: (1) it is not the participant's own (dropped silently:
 // Fast DDS delivers a participant's publications to its own matching readers), (2) FromIdl's
-// structural checks (convert.h), (3) Validator::Check at now = SystemNowNs(), (4) ordering per
-// sender and topic: from the same writer as the last sample taken for that id, its seq must be
-// newer (serial-number arithmetic, so wrap-around is fine). A different writer under the same
-// id is an impostor (kSpoofedId) while the writer holding the id has been heard within the
-// last second; after that silence it is taken as the sender restarted (a drone: if its stamp
-// is newer than the last taken one's). The mission topic has one sender, ordered by seq, and
-// the same rule against a second referee. This stops a process on the domain from moving a
-// live drone or ending the mission; it cannot stop one that speaks first for an id nobody holds
-// yet (that needs DDS Security's authentication).
-// A failure is counted by reason and logged through one RateLimitedLog.
+// structural checks (convert.h), (3) the receiver's gate at now = SystemNowNs(), keyed by the
+// writer's GUID (core/intake.h: validation, order per sender, impostors, implausible motion),
+// the same gate the simulator's memory exchange uses. This stops a process on the domain from
+// moving a live drone or ending the mission; it cannot stop one that speaks first for an id
+// nobody holds yet (that needs DDS Security's authentication). A failure is counted by reason
+// and logged through one RateLimitedLog.
 
 #include <cstdint>
 #include <functional>
@@ -39,9 +35,9 @@
 #include <string>
 #include <vector>
 
+#include "sprr/agents/config/scenario.h"
 #include "sprr/agents/core/exchange.h"
 #include "sprr/agents/core/messages.h"
-#include "sprr/agents/config/scenario.h"
 #include "sprr/agents/core/validate.h"
 
 namespace sprr::agents {

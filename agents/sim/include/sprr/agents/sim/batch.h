@@ -29,8 +29,8 @@ struct Batch {
   std::vector<Eigen::Vector3d> fixed_start;
   StartSampling sampling;  ///< how sampled starts are drawn (free_space: set by RunBatch)
   bool starts_in_main_free_space = false;  ///< a map file: no start inside a closed obstacle
-  std::string map_name;  ///< for sim.json
-  int threads = 0;       ///< 0: one per core
+  std::string map_name;                    ///< for sim.json
+  int threads = 0;                         ///< 0: one per core
   std::string out;
   bool quiet = false;
 };

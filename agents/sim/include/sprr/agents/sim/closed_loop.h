@@ -46,10 +46,10 @@ struct TrialResult {
   double min_pursuer_separation_m = 0.0;
   double min_obstacle_clearance_m = 0.0;
   int steps = 0;
-  int unusable_regions = 0;     ///< drone-decisions without a usable region (the drone holds)
-  int failed_plans = 0;         ///< replans with no checked trajectory (the old one is kept)
-  int braking_plans = 0;        ///< replans that could only brake
-  int vehicle_faults = 0;       ///< vehicle steps that reported a non-ok status
+  int unusable_regions = 0;  ///< drone-decisions without a usable region (the drone holds)
+  int failed_plans = 0;      ///< replans with no checked trajectory (the old one is kept)
+  int braking_plans = 0;     ///< replans that could only brake
+  int vehicle_faults = 0;    ///< vehicle steps that reported a non-ok status
   std::uint64_t rejected_messages = 0;  ///< samples the drones' gates refused (intake.h)
   std::vector<double> plan_ms;  ///< per drone and replan: its whole cycle (decision + local plan)
   std::vector<TrialSample> history;                 ///< one per step, if recorded
