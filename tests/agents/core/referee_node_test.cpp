@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "sprr/agents/core/mission_config.h"
+#include "support/messages.h"
 #include "support/scenes.h"
 
 namespace sprr::agents {
@@ -58,13 +59,7 @@ struct RefereeRun {
     node = std::make_unique<RefereeNode>(mission, world, &tree, &link, &clock, options);
   }
   StateMsg State(int id, const Eigen::Vector3d& p, std::int64_t stamp, Health h) const {
-    StateMsg m;
-    m.id = id;
-    m.role = mission.RoleOf(id);
-    m.stamp_ns = stamp;
-    m.p = p;
-    m.health = h;
-    return m;
+    return test::StateOf(mission, id, p, stamp, h);
   }
 };
 

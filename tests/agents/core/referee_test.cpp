@@ -14,6 +14,7 @@
 #include "sprr/agents/core/validate.h"
 #include "sprr/perception/world.h"
 #include "sprr/planner/sprr.h"
+#include "support/messages.h"
 #include "support/scenes.h"
 
 namespace sprr::agents {
@@ -37,13 +38,7 @@ struct Fixture {
 
   StateMsg State(int id, const Eigen::Vector3d& p, std::int64_t stamp_ns,
                  Health health = Health::kFlying) const {
-    StateMsg m;
-    m.id = id;
-    m.role = mission.RoleOf(id);
-    m.stamp_ns = stamp_ns;
-    m.p = p;
-    m.health = health;
-    return m;
+    return test::StateOf(mission, id, p, stamp_ns, health);
   }
   /// Every drone ready at its place; returns the epoch of the mission the referee starts.
   std::int64_t Start(const std::vector<Eigen::Vector3d>& at) {
@@ -208,13 +203,7 @@ TEST(RefereeTest, EvaderRegionVolumeIsTheRefereesOwn) {
   const std::vector<Eigen::Vector3d> at = {
       {4, 4, 2}, {20, 4, 2}, {4, 20, 2}, {20, 20, 2}, {12.5, 12.5, 2.5}};
   const auto state = [&](int id, std::int64_t stamp_ns) {
-    StateMsg m;
-    m.id = id;
-    m.role = mission.RoleOf(id);
-    m.stamp_ns = stamp_ns;
-    m.p = at[static_cast<std::size_t>(id)];
-    m.health = Health::kReady;
-    return m;
+    return test::StateOf(mission, id, at[static_cast<std::size_t>(id)], stamp_ns, Health::kReady);
   };
   for (int id = 0; id < mission.num_drones(); ++id) referee.OnState(state(id, kT0_ns));
   ASSERT_TRUE(referee.Update(kT0_ns));
