@@ -60,6 +60,7 @@ target_link_options(fuzz_scenario PRIVATE ${sanitize})
 
 set(wire_sources ${SPRR_IDL_OUT_DIR}/sprr_msgs.cxx ${root}/agents/net/src/convert.cpp
                  ${root}/agents/core/src/validate.cpp ${root}/agents/core/src/messages.cpp
+                 ${root}/agents/core/src/clock.cpp
                  ${root}/planner/src/trajectory.cpp)
 add_executable(fuzz_wire wire_fuzz.cpp ${wire_sources})
 target_include_directories(fuzz_wire PRIVATE ${includes})
