@@ -61,6 +61,9 @@ rates:                        # control_hz must be an integer multiple of state_
 
 peers:
   lost_after_s: 0.5           # a peer whose newest state is older than this is lost, s, [0.05, 1]
+  rejoin_s: 10                # a lost drone's grace: the referee aborts only once the evader was
+                              #   lost this long; a drone waits as long for a silent referee,
+                              #   s, [0, 600]
   wait_s: 20                  # the referee starts once every drone is ready or after this, s, [0, 600]
 
 # Rigid-body airframe parameters (dynamics::LoadQuadrotorParams), relative to this file's folder
@@ -86,5 +89,9 @@ launch:
   faults: []                  # fault schedule: a list of {at_s, drone, action}, all three required:
                               #   at_s   seconds after the drones were started, [0, 3600]
                               #   drone  drone id, [0, team.pursuers]
-                              #   action kill (SIGKILL) | stop (SIGSTOP, freeze) | resume (SIGCONT)
-                              #   e.g. [{at_s: 20.0, drone: 1, action: kill}]
+                              #   action kill (SIGKILL) | stop (SIGSTOP, freeze) | resume (SIGCONT) |
+                              #          clock_offset (the drone's clock runs offset_ms off from its
+                              #          start, [-10000, 10000] ms, at_s 0: an unsynchronised host;
+                              #          beyond 50 ms it refuses to fly and exits 4)
+                              #   e.g. [{at_s: 20.0, drone: 1, action: kill},
+                              #         {at_s: 0, drone: 2, action: clock_offset, offset_ms: 100}]

@@ -36,6 +36,7 @@ constexpr double kMinResolutionM = 0.01;
 constexpr double kMaxResolutionM = 1.0;
 constexpr int kMaxObstaclesPerKind = 1000;
 constexpr double kMaxLaunchTimeS = 3600.0;
+constexpr double kMaxClockOffsetMs = 10000.0;
 constexpr std::size_t kMaxNameLength = 64;
 constexpr std::size_t kMaxInitialPeers = 256;
 // A scenario is a few kilobytes; a larger file is refused before YAML parses it (a 100 MB file
@@ -631,7 +632,7 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
     const std::string prefix = Indexed("launch.faults", i);
     const YAML::Node f = faults[i];
     if (!f.IsMap()) r.Fail(prefix, "must be a map {at_s, drone, action}");
-    r.CheckKeys(f, prefix, {"at_s", "drone", "action"});
+    r.CheckKeys(f, prefix, {"at_s", "drone", "action", "offset_ms"});
     for (const char* key : {"at_s", "drone", "action"}) {
       if (!Reader::Present(f, key)) r.Fail(Join(prefix, key), "missing required key");
     }
@@ -645,9 +646,21 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
       event.action = FaultEvent::Action::kStop;
     else if (action == "resume")
       event.action = FaultEvent::Action::kResume;
+    else if (action == "clock_offset")
+      event.action = FaultEvent::Action::kClockOffset;
     else
       r.Fail(Join(prefix, "action"),
-             "unknown action '" + Cut(action) + "' (expected kill, stop or resume)");
+             "unknown action '" + Cut(action) + "' (expected kill, stop, resume or clock_offset)");
+    const bool offset = event.action == FaultEvent::Action::kClockOffset;
+    if (offset != Reader::Present(f, "offset_ms"))
+      r.Fail(Join(prefix, "offset_ms"), offset ? "missing required key (the offset, ms)"
+                                               : "only applies to action clock_offset");
+    if (offset) {
+      event.offset_ms = r.Number(f["offset_ms"], Join(prefix, "offset_ms"),
+                                 Range{-kMaxClockOffsetMs, kMaxClockOffsetMs, "ms"});
+      if (event.at_s != 0.0)
+        r.Fail(Join(prefix, "at_s"), "must be 0 for clock_offset (it applies from the start)");
+    }
     launch.faults.push_back(event);
   }
 }
@@ -722,6 +735,20 @@ Scenario ReadScenario(const std::string& path) {
 
 }  // namespace
 
+const char* ToString(FaultEvent::Action action) {
+  switch (action) {
+    case FaultEvent::Action::kKill:
+      return "kill";
+    case FaultEvent::Action::kStop:
+      return "stop";
+    case FaultEvent::Action::kResume:
+      return "resume";
+    case FaultEvent::Action::kClockOffset:
+      return "clock_offset";
+  }
+  return "?";
+}
+
 const std::vector<ScenarioKey>& ScenarioKeyTable() {
   constexpr double kMaxRadiusM = 5.0;
   constexpr double kMaxWaitS = 600.0;
@@ -759,6 +786,9 @@ const std::vector<ScenarioKey>& ScenarioKeyTable() {
       {"peers.lost_after_s", "s", 0.05, 1.0, false, false,
        "a peer whose newest state is older is lost",
        F([](Scenario& s) -> double& { return s.mission.peer_lost_after_s; })},
+      {"peers.rejoin_s", "s", 0.0, kMaxWaitS, false, false,
+       "the referee aborts only after the evader was lost this long; drones wait as long for it",
+       F([](Scenario& s) -> double& { return s.mission.peer_rejoin_s; })},
       {"peers.wait_s", "s", 0.0, kMaxWaitS, false, false,
        "the referee starts without missing drones after this long",
        F([](Scenario& s) -> double& { return s.mission.peer_wait_s; })},
@@ -808,6 +838,7 @@ MissionConfig MissionAtFidelity(const Scenario& scenario, dynamics::Fidelity fid
   c.plan_past_evader = m.plan_past_evader;
   c.peer_lost_after_s = m.peer_lost_after_s;
   c.peer_wait_s = m.peer_wait_s;
+  c.peer_rejoin_s = m.peer_rejoin_s;
   c.local = m.local;
   c.vehicle = m.vehicle;
   if (fidelity == dynamics::Fidelity::kFull) {

@@ -12,6 +12,7 @@ namespace sprr::agents {
 namespace {
 
 volatile std::sig_atomic_t g_stop_signals = 0;
+std::int64_t g_clock_offset_ns = 0;
 
 extern "C" void OnStopSignal(int /*signal*/) {
   if (g_stop_signals < 2) g_stop_signals = g_stop_signals + 1;
@@ -32,8 +33,11 @@ std::int64_t SecondsToNs(double t_s) {
 std::int64_t SystemNowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::system_clock::now().time_since_epoch())
-      .count();
+             .count() +
+         g_clock_offset_ns;
 }
+
+void SetClockOffsetNs(std::int64_t offset_ns) { g_clock_offset_ns = offset_ns; }
 
 double ProcessCpuSeconds() {
   timespec ts{};
@@ -42,9 +46,10 @@ double ProcessCpuSeconds() {
 }
 
 void SystemClock::SleepUntilNs(std::int64_t wall_ns) {
+  const std::int64_t host_ns = wall_ns - g_clock_offset_ns;  // the kernel's clock has no offset
   timespec ts{};
-  ts.tv_sec = static_cast<time_t>(wall_ns / kNsPerS);
-  ts.tv_nsec = static_cast<long>(wall_ns % kNsPerS);
+  ts.tv_sec = static_cast<time_t>(host_ns / kNsPerS);
+  ts.tv_nsec = static_cast<long>(host_ns % kNsPerS);
   // Early only for a stop signal that arrives during this sleep: one that came before must
   // not turn every later sleep into a busy loop (the launcher sleeps on through its shutdown).
   const int signals_before = StopSignals();

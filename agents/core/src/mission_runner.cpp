@@ -1,6 +1,7 @@
 #include "sprr/agents/core/mission_runner.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdarg>
 #include <optional>
 
@@ -44,6 +45,17 @@ void DroneLogs::Flush() {
   timing_.Flush();
 }
 
+RunnerOptions RunnerOptionsFor(const MissionConfig& mission, std::string name) {
+  RunnerOptions o;
+  o.name = std::move(name);
+  o.peer_wait_s = mission.peer_wait_s;
+  o.t_limit_s = mission.t_limit_s;
+  o.peer_lost_after_s = mission.peer_lost_after_s;
+  o.peer_rejoin_s = mission.peer_rejoin_s;
+  o.clock_tolerance_s = ValidationLimitsFor(mission, 0).future_tolerance_s;
+  return o;
+}
+
 MissionRunner::MissionRunner(Agent* agent, Exchange* exchange, Clock* clock, RunnerOptions options,
                              DroneLogs* logs)
     : agent_(agent),
@@ -79,10 +91,23 @@ FlightResult MissionRunner::Run() {
       SecondsToNs(options_.peer_wait_s + kRefereeSilenceS + 2 * kStartLeadS);
   const std::int64_t wait_period_ns = SecondsToNs(kWaitPublishPeriodS);
   std::optional<MissionMsg> mission;
+  // The smallest receive-minus-stamp over the statuses seen: the clock offset plus the least
+  // network delay. The first status may be the one the topic kept for late joiners, up to a
+  // status period old, so a start is judged on two at least.
+  std::optional<std::int64_t> offset_ns;
+  std::int64_t last_stamp_ns = 0;
+  int statuses = 0;
   while (!stop()) {
     const std::int64_t now = clock.NowNs();
     mission = exchange_->Mission();
-    if (mission && mission->phase != MissionPhase::kWaiting) break;
+    if (mission && mission->stamp_ns != last_stamp_ns) {
+      last_stamp_ns = mission->stamp_ns;
+      ++statuses;
+      offset_ns = std::min(offset_ns.value_or(now - mission->stamp_ns), now - mission->stamp_ns);
+    }
+    if (mission && mission->phase != MissionPhase::kWaiting &&
+        (statuses >= 2 || Ended(mission->phase)))
+      break;
     if (now - wait_start_ns > wait_limit_ns) break;
     agent.PublishWaiting(now);
     clock.SleepUntilNs(now + wait_period_ns);
@@ -96,6 +121,16 @@ FlightResult MissionRunner::Run() {
     result.exit_code = kExitNoReferee;
   } else if (Ended(mission->phase)) {
     report.exit_reason = std::string("the mission had ended (") + ToString(mission->phase) + ")";
+  } else if (std::abs(NsToSeconds(*offset_ns)) > options_.clock_tolerance_s) {
+    char text[256];
+    std::snprintf(text, sizeof(text),
+                  "refused to fly: this drone's clock is %+.3f s off the referee's (tolerance "
+                  "%.3f s), so every peer would drop its samples or it theirs; synchronise the "
+                  "hosts' clocks (NTP/PTP)",
+                  NsToSeconds(*offset_ns), options_.clock_tolerance_s);
+    report.exit_reason = text;
+    result.exit_code = kExitClockOffset;
+    Say("%s", text);
   } else {
     const std::int64_t epoch = mission->epoch_ns;
     const std::int64_t dt_ns = SecondsToNs(config.control_dt_s);
@@ -117,7 +152,8 @@ FlightResult MissionRunner::Run() {
     const double cpu0 = ProcessCpuSeconds();
     const std::int64_t wall0 = clock.NowNs();
     std::size_t timing_logged = 0;
-    const double t_end_s = options_.t_limit_s + 2 * kRefereeSilenceS;
+    const double silence_limit_s = kRefereeSilenceS + options_.peer_rejoin_s;
+    const double t_end_s = options_.t_limit_s + 2 * silence_limit_s;
     const std::int64_t lost_ns = SecondsToNs(options_.peer_lost_after_s);
     while (true) {
       if (stop()) {
@@ -155,7 +191,7 @@ FlightResult MissionRunner::Run() {
           break;
         }
         const double silent_s = NsToSeconds(clock.NowNs() - mission->stamp_ns);
-        if (silent_s > kRefereeSilenceS || t_s > t_end_s) {
+        if (silent_s > silence_limit_s || t_s > t_end_s) {
           report.exit_reason = "lost the referee";
           result.exit_code = kExitNoReferee;
           break;

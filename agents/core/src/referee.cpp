@@ -189,12 +189,20 @@ void Referee::Evaluate(std::int64_t now_ns) {
     status_.captured_by = closest;
     End(MissionPhase::kCaptured, s.t_s,
         Format("pursuer %.0f within %.3f m of the evader", closest, s.capture_distance_m), now_ns);
-  } else if (drones_[evader].lost) {
-    End(MissionPhase::kAborted, t_s, "the evader was lost", now_ns);
+  } else if (drones_[evader].lost && EvaderSilentS(now_ns) > mission_.peer_rejoin_s) {
+    End(MissionPhase::kAborted, t_s,
+        Format("the evader was lost for more than %.1f s (peers.rejoin_s)", mission_.peer_rejoin_s,
+               0),
+        now_ns);
   } else if (t_s >= mission_.t_limit_s) {
     End(MissionPhase::kTimeout, t_s, Format("no capture within %.0f s", mission_.t_limit_s, 0),
         now_ns);
   }
+}
+
+double Referee::EvaderSilentS(std::int64_t now_ns) const {
+  return NsToSeconds(now_ns -
+                     drones_[static_cast<std::size_t>(mission_.num_pursuers)].last.stamp_ns);
 }
 
 bool Referee::Update(std::int64_t now_ns) {

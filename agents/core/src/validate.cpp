@@ -121,8 +121,9 @@ bool Within(double x, double limit) { return x <= limit; }
 
 // The stamp step: not beyond the clock tolerance in the future, not older than the stale limit,
 // and positive. Only the receiver's own now_ns enters arithmetic.
-Reject CheckStamp(const ValidationLimits& limits, std::int64_t stamp_ns, std::int64_t now_ns) {
-  if (stamp_ns > now_ns + LimitNs(limits.future_tolerance_s)) return Reject::kFutureStamp;
+Reject CheckStamp(const ValidationLimits& limits, std::int64_t stamp_ns, std::int64_t now_ns,
+                  double future_tolerance_s) {
+  if (stamp_ns > now_ns + LimitNs(future_tolerance_s)) return Reject::kFutureStamp;
   if (stamp_ns <= 0 || stamp_ns < now_ns - LimitNs(limits.stale_after_s)) {
     return Reject::kStaleStamp;
   }
@@ -155,7 +156,7 @@ Reject Validator::Check(const StateMsg& m, std::int64_t now_ns) const {
     return Reject::kSpeed;
   }
 
-  return CheckStamp(limits_, m.stamp_ns, now_ns);
+  return CheckStamp(limits_, m.stamp_ns, now_ns, limits_.future_tolerance_s);
 }
 
 Reject Validator::Check(const RegionMsg& m, std::int64_t now_ns) const {
@@ -187,7 +188,7 @@ Reject Validator::Check(const RegionMsg& m, std::int64_t now_ns) const {
   }
   if (!InsideQ(limits_, m.goal)) return Reject::kOutsideWorld;
 
-  return CheckStamp(limits_, m.stamp_ns, now_ns);
+  return CheckStamp(limits_, m.stamp_ns, now_ns, limits_.future_tolerance_s);
 }
 
 Reject Validator::Check(const TrajectoryMsg& m, std::int64_t now_ns) const {
@@ -222,7 +223,7 @@ Reject Validator::Check(const TrajectoryMsg& m, std::int64_t now_ns) const {
     if (!Within(traj.Velocity(t_s).norm(), limits_.max_speed_mps)) return Reject::kSpeed;
   }
 
-  return CheckStamp(limits_, m.stamp_ns, now_ns);
+  return CheckStamp(limits_, m.stamp_ns, now_ns, limits_.future_tolerance_s);
 }
 
 Reject Validator::Check(const MissionMsg& m, std::int64_t now_ns) const {
@@ -235,7 +236,9 @@ Reject Validator::Check(const MissionMsg& m, std::int64_t now_ns) const {
 
   if (m.reason.size() > static_cast<std::size_t>(kMaxReasonLength)) return Reject::kOversized;
 
-  if (const Reject r = CheckStamp(limits_, m.stamp_ns, now_ns); r != Reject::kNone) return r;
+  if (const Reject r = CheckStamp(limits_, m.stamp_ns, now_ns, limits_.mission_future_tolerance_s);
+      r != Reject::kNone)
+    return r;
   if (m.phase != MissionPhase::kWaiting && m.epoch_ns <= 0) return Reject::kMalformed;
   // Mission time zero lies at most the start lead ahead of the status, and no further back
   // than the longest mission (a far-future epoch would keep a drone waiting for ever).

@@ -22,9 +22,10 @@ constexpr const char* kFooter =
     "  0  captured, and no process crashed\n"
     "  1  the mission ended without capture (no process crashed)\n"
     "  2  bad input: command line, scenario file, missing binaries, unusable run folder\n"
-    "  3  a process crashed (exited non-zero, or died by a signal other than a scheduled\n"
-    "     kill fault, including the launcher's own SIGTERM/SIGKILL at shutdown), whatever the\n"
-    "     mission's outcome\n"
+    "  3  a process failed, crashed or hung, whatever the mission's outcome: it exited\n"
+    "     non-zero (but a drone's exit 3, \"no verdict from the referee\", is a reason, listed\n"
+    "     in summary.json's without_verdict), died by a signal nobody scheduled, or outlived the\n"
+    "     shutdown grace and needed the launcher's SIGTERM/SIGKILL\n"
     "Domain: --domain, else network.domain_id of the scenario, else a fresh one in [1, 200]\n"
     "derived from the launcher's pid and the time: 1 + (pid * 7919 + unix_seconds) mod 200.";
 

@@ -84,18 +84,6 @@ fs::path DefaultRunDir(const std::string& name) {
   return dir;
 }
 
-const char* FaultActionName(FaultEvent::Action action) {
-  switch (action) {
-    case FaultEvent::Action::kKill:
-      return "kill";
-    case FaultEvent::Action::kStop:
-      return "stop";
-    case FaultEvent::Action::kResume:
-      return "resume";
-  }
-  return "?";
-}
-
 int FaultSignal(FaultEvent::Action action) {
   switch (action) {
     case FaultEvent::Action::kKill:
@@ -104,6 +92,8 @@ int FaultSignal(FaultEvent::Action action) {
       return SIGSTOP;
     case FaultEvent::Action::kResume:
       return SIGCONT;
+    case FaultEvent::Action::kClockOffset:
+      break;  // not a signal: the drone's command line (LaunchRun)
   }
   return 0;
 }
@@ -181,6 +171,9 @@ void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::pat
   out << "  crashed processes       " << v.crashed_processes;
   if (!v.crashed_names.empty()) out << " (" << Join(v.crashed_names) << ")";
   out << "\n";
+  if (!v.no_verdict_names.empty())
+    out << "  ended without verdict   " << Join(v.no_verdict_names)
+        << " (exit 3: never heard the referee; 4: refused, clock off)\n";
   if (!v.missing_files.empty())
     out << "  missing files           " << Join(v.missing_files) << "\n";
   out << "  run folder              " << run_dir.string() << "\n";
@@ -289,7 +282,16 @@ void Launcher::Run() {
   for (Child& c : children_)
     if (c.drone >= 0 && c.start_delay_s <= 0.0) StartChild(c);
   t0_ns_ = clock_->NowNs();
-  pending_faults_ = scenario_.launch.faults;
+  pending_faults_.clear();
+  for (const FaultEvent& f : scenario_.launch.faults) {
+    if (f.action != FaultEvent::Action::kClockOffset) {
+      pending_faults_.push_back(f);
+      continue;
+    }
+    // Applied through the drone's command line from its start.
+    log_->Write("fault_clock_offset", f.drone, Fixed(f.offset_ms, 1, " ms") + " from the start");
+    applied_faults_.push_back({t0_ns_, f.drone, ToString(f.action)});
+  }
   std::stable_sort(pending_faults_.begin(), pending_faults_.end(),
                    [](const FaultEvent& a, const FaultEvent& b) { return a.at_s < b.at_s; });
   const double safety_timeout_s =
@@ -357,6 +359,7 @@ std::vector<ProcessOutcome> Launcher::Outcomes() const {
     o.exit_code = o.exited ? WEXITSTATUS(c.status) : 0;
     o.signal = WIFSIGNALED(c.status) ? WTERMSIG(c.status) : 0;
     o.expected = !o.exited && o.signal == SIGKILL && c.killed_by_fault;
+    o.forced_by_launcher = c.forced_by_launcher;
     out.push_back(o);
   }
   return out;
@@ -418,6 +421,7 @@ void Launcher::SignalAll(int sig, const std::string& kind) {
     if (!c.Live()) continue;
     processes_->Signal(c.pid, sig);
     if (c.stopped_by_fault && sig != SIGKILL) processes_->Signal(c.pid, SIGCONT);
+    if (kind.rfind("forced", 0) == 0) c.forced_by_launcher = true;
     if (!kind.empty()) log_->Write(kind, c.drone, c.name + " " + SignalName(sig));
   }
 }
@@ -433,7 +437,7 @@ void Launcher::BeginShutdown(double t) {
     log_->Write("not_started", c.drone, c.name + ": the mission ended before its start delay");
   }
   for (const FaultEvent& f : pending_faults_)
-    log_->Write(std::string("fault_") + FaultActionName(f.action), f.drone,
+    log_->Write(std::string("fault_") + ToString(f.action), f.drone,
                 "skipped: the mission ended before at_s " + Fixed(f.at_s, 3));
   pending_faults_.clear();
 }
@@ -461,7 +465,7 @@ void Launcher::ApplyDueFaults(double t) {
   while (!pending_faults_.empty() && pending_faults_.front().at_s <= t) {
     const FaultEvent f = pending_faults_.front();
     pending_faults_.erase(pending_faults_.begin());
-    const std::string kind = std::string("fault_") + FaultActionName(f.action);
+    const std::string kind = std::string("fault_") + ToString(f.action);
     Child* target = nullptr;
     for (Child& c : children_)
       if (c.drone == f.drone) target = &c;
@@ -480,8 +484,52 @@ void Launcher::ApplyDueFaults(double t) {
     if (f.action == FaultEvent::Action::kResume) target->stopped_by_fault = false;
     log_->Write(kind, f.drone, target->name + " " + SignalName(sig) + " at " + Fixed(t, 3) + " s");
     Say("fault: " + SignalName(sig) + " to " + target->name);
-    applied_faults_.push_back({wall_ns, f.drone, FaultActionName(f.action)});
+    applied_faults_.push_back({wall_ns, f.drone, ToString(f.action)});
   }
+}
+
+std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenario_file,
+                                const fs::path& bin_dir, const fs::path& run_dir, int domain,
+                                bool quiet) {
+  const std::string domain_text = std::to_string(domain);
+  const std::string out_text = run_dir.string();
+  std::vector<Child> children;
+  Child referee;
+  referee.name = "referee";
+  referee.argv = {(bin_dir / kRefereeBinary).string(),
+                  "--scenario",
+                  scenario_file.string(),
+                  "--domain",
+                  domain_text,
+                  "--out",
+                  out_text};
+  if (quiet) referee.output_path = (run_dir / "referee.log").string();
+  children.push_back(referee);
+  for (int k = 0; k < scenario.num_drones(); ++k) {
+    Child drone;
+    drone.drone = k;
+    drone.name = DroneName(k);
+    drone.argv = {(bin_dir / kAgentBinary).string(),
+                  "--id",
+                  std::to_string(k),
+                  "--role",
+                  k == scenario.evader_id() ? "evader" : "pursuer",
+                  "--scenario",
+                  scenario_file.string(),
+                  "--domain",
+                  domain_text,
+                  "--out",
+                  out_text};
+    for (const FaultEvent& f : scenario.launch.faults)
+      if (f.action == FaultEvent::Action::kClockOffset && f.drone == k)
+        drone.argv.insert(drone.argv.end(), {"--clock-offset-ms", Fixed(f.offset_ms, 3)});
+    drone.output_path = (run_dir / DroneLogFile(k)).string();
+    const auto& delays = scenario.launch.start_delay_s;
+    if (static_cast<std::size_t>(k) < delays.size())
+      drone.start_delay_s = delays[static_cast<std::size_t>(k)];
+    children.push_back(drone);
+  }
+  return children;
 }
 
 int FreshDomain() {
@@ -542,7 +590,6 @@ int LaunchRun(const LaunchArgs& args) {
     return kExitBadInput;
   }
 
-  const std::string domain_text = std::to_string(domain);
   const std::string out_text = run_dir.string();
   SystemProcesses processes;
   SystemClock clock;
@@ -553,39 +600,8 @@ int LaunchRun(const LaunchArgs& args) {
     std::cerr << "sprr_launch: " << e.what() << "\n";
     return kExitBadInput;
   }
-  Child referee;
-  referee.name = "referee";
-  referee.argv = {referee_bin.string(),
-                  "--scenario",
-                  scenario_file.string(),
-                  "--domain",
-                  domain_text,
-                  "--out",
-                  out_text};
-  if (args.quiet) referee.output_path = (run_dir / "referee.log").string();
-  launcher->Add(referee);
-  for (int k = 0; k < scenario.num_drones(); ++k) {
-    Child drone;
-    drone.drone = k;
-    drone.name = DroneName(k);
-    const bool evader = k == scenario.evader_id();
-    drone.argv = {agent_bin.string(),
-                  "--id",
-                  std::to_string(k),
-                  "--role",
-                  evader ? "evader" : "pursuer",
-                  "--scenario",
-                  scenario_file.string(),
-                  "--domain",
-                  domain_text,
-                  "--out",
-                  out_text};
-    drone.output_path = (run_dir / DroneLogFile(k)).string();
-    const auto& delays = scenario.launch.start_delay_s;
-    if (static_cast<std::size_t>(k) < delays.size())
-      drone.start_delay_s = delays[static_cast<std::size_t>(k)];
-    launcher->Add(drone);
-  }
+  for (Child& c : PlanChildren(scenario, scenario_file, bin_dir, run_dir, domain, args.quiet))
+    launcher->Add(std::move(c));
   if (!args.quiet)
     std::cerr << "sprr_launch: scenario " << scenario.name << ", " << scenario.num_drones()
               << " drones, domain " << domain << ", run folder " << out_text << "\n";

@@ -17,6 +17,7 @@
 
 #include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/judge.h"
+#include "sprr/agents/core/mission_runner.h"
 #include "sprr/agents/core/percentile.h"
 #include "sprr/agents/core/run_files.h"
 
@@ -162,11 +163,13 @@ json ProcessJson(const ProcessOutcome& p) {
   out["exit_code"] = p.exited ? json(p.exit_code) : json(nullptr);
   out["signal"] = p.exited ? json(nullptr) : json(p.signal);
   out["expected"] = p.expected;
+  out["ending"] = ToString(EndingOf(p));
   out["crashed"] = IsCrash(p);
   return out;
 }
 
-/// Seconds from a fault to a drone's first event of the given kind about the faulted drone.
+/// Seconds from a fault to a drone's first event of the given kind about the faulted drone,
+/// or null.
 json NoticeDelay(const DroneReport& report, const FaultRecord& fault, const std::string& kind) {
   std::optional<std::int64_t> first;
   for (const PeerEventRecord& e : report.peer_events) {
@@ -177,11 +180,52 @@ json NoticeDelay(const DroneReport& report, const FaultRecord& fault, const std:
   return NsToSeconds(*first - fault.wall_ns);
 }
 
+/// Why a drone has no notice time for a fault (its log had no such event after it).
+std::string NoNoticeReason(const DroneReport& report, const FaultRecord& fault,
+                           const std::string& kind) {
+  return "no " + kind + " event about drone " + std::to_string(fault.drone) +
+         " after the fault in its log (it ended: " +
+         (report.exit_reason.empty() ? std::string("unknown") : report.exit_reason) + ")";
+}
+
 }  // namespace
 
+Ending EndingOf(const ProcessOutcome& o) {
+  // sprr_agent's exit codes for "no start from / lost the referee" and "refused to fly"
+  // (core/mission_runner.h).
+  if (o.exited) {
+    if (o.exit_code == 0) return Ending::kClean;
+    if (o.drone >= 0 && o.exit_code == kExitNoReferee) return Ending::kNoVerdict;
+    if (o.drone >= 0 && o.exit_code == kExitClockOffset) return Ending::kRefused;
+    return Ending::kFailed;
+  }
+  if (o.expected) return Ending::kFaultKilled;
+  return o.forced_by_launcher ? Ending::kHung : Ending::kCrashed;
+}
+
+const char* ToString(Ending ending) {
+  switch (ending) {
+    case Ending::kClean:
+      return "clean";
+    case Ending::kNoVerdict:
+      return "no_verdict";
+    case Ending::kRefused:
+      return "refused";
+    case Ending::kFailed:
+      return "failed";
+    case Ending::kCrashed:
+      return "crashed";
+    case Ending::kHung:
+      return "hung";
+    case Ending::kFaultKilled:
+      return "fault_killed";
+  }
+  return "?";
+}
+
 bool IsCrash(const ProcessOutcome& outcome) {
-  if (outcome.exited) return outcome.exit_code != 0;
-  return !outcome.expected;
+  const Ending e = EndingOf(outcome);
+  return e == Ending::kFailed || e == Ending::kCrashed || e == Ending::kHung;
 }
 
 RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scenario, int domain_id,
@@ -314,12 +358,20 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
     all_processes.push_back(ProcessJson(p));
     if (!IsCrash(p)) continue;
     crashed.push_back({{"name", p.name},
+                       {"ending", ToString(EndingOf(p))},
                        {"exit_code", p.exited ? json(p.exit_code) : json(nullptr)},
                        {"signal", p.exited ? json(nullptr) : json(p.signal)}});
     view.crashed_names.push_back(p.name);
   }
   view.crashed_processes = static_cast<int>(crashed.size());
   s["crashed_processes"] = crashed;
+  json without_verdict = json::array();
+  for (const ProcessOutcome& p : processes)
+    if (EndingOf(p) == Ending::kNoVerdict || EndingOf(p) == Ending::kRefused) {
+      without_verdict.push_back(p.name);
+      view.no_verdict_names.push_back(p.name);
+    }
+  s["without_verdict"] = without_verdict;
   s["processes"] = all_processes;
 
   json timing = json::object();
@@ -354,14 +406,19 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
   for (const FaultRecord& f : faults) {
     const std::string kind = f.action == "resume" ? "peer_regained" : "peer_lost";
     json noticed = json::object();
+    json unnoticed = json::object();
     for (int k = 0; k < num_drones; ++k) {
       if (k == f.drone || !has_report[static_cast<std::size_t>(k)]) continue;
-      noticed[std::to_string(k)] = NoticeDelay(reports[static_cast<std::size_t>(k)], f, kind);
+      const DroneReport& report = reports[static_cast<std::size_t>(k)];
+      noticed[std::to_string(k)] = NoticeDelay(report, f, kind);
+      if (noticed[std::to_string(k)].is_null())
+        unnoticed[std::to_string(k)] = NoNoticeReason(report, f, kind);
     }
     fault_list.push_back({{"wall_ns", f.wall_ns},
                           {"drone", f.drone},
                           {"action", f.action},
-                          {"noticed_by", noticed}});
+                          {"noticed_by", noticed},
+                          {"not_noticed_because", unnoticed}});
   }
   s["faults"] = fault_list;
   s["lost_drones"] = field("lost_drones");

@@ -16,7 +16,8 @@ namespace sprr::agents {
 namespace {
 
 int Run(int id, const std::string& role, const std::string& scenario_path, int domain_arg,
-        const std::string& out) {
+        const std::string& out, double clock_offset_ms) {
+  SetClockOffsetNs(SecondsToNs(clock_offset_ms * 1e-3));
   if (!out.empty()) CheckOutputFolder("--out", out);
   const Scenario scenario = LoadScenario(scenario_path);
   if (id < 0 || id >= scenario.num_drones())
@@ -41,11 +42,7 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   std::printf("%s (%s): ready at (%.2f, %.2f, %.2f), domain %d\n", name.c_str(), scenario_role,
               p0.x(), p0.y(), p0.z(), domain);
   std::fflush(stdout);
-  RunnerOptions options;
-  options.name = name;
-  options.peer_wait_s = scenario.mission.peer_wait_s;
-  options.t_limit_s = scenario.mission.t_limit_s;
-  options.peer_lost_after_s = scenario.mission.peer_lost_after_s;
+  const RunnerOptions options = RunnerOptionsFor(scenario.mission, name);
   SystemClock clock;
   const FlightResult flight = MissionRunner(&agent, &exchange, &clock, options, logs.get()).Run();
   if (!out.empty()) WriteReport(out + "/" + DroneReportFile(id), nlohmann::json(flight.report));
@@ -61,20 +58,25 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
 int main(int argc, char** argv) {
   namespace agents = sprr::agents;
   int id = -1, domain = -1;
+  double clock_offset_ms = 0.0;
   std::string role, scenario, out;
   CLI::App app{
       "sprr_agent: one quadrotor of the SPRR capture stack. It joins the scenario's DDS domain, "
       "waits for the referee to start the mission, flies its own rigid-body model and exits 0 "
       "when the mission ends.\nExit codes: 0 mission over (or Ctrl-C), 2 bad input, 3 no "
-      "referee, 1 any other error."};
+      "referee, 4 refused to fly (its clock is off the referee's), 1 any other error."};
   app.add_option("--id", id, "drone id: 0..N-1 pursuers, N the evader")->required();
   app.add_option("--role", role, "pursuer or evader (must match the scenario's role for --id)")
       ->required()
       ->check(CLI::IsMember({"pursuer", "evader"}));
   agents::AddScenarioOptions(app, &scenario, &domain);
   app.add_option("--out", out, "run folder for this drone's logs (none if absent)");
+  app.add_option("--clock-offset-ms", clock_offset_ms,
+                 "fault campaigns only: run this process's clock this far off the host's")
+      ->check(agents::FiniteRange(-10000.0, 10000.0));
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();
-  return agents::RunTool("sprr_agent (drone " + std::to_string(id) + ")",
-                         [&] { return agents::Run(id, role, scenario, domain, out); });
+  return agents::RunTool("sprr_agent (drone " + std::to_string(id) + ")", [&] {
+    return agents::Run(id, role, scenario, domain, out, clock_offset_ms);
+  });
 }

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "sprr/perception/kdtree.h"
@@ -207,7 +208,7 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
        {"rates.replan_hz", "integer multiple"}},
       {"bad fault action",
        team + base + "launch: {faults: [{at_s: 5, drone: 1, action: explode}]}\n",
-       {"launch.faults[0].action", "'explode'", "kill, stop or resume"}},
+       {"launch.faults[0].action", "'explode'", "kill, stop, resume or clock_offset"}},
       {"fault without a drone",
        team + base + "launch: {faults: [{at_s: 5, action: kill}]}\n",
        {"launch.faults[0].drone", "missing required key"}},
@@ -404,6 +405,30 @@ TEST_F(ScenarioTest, ItsMissionIsWhatEveryDroneFlies) {
   EXPECT_EQ(k.policy, planner::EvaderPolicy::kPotentialField);
   EXPECT_DOUBLE_EQ(k.control_rate_hz, 10.0);
   EXPECT_DOUBLE_EQ(k.planning_margin_m, MissionConfig::ForFidelity(k.fidelity).planning_margin_m);
+}
+
+TEST_F(ScenarioTest, AClockOffsetFaultNeedsItsOffsetAndAppliesFromTheStart) {
+  const std::string base = "team: {pursuers: 2}\nworld: {map: {seed: 1}}\n";
+  const Scenario s = LoadScenario(
+      Write("ok.yaml", base + "launch: {faults: [{at_s: 0, drone: 1, action: clock_offset, "
+                              "offset_ms: -100}]}\n"));
+  ASSERT_EQ(s.launch.faults.size(), 1u);
+  EXPECT_EQ(s.launch.faults[0].action, FaultEvent::Action::kClockOffset);
+  EXPECT_DOUBLE_EQ(s.launch.faults[0].offset_ms, -100.0);
+  EXPECT_STREQ(ToString(s.launch.faults[0].action), "clock_offset");
+  for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
+           {"[{at_s: 0, drone: 1, action: clock_offset}]", "launch.faults[0].offset_ms"},
+           {"[{at_s: 2, drone: 1, action: clock_offset, offset_ms: 5}]", "launch.faults[0].at_s"},
+           {"[{at_s: 2, drone: 1, action: kill, offset_ms: 5}]", "launch.faults[0].offset_ms"},
+           {"[{at_s: 0, drone: 1, action: clock_offset, offset_ms: 1e9}]",
+            "launch.faults[0].offset_ms"}}) {
+    try {
+      LoadScenario(Write("bad.yaml", base + "launch: {faults: " + text + "}\n"));
+      ADD_FAILURE() << text << " was accepted";
+    } catch (const ScenarioError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST_F(ScenarioTest, TheDefaultScenarioDocumentsEveryNumericKeyWithItsDefault) {

@@ -6,7 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "sprr/agents/core/mission_config.h"
@@ -55,10 +57,7 @@ struct Drone {
   bool stop = false;
 
   FlightResult Fly() {
-    RunnerOptions options;
-    options.peer_wait_s = mission.peer_wait_s;
-    options.t_limit_s = mission.t_limit_s;
-    options.peer_lost_after_s = mission.peer_lost_after_s;
+    RunnerOptions options = RunnerOptionsFor(mission, "drone 0");
     options.out = nullptr;
     options.stop = [this] { return stop; };
     return MissionRunner(&agent, &exchange, &clock, options).Run();
@@ -146,6 +145,24 @@ TEST(MissionRunnerTest, ResumesHoveringWhereItWasAfterAFreeze) {
   EXPECT_EQ(r.report.exit_reason, "mission captured");
 }
 
+TEST(MissionRunnerTest, WaitsOutAPartitionAndGivesUpOnlyAfterTheRejoinGrace) {
+  // GIVEN a referee that falls silent from 1 s to 9 s into the mission (a partition shorter than
+  // the rejoin grace) and declares capture at 12 s
+  Drone d;
+  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+  d.clock.on_advance = [&](std::int64_t now) {
+    const double t = NsToSeconds(now - epoch);
+    if (t > 1.0 && t < 9.0) return;
+    d.exchange.mission =
+        Status(t >= 12.0 ? MissionPhase::kCaptured : MissionPhase::kRunning, epoch, now);
+  };
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  const FlightResult r = d.Fly();
+  // THEN it flew through the silence and heard the verdict
+  EXPECT_EQ(r.exit_code, kExitMissionOver);
+  EXPECT_EQ(r.report.exit_reason, "mission captured");
+}
+
 TEST(MissionRunnerTest, GivesUpOnASilentRefereeAndOnAStartThatNeverComes) {
   // GIVEN a referee that starts the mission and then never speaks again
   Drone d;
@@ -154,7 +171,8 @@ TEST(MissionRunnerTest, GivesUpOnASilentRefereeAndOnAStartThatNeverComes) {
   const FlightResult r = d.Fly();
   EXPECT_EQ(r.exit_code, kExitNoReferee);
   EXPECT_EQ(r.report.exit_reason, "lost the referee");
-  EXPECT_NEAR(NsToSeconds(d.clock.NowNs() - kT0_ns), kRefereeSilenceS, 0.2);
+  EXPECT_NEAR(NsToSeconds(d.clock.NowNs() - kT0_ns), kRefereeSilenceS + d.mission.peer_rejoin_s,
+              0.2);
   // AND with no referee at all it waits a bounded time, then exits saying so
   Drone lonely;
   const FlightResult n = lonely.Fly();
@@ -162,6 +180,34 @@ TEST(MissionRunnerTest, GivesUpOnASilentRefereeAndOnAStartThatNeverComes) {
   EXPECT_EQ(n.report.exit_reason, "no mission start from the referee");
   EXPECT_NEAR(NsToSeconds(lonely.clock.NowNs() - kT0_ns),
               lonely.mission.peer_wait_s + kRefereeSilenceS + 2 * kStartLeadS, 0.1);
+}
+
+TEST(MissionRunnerTest, RefusesToFlyWhenItsClockIsOffTheReferees) {
+  // GIVEN a referee whose statuses arrive stamped `lag` behind the drone's clock (its clock is
+  // behind: the drone's runs ahead), every status fresh
+  for (const double lag_s : {0.1, -0.1, 0.02}) {
+    Drone d;
+    const std::int64_t lag_ns = SecondsToNs(lag_s);
+    const std::int64_t epoch = kT0_ns + 2 * kNsPerS;
+    d.clock.on_advance = [&](std::int64_t now) {
+      const MissionPhase phase =
+          now >= epoch + 2 * kNsPerS ? MissionPhase::kCaptured : MissionPhase::kRunning;
+      d.exchange.mission = Status(phase, epoch, now - lag_ns);
+    };
+    d.exchange.mission = Status(MissionPhase::kWaiting, 0, kT0_ns - lag_ns);
+    const FlightResult r = d.Fly();
+    if (std::abs(lag_s) > 0.05) {
+      // THEN beyond the 50 ms its peers tolerate it refuses with one line that says by how much
+      EXPECT_EQ(r.exit_code, kExitClockOffset) << lag_s;
+      EXPECT_NE(r.report.exit_reason.find(lag_s > 0 ? "+0.100 s" : "-0.100 s"), std::string::npos)
+          << r.report.exit_reason;
+      EXPECT_EQ(r.report.replans, 0);
+    } else {
+      // AND within it, it flies
+      EXPECT_EQ(r.exit_code, kExitMissionOver) << lag_s;
+      EXPECT_EQ(r.report.exit_reason, "mission captured");
+    }
+  }
 }
 
 TEST(MissionRunnerTest, AStopRequestEndsTheFlight) {

@@ -29,7 +29,8 @@ struct Fixture {
     MissionConfig m = MissionConfig::ForFidelity(dynamics::Fidelity::kFull);
     m.num_pursuers = 2;
     m.peer_wait_s = 2.0;
-    m.t_limit_s = 10.0;
+    m.t_limit_s = 20.0;
+    m.peer_rejoin_s = 3.0;
     return m;
   }();
   perception::PointCloud wall = test::WallAtX(12.0, 0.0, 25.0);
@@ -138,7 +139,7 @@ TEST(RefereeTest, CountsEachSeparationAndClearanceBreachOnceWhileItLasts) {
   EXPECT_FALSE(f.referee.ended());  // a breach is recorded, the mission flies on
 }
 
-TEST(RefereeTest, ALostPursuerIsNotJudgedAndALostEvaderAbortsTheMission) {
+TEST(RefereeTest, ALostDroneIsNotJudgedAndOnlyAnEvaderLostBeyondTheGraceEndsTheMission) {
   Fixture f;
   const std::int64_t epoch = f.Start(kApart);
   std::vector<Eigen::Vector3d> at = kApart;
@@ -156,11 +157,27 @@ TEST(RefereeTest, ALostPursuerIsNotJudgedAndALostEvaderAbortsTheMission) {
   t += kTick_ns;
   f.Report(at, t, {1});
   EXPECT_FALSE(f.referee.ended());
-  // AND when the evader falls silent, the mission is aborted
-  for (int k = 1; k * kTick_ns <= SecondsToNs(f.mission.peer_lost_after_s) + kTick_ns; ++k)
-    f.Report(at, t + k * kTick_ns, {1, 2});
-  EXPECT_EQ(f.referee.Status().phase, MissionPhase::kAborted);
-  EXPECT_EQ(f.referee.result().reason, "the evader was lost");
+  // AND when the evader falls silent for 2 s (frozen, cut off) the mission goes on, and it is
+  // judged again when it is heard
+  for (int k = 1; k * kTick_ns <= 2 * kNsPerS; ++k) f.Report(at, t + k * kTick_ns, {1, 2});
+  EXPECT_FALSE(f.referee.ended());
+  t += 2 * kNsPerS + kTick_ns;
+  at[2] = at[0] + Eigen::Vector3d(0.2, 0, 0);
+  f.Report(at, t, {1});
+  ASSERT_EQ(f.referee.Status().phase, MissionPhase::kCaptured);
+  EXPECT_EQ(f.referee.result().captured_by, 0);
+  // AND an evader silent for longer than the rejoin grace ends the mission by that rule
+  Fixture g;
+  const std::int64_t epoch_g = g.Start(kApart);
+  std::int64_t tg = epoch_g;
+  for (; tg <= epoch_g + SecondsToNs(g.mission.peer_rejoin_s) + kNsPerS; tg += kTick_ns) {
+    g.Report(kApart, tg, {2});
+    if (g.referee.ended()) break;
+  }
+  EXPECT_EQ(g.referee.Status().phase, MissionPhase::kAborted);
+  EXPECT_NE(g.referee.result().reason.find("peers.rejoin_s"), std::string::npos);
+  // (its last word was its ready state, at kT0_ns)
+  EXPECT_NEAR(NsToSeconds(tg - kT0_ns), g.mission.peer_rejoin_s, 0.05);
 }
 
 TEST(RefereeTest, TimesOutAtTheLimit) {

@@ -506,11 +506,30 @@ TEST(ValidatorTest, StampsFromTheFutureOrStaleAreRejected) {
                                           [&](TrajectoryMsg& m) { m.stamp_ns = c.stamp_ns; }),
               c.expected)
         << "trajectory " << c.stamp_ns;
-    EXPECT_EQ(CheckChanged<MissionMsg>(validator, ValidMission(),
-                                       [&](MissionMsg& m) { m.stamp_ns = c.stamp_ns; }),
-              c.expected)
-        << "mission " << c.stamp_ns;
+    // (the mission status has its own, wider future tolerance: below)
+    if (c.stamp_ns <= kNow_ns + future_ns || c.stamp_ns > kNow_ns + 3 * kS_ns) {
+      EXPECT_EQ(CheckChanged<MissionMsg>(validator, ValidMission(),
+                                         [&](MissionMsg& m) { m.stamp_ns = c.stamp_ns; }),
+                c.expected)
+          << "mission " << c.stamp_ns;
+    }
   }
+  // AND a mission status up to mission_future_tolerance_s ahead is taken, so that a drone whose
+  // clock is behind the referee's hears it and can say so (mission_runner.h), not beyond
+  const std::int64_t mission_future_ns =
+      std::llround(validator.limits().mission_future_tolerance_s * 1e9);
+  EXPECT_EQ(CheckChanged<MissionMsg>(validator, ValidMission(),
+                                     [&](MissionMsg& m) {
+                                       m.stamp_ns = kNow_ns + future_ns + 1;
+                                       m.epoch_ns = m.stamp_ns;
+                                     }),
+            Reject::kNone);
+  EXPECT_EQ(CheckChanged<MissionMsg>(validator, ValidMission(),
+                                     [&](MissionMsg& m) {
+                                       m.stamp_ns = kNow_ns + mission_future_ns + 1;
+                                       m.epoch_ns = m.stamp_ns;
+                                     }),
+            Reject::kFutureStamp);
   // AND a receiver's limits are its own: with a 10 s stale limit, an 8 s old sample is used
   ValidationLimits patient = Limits();
   patient.stale_after_s = 10.0;

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -253,6 +254,67 @@ TEST(LaunchTest, FrozenDroneIsDroppedThenRejoinsWhenResumed) {
   EXPECT_TRUE(resumed) << thawed["peer_events"].dump();
   EXPECT_GT(thawed["rejected_by_reason"].value("stale_stamp", 0), 0) << thawed.dump();
   for (const auto& p : s["processes"]) EXPECT_EQ(p.value("exit_code", -1), 0) << p.dump();
+}
+
+TEST(LaunchTest, AFrozenEvaderDoesNotEndTheMission) {
+  // GIVEN the default scenario with the evader frozen (SIGSTOP) 6 s after the start for 2 s
+  const LaunchRun run =
+      Launch("evader_freeze", 225, "{}",
+             "[{at_s: 6.0, drone: 4, action: stop}, {at_s: 8.0, drone: 4, action: resume}]");
+  // THEN the referee did not abort (the evader was back within peers.rejoin_s), every pursuer
+  // noticed the freeze and the thaw, the run stayed safe, and every process exited 0 with the
+  // verdict (the resumed evader too)
+  ExpectSafeRun(run);
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object());
+  EXPECT_NE(s.value("phase", ""), "aborted") << s.value("reason", "");
+  EXPECT_TRUE(run.exit_code == 0 || run.exit_code == 1) << run.exit_code;
+  ASSERT_EQ(s["faults"].size(), 2u);
+  for (const auto& fault : s["faults"])
+    for (int id : {0, 1, 2, 3}) {
+      const std::string k = std::to_string(id);
+      EXPECT_TRUE(fault["noticed_by"][k].is_number())
+          << "drone " << id << " never noticed the " << fault.value("action", "?") << ": "
+          << fault.dump();
+    }
+  for (const auto& p : s["processes"]) {
+    EXPECT_EQ(p.value("ending", ""), "clean") << p.dump();
+  }
+  EXPECT_TRUE(s["without_verdict"].empty()) << s["without_verdict"].dump();
+}
+
+TEST(LaunchTest, DronesWhoseClocksAreOffRefuseAtTheStartAndAreNeverInvisible) {
+  // GIVEN pursuer 2 whose clock runs 100 ms ahead and pursuer 3 whose clock runs 100 ms behind
+  // (an unsynchronised host each), a 3 s wait for drones and a 30 s mission
+  const LaunchRun run = Launch("clock", 226, "{}",
+                               "[{at_s: 0, drone: 2, action: clock_offset, offset_ms: 100},"
+                               " {at_s: 0, drone: 3, action: clock_offset, offset_ms: -100}]",
+                               3.0, 4, 30);
+  // THEN both refused to fly with one line saying by how much (exit 4, "refused", which is not
+  // a crash), the drone whose stamps lay ahead was never counted ready, the others flew the
+  // mission safely, and the launcher did not report a crash
+  ExpectSafeRun(run);
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object());
+  EXPECT_NE(run.exit_code, 3) << s["crashed_processes"].dump();
+  for (const auto& [id, offset_s] :
+       std::vector<std::pair<std::string, double>>{{"2", 0.1}, {"3", -0.1}}) {
+    const auto& d = s["drones"][id];
+    const std::string reason = d.value("exit_reason", "");
+    const std::size_t at = reason.find("clock is ");
+    ASSERT_NE(at, std::string::npos) << d.dump();
+    // the measured offset: the injected one plus the network's delay (loopback: ~ms)
+    EXPECT_NEAR(std::stod(reason.substr(at + 9)), offset_s, 0.02) << reason;
+    EXPECT_EQ(d.value("replans", -1), 0) << d.dump();
+  }
+  for (const auto& p : s["processes"]) {
+    const std::string name = p.value("name", "");
+    const bool off = name == "drone_2" || name == "drone_3";
+    EXPECT_EQ(p.value("ending", ""), off ? "refused" : "clean") << p.dump();
+  }
+  const auto missing = s["missing_at_start"];
+  EXPECT_NE(std::find(missing.begin(), missing.end(), 2), missing.end()) << missing.dump();
+  EXPECT_GT(s["rejected_by_reason"].value("future_stamp", 0), 0) << s["rejected_by_reason"].dump();
 }
 
 TEST(LaunchTest, BadScenarioFailsAtStartNamingTheKey) {

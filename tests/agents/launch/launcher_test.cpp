@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <csignal>
 #include <filesystem>
 #include <map>
@@ -158,9 +159,11 @@ TEST(LauncherTest, StartsInOrderAppliesTheFaultsAndEscalatesAfterTheReferee) {
   for (const ProcessOutcome& o : f.launcher->Outcomes()) by_name[o.name] = o;
   ASSERT_EQ(by_name.size(), 4u);
   EXPECT_TRUE(by_name["drone_2"].expected);
+  EXPECT_EQ(EndingOf(by_name["drone_2"]), Ending::kFaultKilled);
   EXPECT_FALSE(IsCrash(by_name["drone_2"]));
+  EXPECT_EQ(EndingOf(by_name["drone_0"]), Ending::kHung);
   EXPECT_TRUE(IsCrash(by_name["drone_0"]));
-  EXPECT_FALSE(IsCrash(by_name["drone_1"]));
+  EXPECT_EQ(EndingOf(by_name["drone_1"]), Ending::kClean);
   EXPECT_FALSE(IsCrash(by_name["referee"]));
   // AND everything is in launch_events.csv
   EXPECT_TRUE(fs::exists(f.dir / kLaunchEventsFile));
@@ -182,6 +185,60 @@ TEST(LauncherTest, CtrlCForwardsSigintOnceAndASecondKillsEverything) {
   EXPECT_EQ(f.SignalsTo("referee"), (std::vector<int>{SIGINT}));
   EXPECT_EQ(f.Pid("drone_1"), -1);
   EXPECT_NEAR(NsToSeconds(f.clock.NowNs() - kT0_ns), 2.0, 0.05);
+}
+
+TEST(LauncherTest, AClockOffsetFaultIsTheDronesCommandLineFromItsStart) {
+  // GIVEN drone 1 of a scenario with a -100 ms clock offset
+  Scenario s;
+  s.mission.num_pursuers = 2;
+  s.launch.start_delay_s = {0.0, 0.0, 0.0};
+  s.launch.faults = {{0.0, 1, FaultEvent::Action::kClockOffset, -100.0}};
+  const std::vector<Child> children = PlanChildren(s, "/s.yaml", "/bin", "/run", 7, false);
+  // THEN the referee and three drones are planned, and only drone 1 runs with the offset
+  ASSERT_EQ(children.size(), 4u);
+  EXPECT_EQ(children[0].argv.front(), "/bin/sprr_referee");
+  const auto has_offset = [](const Child& c) {
+    const auto it = std::find(c.argv.begin(), c.argv.end(), "--clock-offset-ms");
+    return it != c.argv.end() && it + 1 != c.argv.end() && *(it + 1) == "-100.000";
+  };
+  EXPECT_TRUE(has_offset(children[2]));
+  EXPECT_FALSE(has_offset(children[1]));
+  EXPECT_FALSE(has_offset(children[3]));
+  // AND the launcher records it as applied, without sending a signal
+  LaunchFixture f;
+  f.scenario.launch.faults = s.launch.faults;
+  f.clock.on_advance = [&](std::int64_t now) {
+    if (now >= kT0_ns + kNsPerS) f.processes.End(f.Pid("referee"), 0);
+    for (const char* d : {"drone_0", "drone_1", "drone_2"})
+      if (now >= kT0_ns + kNsPerS && f.Pid(d) > 0) f.processes.End(f.Pid(d), 0);
+  };
+  f.launcher->Run();
+  ASSERT_EQ(f.launcher->Faults().size(), 1u);
+  EXPECT_EQ(f.launcher->Faults()[0].action, "clock_offset");
+  EXPECT_TRUE(f.processes.signals.empty());
+}
+
+TEST(LauncherTest, TellsACrashFromAnExitWithAReason) {
+  // GIVEN how processes may end
+  const auto outcome = [](int drone, bool exited, int code, int sig) {
+    ProcessOutcome o;
+    o.drone = drone;
+    o.exited = exited;
+    o.exit_code = code;
+    o.signal = sig;
+    return o;
+  };
+  // THEN a drone that exits 3 (it never heard the start or the end) ended with a reason, not a
+  // crash; a signal nobody sent is a crash; a non-zero exit of its own is a failure
+  EXPECT_EQ(EndingOf(outcome(4, true, 3, 0)), Ending::kNoVerdict);
+  EXPECT_FALSE(IsCrash(outcome(4, true, 3, 0)));
+  EXPECT_EQ(EndingOf(outcome(-1, true, 3, 0)), Ending::kFailed);  // the referee has no such code
+  EXPECT_EQ(EndingOf(outcome(1, false, 0, SIGSEGV)), Ending::kCrashed);
+  EXPECT_TRUE(IsCrash(outcome(1, false, 0, SIGABRT)));
+  EXPECT_EQ(EndingOf(outcome(1, true, 1, 0)), Ending::kFailed);
+  EXPECT_TRUE(IsCrash(outcome(1, true, 2, 0)));
+  EXPECT_EQ(EndingOf(outcome(2, true, 4, 0)), Ending::kRefused);
+  EXPECT_FALSE(IsCrash(outcome(2, true, 4, 0)));
 }
 
 }  // namespace

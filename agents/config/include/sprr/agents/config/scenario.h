@@ -56,11 +56,16 @@ struct FaultEvent {
     kKill,    ///< SIGKILL: the drone vanishes without a word
     kStop,    ///< SIGSTOP: the drone freezes
     kResume,  ///< SIGCONT
+    /// The drone's process runs with its clock offset_ms off the host's (sprr_agent
+    /// --clock-offset-ms), from its start: a host whose clock is not synchronised. at_s is 0.
+    kClockOffset,
   };
   double at_s = 0.0;  ///< seconds after the launcher started the drones
   int drone = 0;
   Action action = Action::kKill;
+  double offset_ms = 0.0;  ///< kClockOffset only
 };
+const char* ToString(FaultEvent::Action action);
 
 struct LaunchConfig {
   /// Per drone id, seconds after the others before its process is started (absent = 0).

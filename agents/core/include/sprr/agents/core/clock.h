@@ -20,8 +20,12 @@ inline std::int64_t StampNs(std::int64_t epoch_ns, double t_s) {
   return epoch_ns + SecondsToNs(t_s);
 }
 
-/// The system clock now, nanoseconds since the Unix epoch.
+/// The system clock now, nanoseconds since the Unix epoch (plus the process's clock offset).
 std::int64_t SystemNowNs();
+/// A test knob for fault campaigns (sprr_agent --clock-offset-ms): from now on this process's
+/// SystemNowNs runs offset_ns ahead (negative: behind) of the host's clock, as if its host's
+/// clock were off. Set once at start, before any thread reads the clock.
+void SetClockOffsetNs(std::int64_t offset_ns);
 /// CPU time of the whole process (every thread), seconds.
 double ProcessCpuSeconds();
 

@@ -51,6 +51,9 @@ struct MissionConfig {
   double replan_rate_hz = 10.0;  ///< SPRR + strategy + Hybrid-A* + MINCO
   /// A peer whose newest state is older than this is lost (bounds nothing until heard again).
   double peer_lost_after_s = 0.5;
+  /// The grace a lost drone has to be heard again: the referee aborts only once the evader has
+  /// been silent this long, and a drone waits this much longer for a silent referee.
+  double peer_rejoin_s = 10.0;
   /// The referee starts the mission once every drone is ready, or after this long with the
   /// drones that are (at least the evader and one pursuer).
   double peer_wait_s = 20.0;

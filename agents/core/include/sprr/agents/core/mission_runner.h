@@ -1,6 +1,8 @@
 #pragma once
 // One drone's mission life cycle (DESIGN.md section 7), whatever carries its messages: wait
 // (bounded) for the referee's start while saying it is ready, join in flight if it comes late,
+// measure its clock against the referee's on the start status (offset = its receive time minus
+// the status's stamp, which a network only makes later) and refuse to fly beyond the tolerance,
 // run the agent at the control rate against the clock, resume hovering after a freeze longer
 // than the lost limit, stop when the mission ends, on a stop request, or when the referee has
 // been silent too long, and say goodbye (health kDone) so that the referee stops waiting.
@@ -17,6 +19,7 @@
 #include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/csv_log.h"
 #include "sprr/agents/core/exchange.h"
+#include "sprr/agents/core/mission_config.h"
 #include "sprr/agents/core/run_files.h"
 
 namespace sprr::agents {
@@ -24,8 +27,12 @@ namespace sprr::agents {
 /// Exit codes of a drone's process.
 inline constexpr int kExitMissionOver = 0;  ///< the mission ended (or Ctrl-C)
 inline constexpr int kExitNoReferee = 3;    ///< no start, or the referee fell silent
+/// Refused to fly: its clock differs from the referee's by more than the peers tolerate.
+inline constexpr int kExitClockOffset = 4;
 
-/// Without any word from the referee for this long (after the start), the drone gives up.
+/// Without any word from the referee for this long plus peers.rejoin_s (after the start), the
+/// drone gives up: a partition may keep the referee away for the rejoin grace, and the drone
+/// flies on meanwhile with the peers it hears.
 inline constexpr double kRefereeSilenceS = 5.0;
 
 /// A drone's CSV logs in its run folder: drone_<K>.csv at the state rate, drone_<K>_timing.csv
@@ -47,10 +54,19 @@ struct RunnerOptions {
   double peer_wait_s = 20.0;   ///< the referee's wait for drones (bounds ours)
   double t_limit_s = 120.0;
   double peer_lost_after_s = 0.5;
+  double peer_rejoin_s = 10.0;
+  /// How far this drone's clock may be from the referee's: the receivers' future-stamp
+  /// tolerance (ValidationLimits::future_tolerance_s). Beyond it the drone's samples would be
+  /// dropped by every peer (its clock ahead) or every peer's by it (behind): it would fly unseen
+  /// or blind, so it refuses to fly.
+  double clock_tolerance_s = 0.05;
   std::FILE* out = stdout;  ///< progress lines; null for none
   /// Polled once per tick and while waiting; a true ends the mission for this drone.
   std::function<bool()> stop = StopRequested;
 };
+
+/// The options of drone `name` in a mission (its waits and limits), the rest default.
+RunnerOptions RunnerOptionsFor(const MissionConfig& mission, std::string name);
 
 struct FlightResult {
   int exit_code = kExitMissionOver;

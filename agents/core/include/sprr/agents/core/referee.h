@@ -3,7 +3,11 @@
 // samples, decides when the mission starts (every drone ready, or the bounded wait over),
 // detects capture (min_i ||x_i - x_e|| < r_c), safety breaches (pursuers closer than 2 r_s, a
 // drone closer than r_s to a map point), lost drones and the time limit, and says what the
-// mission status is. The sprr_referee process feeds it from DDS and records what it says.
+// mission status is. A lost drone (silent for peers.lost_after_s) is not judged until it is heard
+// again; it does not end the mission. The one rule that ends it without capture or time limit:
+// the evader silent for more than peers.rejoin_s (a frozen or cut-off evader that comes back
+// within that grace is judged again and the mission goes on). The sprr_referee process feeds it
+// from DDS and records what it says.
 //
 // What it judges or shows it computes itself from the drones' states and the map, never from a
 // drone's word about itself: the evader region volume is the SPRR the referee builds for the
@@ -97,6 +101,8 @@ class Referee {
     StateMsg last;
   };
   double MissionTime(std::int64_t now_ns) const;
+  /// How long the evader's newest state is old at now_ns.
+  double EvaderSilentS(std::int64_t now_ns) const;
   void Event(double t_s, const std::string& kind, int drone, const std::string& detail);
   void Start(std::int64_t now_ns);
   void End(MissionPhase phase, double t_s, const std::string& reason, std::int64_t now_ns);

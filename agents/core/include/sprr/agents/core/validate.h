@@ -23,8 +23,12 @@ struct ValidationLimits {
   /// and rounding; far below a jump that would matter (2 m in 20 ms was let through before).
   double motion_tolerance_m = 0.05;
   double future_tolerance_s = 0.05;  ///< clock skew allowed between sender and receiver
-  double stale_after_s = 2.0;        ///< older samples are dropped
-  int self_id = -1;                  ///< the receiver's own id (-1: the referee)
+  /// The same for the mission status: it is read for its phase and epoch, not for motion, and a
+  /// drone measures its clock against it before it flies (mission_runner.h), so it must see a
+  /// referee whose clock is ahead of its own to tell it so.
+  double mission_future_tolerance_s = 1.0;
+  double stale_after_s = 2.0;  ///< older samples are dropped
+  int self_id = -1;            ///< the receiver's own id (-1: the referee)
   /// Role by drone id as the scenario says; ids outside it are kBadId.
   std::vector<Role> roles;
 };

@@ -67,6 +67,7 @@ struct Child {
   int status = 0;
   bool stopped_by_fault = false;
   bool killed_by_fault = false;
+  bool forced_by_launcher = false;  ///< got SIGTERM/SIGKILL for outliving the grace
 
   bool Live() const { return started && !reaped; }
 };
@@ -117,6 +118,14 @@ class Launcher {
   std::int64_t t0_ns_ = 0;
   double escalate_at_s_;
 };
+
+/// The processes of a run: the referee, then drone 0..n (sprr_agent --id K --role ...), each
+/// with the scenario's start delay, its output in run_dir/drone_<K>.log, and a clock_offset
+/// fault as its --clock-offset-ms.
+std::vector<Child> PlanChildren(const Scenario& scenario,
+                                const std::filesystem::path& scenario_file,
+                                const std::filesystem::path& bin_dir,
+                                const std::filesystem::path& run_dir, int domain, bool quiet);
 
 /// sprr_launch's command line.
 struct LaunchArgs {

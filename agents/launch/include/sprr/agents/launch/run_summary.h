@@ -33,10 +33,24 @@ struct ProcessOutcome {
   int exit_code = 0;
   int signal = 0;         ///< the terminating signal when !exited
   bool expected = false;  ///< it was ended by a scheduled fault (launch.faults, action kill)
+  /// The launcher sent it SIGTERM or SIGKILL because it outlived the shutdown grace (or on a
+  /// second Ctrl-C).
+  bool forced_by_launcher = false;
 };
 
-/// A process crashed if it exited non-zero, or a signal ended it that was not a scheduled fault
-/// (a SIGTERM/SIGKILL the launcher sent at shutdown counts: the process hung).
+/// How a process ended, as the summary says it.
+enum class Ending : std::uint8_t {
+  kClean,        ///< exit 0
+  kNoVerdict,    ///< a drone that exited 3: it never heard the start or the end (a reason)
+  kRefused,      ///< a drone that exited 4: its clock was off the referee's, it did not fly
+  kFailed,       ///< any other non-zero exit (bad input, an error it reported)
+  kCrashed,      ///< a signal nobody sent on purpose (SIGSEGV, SIGABRT, ...)
+  kHung,         ///< still running after the grace: the launcher had to end it
+  kFaultKilled,  ///< the scheduled kill fault
+};
+Ending EndingOf(const ProcessOutcome& outcome);
+const char* ToString(Ending ending);
+/// Failed, crashed or hung: what makes sprr_launch exit 3.
 bool IsCrash(const ProcessOutcome& outcome);
 
 /// A fault the launcher applied: when (system clock, ns since the Unix epoch), to which drone,
@@ -60,8 +74,10 @@ struct RunSummaryView {
   bool separation_ok = false;             ///< min_pursuer_separation_m >= 2 r_s
   bool clearance_ok = false;              ///< min_obstacle_clearance_m >= r_s
   std::uint64_t rejected_messages = 0;    ///< referee + every drone
-  int crashed_processes = 0;
+  int crashed_processes = 0;              ///< failed, crashed or hung (IsCrash)
   std::vector<std::string> crashed_names;
+  /// Drones that exited 3 or 4 (Ending::kNoVerdict, kRefused): a reason, not a crash.
+  std::vector<std::string> no_verdict_names;
   double replan_p50_ms = 0.0;  ///< replan_cycle over all drones together
   double replan_p99_ms = 0.0;
   double mean_cpu_percent = 0.0;  ///< mean over the drones that reported it
@@ -78,10 +94,11 @@ struct RunSummaryView {
 /// captured_by, min_pursuer_separation_m, min_obstacle_clearance_m, r_capture_m, r_safe_m,
 /// world, num_pursuers, t_limit_s, safety {separation_ok, clearance_ok, separation_breaches,
 /// clearance_breaches}, rejected_messages, rejected_by_reason, rejected_by_process,
-/// crashed_processes [{name, exit_code, signal}], processes, timing_ms {stage: {p50, p99, max,
+/// crashed_processes [{name, ending, exit_code, signal}], without_verdict [name], processes
+/// [{..., ending}], timing_ms {stage: {p50, p99, max,
 /// count}}, timing_ms_by_drone, cpu_percent {mean, max, by_drone}, drones, faults [{wall_ns,
-/// drone, action, noticed_by {K: s}}], lost_drones, missing_at_start, missing_files,
-/// truncated_files.
+/// drone, action, noticed_by {K: s}, not_noticed_because {K: text}}], lost_drones,
+/// missing_at_start, missing_files, truncated_files.
 ///
 /// noticed_by: for each drone K (other than the faulted one) whose report exists, the seconds
 /// from the fault's wall_ns to K's first peer event about the faulted drone at or after it —
