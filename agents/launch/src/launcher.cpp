@@ -491,35 +491,24 @@ void Launcher::ApplyDueFaults(double t) {
 std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenario_file,
                                 const fs::path& bin_dir, const fs::path& run_dir, int domain,
                                 bool quiet) {
-  const std::string domain_text = std::to_string(domain);
-  const std::string out_text = run_dir.string();
+  // What every process of the run is told: the same scenario, domain and run folder.
+  const std::vector<std::string> common = {"--scenario", scenario_file.string(),
+                                           "--domain",   std::to_string(domain),
+                                           "--out",      run_dir.string()};
   std::vector<Child> children;
   Child referee;
   referee.name = "referee";
-  referee.argv = {(bin_dir / kRefereeBinary).string(),
-                  "--scenario",
-                  scenario_file.string(),
-                  "--domain",
-                  domain_text,
-                  "--out",
-                  out_text};
+  referee.argv = {(bin_dir / kRefereeBinary).string()};
+  referee.argv.insert(referee.argv.end(), common.begin(), common.end());
   if (quiet) referee.output_path = (run_dir / "referee.log").string();
   children.push_back(referee);
   for (int k = 0; k < scenario.num_drones(); ++k) {
     Child drone;
     drone.drone = k;
     drone.name = DroneName(k);
-    drone.argv = {(bin_dir / kAgentBinary).string(),
-                  "--id",
-                  std::to_string(k),
-                  "--role",
-                  k == scenario.evader_id() ? "evader" : "pursuer",
-                  "--scenario",
-                  scenario_file.string(),
-                  "--domain",
-                  domain_text,
-                  "--out",
-                  out_text};
+    drone.argv = {(bin_dir / kAgentBinary).string(), "--id", std::to_string(k), "--role",
+                  k == scenario.evader_id() ? "evader" : "pursuer"};
+    drone.argv.insert(drone.argv.end(), common.begin(), common.end());
     for (const FaultEvent& f : scenario.launch.faults)
       if (f.action == FaultEvent::Action::kClockOffset && f.drone == k)
         drone.argv.insert(drone.argv.end(), {"--clock-offset-ms", Fixed(f.offset_ms, 3)});
