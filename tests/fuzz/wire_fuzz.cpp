@@ -47,9 +47,11 @@ void Expect(bool rule) {
 
 bool InQ(const Eigen::Vector3d& p) { return L().world.Contains(p, L().outside_tolerance_m); }
 
-void ExpectStamp(std::int64_t stamp_ns, std::int64_t now_ns) {
+/// future_tolerance_s: the topic's (the mission status has its own, wider one).
+void ExpectStamp(std::int64_t stamp_ns, std::int64_t now_ns,
+                 double future_tolerance_s = L().future_tolerance_s) {
   Expect(stamp_ns > 0);
-  Expect(static_cast<double>(stamp_ns - now_ns) <= L().future_tolerance_s * 1e9 + 1.0);
+  Expect(static_cast<double>(stamp_ns - now_ns) <= future_tolerance_s * 1e9 + 1.0);
   Expect(static_cast<double>(now_ns - stamp_ns) <= L().stale_after_s * 1e9 + 1.0);
 }
 
@@ -108,7 +110,7 @@ void CheckMission(const MissionMsg& m, std::int64_t now) {
   Expect(m.reason.size() <= static_cast<std::size_t>(kMaxReasonLength));
   Expect(m.phase == MissionPhase::kWaiting || m.epoch_ns > 0);
   Expect(m.captured_by >= -1 && m.captured_by < kMaxDrones);
-  ExpectStamp(m.stamp_ns, now);
+  ExpectStamp(m.stamp_ns, now, L().mission_future_tolerance_s);
 }
 
 }  // namespace
