@@ -34,8 +34,9 @@ void CsvLog::Row(const std::vector<double>& values) {
   MaybeFlush();
 }
 
-void CsvLog::Line(const std::string& line) {
-  std::fprintf(file_, "%s\n", line.c_str());
+void CsvLog::Line(std::string_view line) {
+  std::fwrite(line.data(), 1, line.size(), file_);
+  std::fputc('\n', file_);
   MaybeFlush();
 }
 

@@ -308,12 +308,12 @@ void Launcher::Run() {
       if (interrupts == 1) {
         log_->Write("interrupt", -1, "SIGINT forwarded to every live process");
         Say("interrupted: SIGINT forwarded; again to kill every process");
-        SignalAll(SIGINT, "");
+        SignalAll(SIGINT, nullptr, false);
         BeginShutdown(t);
       } else {
         log_->Write("interrupt", -1, "second interrupt: SIGKILL to every live process");
         Say("second interrupt: killing every process");
-        SignalAll(SIGKILL, "forced_kill");
+        SignalAll(SIGKILL, "forced_kill", true);
         BeginShutdown(t);
         stage_ = Stage::kKilled;
       }
@@ -328,7 +328,7 @@ void Launcher::Run() {
         log_->Write("interrupt", -1,
                     "safety timeout after " + Fixed(t, 1, " s") + ": SIGINT to every process");
         Say("safety timeout: SIGINT to every process");
-        SignalAll(SIGINT, "");
+        SignalAll(SIGINT, nullptr, false);
         BeginShutdown(t);
       }
     }
@@ -414,15 +414,13 @@ void Launcher::Reap() {
   }
 }
 
-/// Sends sig to every live child; a child the schedule froze also gets SIGCONT so that it
-/// can act on it. kind: the event to log per child, or empty for none.
-void Launcher::SignalAll(int sig, const std::string& kind) {
+void Launcher::SignalAll(int sig, const char* kind, bool forced) {
   for (Child& c : children_) {
     if (!c.Live()) continue;
     processes_->Signal(c.pid, sig);
     if (c.stopped_by_fault && sig != SIGKILL) processes_->Signal(c.pid, SIGCONT);
-    if (kind.rfind("forced", 0) == 0) c.forced_by_launcher = true;
-    if (!kind.empty()) log_->Write(kind, c.drone, c.name + " " + SignalName(sig));
+    if (forced) c.forced_by_launcher = true;
+    if (kind != nullptr) log_->Write(kind, c.drone, c.name + " " + SignalName(sig));
   }
 }
 
@@ -446,12 +444,12 @@ void Launcher::Escalate(double t) {
   if (t < escalate_at_s_) return;
   if (stage_ == Stage::kGrace) {
     if (AnyLive()) Say("processes still running: SIGTERM");
-    SignalAll(SIGTERM, "forced_term");
+    SignalAll(SIGTERM, "forced_term", true);
     stage_ = Stage::kTerminated;
     escalate_at_s_ = t + kTermToKillS;
   } else if (stage_ == Stage::kTerminated) {
     if (AnyLive()) Say("processes still running: SIGKILL");
-    SignalAll(SIGKILL, "forced_kill");
+    SignalAll(SIGKILL, "forced_kill", true);
     stage_ = Stage::kKilled;
     escalate_at_s_ = std::numeric_limits<double>::infinity();
   }

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace sprr::agents {
@@ -20,8 +21,8 @@ class CsvLog {
   CsvLog& operator=(const CsvLog&) = delete;
   /// Writes one row of doubles (printed with %.6g).
   void Row(const std::vector<double>& values);
-  /// Writes a row already formatted (without the newline).
-  void Line(const std::string& line);
+  /// Writes a row already formatted (without the newline); no allocation.
+  void Line(std::string_view line);
   void Flush();
 
  private:

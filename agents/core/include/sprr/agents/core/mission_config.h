@@ -17,7 +17,6 @@
 #include "sprr/agents/core/agent.h"
 #include "sprr/agents/core/drone_logic.h"
 #include "sprr/agents/core/messages.h"
-#include "sprr/agents/core/planning_map.h"
 #include "sprr/agents/core/validate.h"
 #include "sprr/dynamics/vehicle.h"
 #include "sprr/perception/geometry.h"

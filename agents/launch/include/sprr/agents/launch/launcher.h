@@ -97,7 +97,10 @@ class Launcher {
   void StartChild(Child& c);
   Child* Find(pid_t pid);
   void Reap();
-  void SignalAll(int sig, const std::string& kind);
+  /// Sends sig to every live child; a child the schedule froze also gets SIGCONT so that it
+  /// can act on it. kind: the event to log per child, or null; forced: the launcher is ending
+  /// children that outlived their time (they count as hung).
+  void SignalAll(int sig, const char* kind, bool forced);
   void BeginShutdown(double t);
   void Escalate(double t);
   bool AnyLive() const;
