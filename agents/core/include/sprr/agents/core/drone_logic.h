@@ -33,7 +33,7 @@ struct DroneConfig {
   /// Motion layer, the same for every pursuer method: a goal nearer than this (m) is moved out
   /// to it along its direction (not the endgame's points, not a routed goal), so that a
   /// trajectory layer planning to rest at its goal does not brake short; the planner clamps
-  /// it into the region. 0 keeps the method's goal as it is. TrialConfig and the scenario use
+  /// it into the region. 0 keeps the method's goal as it is. MissionConfig (so every scenario) uses
   /// 1 m (README, "A fair comparison": 2 m hurt SPRR against the look-ahead evaders, 0 m left
   /// BVC-G's goal on the bisector, where it brakes).
   double goal_lookahead_m = 0.0;
