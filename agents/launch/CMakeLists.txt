@@ -1,6 +1,7 @@
 # agents/launch: sprr_launch starts the referee and one process per drone on this host, applies
 # the scenario's fault schedule, reaps them and writes the run summary from the run files.
 add_library(sprr_agents_launch
+  src/host_network.cpp
   src/launcher.cpp
   src/run_summary.cpp
 )

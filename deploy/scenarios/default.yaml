@@ -61,7 +61,7 @@ rates:                        # control_hz must be an integer multiple of state_
 
 peers:
   lost_after_s: 0.5           # a peer whose newest state is older than this is lost, s, [0.05, 1]
-  rejoin_s: 10                # a lost drone's grace: the referee aborts only once the evader was
+  rejoin_s: 15                # a lost drone's grace: the referee aborts only once the evader was
                               #   lost this long; a drone waits as long for a silent referee,
                               #   s, [0, 600]
   wait_s: 20                  # the referee starts once every drone is ready or after this, s, [0, 600]
@@ -81,17 +81,45 @@ network:
   announcement_period_s: 0.25 # participant announcements, s, [0.01, participant_lease_s)
   liveliness_lease_s: 0.5     # MANUAL_BY_TOPIC lease of the state writers, s, [0.05, 1]
                               #   (a lost drone is seen within 1 s)
+  discovery: peers            # peers (every participant announces itself to initial_peers) |
+                              #   server (Fast DDS discovery server, fast-discovery-server; every
+                              #   process its client; with hosts: one host runs discovery)
+  discovery_server: 127.0.0.1 # server: its address without hosts: (with hosts, its host's)
+  discovery_port: 11811       # server: its UDP port, [1024, 65535]
+
+# Where each process runs (README, "Multi-host runs"). Absent: every process on this host, on the
+# network: settings above (the default). Present: a list of hosts, each {name, runs, address}:
+#   name     [a-z0-9_-], 1..12 characters
+#   runs     referee, discovery (network.discovery: server) and drone ids; each exactly once
+#   address  its IPv4 address, default 10.77.0.<position + 1>; every host in one /24
+# sprr_launch makes each host a network namespace of its own on a bridge (as root; nothing
+# outside those namespaces is touched) and runs each process inside its host; each process
+# takes network.interface = its host's address and initial_peers = every host's address. On real
+# machines, run each process on its machine with the same file (its id says which host it is).
+# E.g. (deploy/scenarios/hosts3.yaml):
+#   hosts:
+#     - {name: ground, runs: [referee, 0, 1]}
+#     - {name: relay, runs: [2]}
+#     - {name: far, runs: [3, 4]}
 
 launch:
   start_delay_s: {}           # drone id -> seconds after the others it is started, [0, 3600] s;
                               #   ids in [0, team.pursuers]; absent ids start at once. E.g. {2: 5.0}
   shutdown_grace_s: 10        # after the mission ends, time to exit before a kill, s, [0, 600]
-  faults: []                  # fault schedule: a list of {at_s, drone, action}, all three required:
+  faults: []                  # fault schedule, a list. Process faults {at_s, drone, action}:
                               #   at_s   seconds after the drones were started, [0, 3600]
                               #   drone  drone id, [0, team.pursuers]
                               #   action kill (SIGKILL) | stop (SIGSTOP, freeze) | resume (SIGCONT) |
                               #          clock_offset (the drone's clock runs offset_ms off from its
                               #          start, [-10000, 10000] ms, at_s 0: an unsynchronised host;
                               #          beyond 50 ms it refuses to fly and exits 4)
+                              # Network faults (need hosts:) {at_s, until_s, hosts, action}:
+                              #   until_s undone then, (at_s, 3600] s; hosts: names of hosts:
+                              #   action cut (each host's link down) | partition (the hosts named
+                              #          against all others; each side keeps its own traffic) |
+                              #          loss (each host drops percent % of the UDP it receives,
+                              #          percent in (0, 100])
                               #   e.g. [{at_s: 20.0, drone: 1, action: kill},
-                              #         {at_s: 0, drone: 2, action: clock_offset, offset_ms: 100}]
+                              #         {at_s: 0, drone: 2, action: clock_offset, offset_ms: 100},
+                              #         {at_s: 10, until_s: 13, hosts: [far], action: partition},
+                              #         {at_s: 5, until_s: 60, hosts: [far], action: loss, percent: 20}]

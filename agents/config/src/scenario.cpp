@@ -39,6 +39,8 @@ constexpr double kMaxLaunchTimeS = 3600.0;
 constexpr double kMaxClockOffsetMs = 10000.0;
 constexpr std::size_t kMaxNameLength = 64;
 constexpr std::size_t kMaxInitialPeers = 256;
+constexpr std::size_t kMaxHosts = 32;
+constexpr std::size_t kMaxHostNameLength = 12;
 // A scenario is a few kilobytes; a larger file is refused before YAML parses it (a 100 MB file
 // took 67 s and 3.3 GB to parse before a list bound refused it).
 constexpr std::uintmax_t kMaxScenarioBytes = 1024 * 1024;
@@ -548,8 +550,10 @@ void ReadAirframe(const Reader& r, const YAML::Node& root, Scenario* s) {
 
 void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
   const std::string p = "network";
-  const YAML::Node n = r.Section(
-      root, "", p, SectionKeys(p, {"transport", "interface", "initial_peers", "domain_id"}));
+  const YAML::Node n =
+      r.Section(root, "", p,
+                SectionKeys(p, {"transport", "interface", "initial_peers", "domain_id", "discovery",
+                                "discovery_server", "discovery_port"}));
   NetworkConfig& net = s->network;
   if (Reader::Present(n, "transport")) {
     const std::string text = r.String(n["transport"], "network.transport");
@@ -593,6 +597,26 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
     else
       net.domain_id = static_cast<int>(r.Integer(id, "network.domain_id", 0, kMaxDomainId));
   }
+  if (Reader::Present(n, "discovery")) {
+    const std::string text = r.String(n["discovery"], "network.discovery");
+    if (text == "peers")
+      net.discovery = NetworkConfig::Discovery::kPeers;
+    else if (text == "server")
+      net.discovery = NetworkConfig::Discovery::kServer;
+    else
+      r.Fail("network.discovery",
+             "unknown discovery '" + Cut(text) + "' (expected peers or server)");
+  }
+  if (Reader::Present(n, "discovery_server")) {
+    net.discovery_server = r.String(n["discovery_server"], "network.discovery_server");
+    if (!ValidIpv4(net.discovery_server))
+      r.Fail("network.discovery_server",
+             "must be an IPv4 address, got '" + Cut(net.discovery_server) + "'");
+  }
+  net.discovery_port = r.Integer(n, p, "discovery_port", 1024, 65535, net.discovery_port);
+  if (net.discovery == NetworkConfig::Discovery::kServer &&
+      net.transport != NetworkConfig::Transport::kUdp)
+    r.Fail("network.discovery", "server discovery needs network.transport: udp");
   ReadTableKeys(r, n, p, s);
   if (!(net.announcement_period_s < net.participant_lease_s))
     r.Fail("network.announcement_period_s", "must be less than network.participant_lease_s = " +
@@ -602,6 +626,113 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
 
 int DroneId(const Reader& r, const YAML::Node& node, const std::string& key, const Scenario& s) {
   return static_cast<int>(r.Integer(node, key, 0, s.num_drones() - 1));
+}
+
+bool ValidHostName(const std::string& name) {
+  return !name.empty() && name.size() <= kMaxHostNameLength &&
+         std::all_of(name.begin(), name.end(), [](char c) {
+           return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
+         });
+}
+
+/// The first three octets of an IPv4 address ("10.77.0"): the hosts of a run share one /24.
+std::string Prefix24(const std::string& address) { return address.substr(0, address.rfind('.')); }
+
+// hosts: a list of {name, runs: [referee | discovery | drone id, ...], address (optional)}.
+void ReadHosts(const Reader& r, const YAML::Node& root, Scenario* s) {
+  if (!Reader::Present(root, "hosts")) return;
+  const YAML::Node list = root["hosts"];
+  if (!list.IsSequence() || list.size() == 0 || list.size() > kMaxHosts)
+    r.Fail("hosts", "must be a list of 1.." + std::to_string(kMaxHosts) +
+                        " hosts {name, runs, address}, got " + Quoted(list));
+  if (s->network.transport != NetworkConfig::Transport::kUdp)
+    r.Fail("hosts", "hosts need network.transport: udp (shared memory does not cross hosts)");
+  const bool server = s->network.discovery == NetworkConfig::Discovery::kServer;
+  std::set<std::string> names;
+  std::set<std::string> addresses;
+  std::vector<int> host_of(static_cast<std::size_t>(s->num_drones()), -1);
+  int referee_host = -1;
+  int discovery_host = -1;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string prefix = Indexed("hosts", i);
+    const YAML::Node h = list[i];
+    if (!h.IsMap()) r.Fail(prefix, "must be a map {name, runs, address}");
+    r.CheckKeys(h, prefix, {"name", "runs", "address"});
+    for (const char* key : {"name", "runs"}) {
+      if (!Reader::Present(h, key)) r.Fail(Join(prefix, key), "missing required key");
+    }
+    HostConfig host;
+    host.name = r.String(h["name"], Join(prefix, "name"));
+    if (!ValidHostName(host.name))
+      r.Fail(Join(prefix, "name"), "must be 1.." + std::to_string(kMaxHostNameLength) +
+                                       " characters of a-z 0-9 _ -, got '" + Cut(host.name) + "'");
+    if (!names.insert(host.name).second)
+      r.Fail(Join(prefix, "name"), "duplicate host '" + host.name + "'");
+    host.address = "10.77.0." + std::to_string(i + 1);
+    if (Reader::Present(h, "address")) {
+      host.address = r.String(h["address"], Join(prefix, "address"));
+      if (!ValidIpv4(host.address))
+        r.Fail(Join(prefix, "address"), "must be an IPv4 address, got '" + Cut(host.address) + "'");
+    }
+    if (!addresses.insert(host.address).second)
+      r.Fail(Join(prefix, "address"), "duplicate address " + host.address);
+    const YAML::Node runs = h["runs"];
+    if (!runs.IsSequence())
+      r.Fail(Join(prefix, "runs"), "must be a list of referee, discovery or drone ids");
+    for (std::size_t j = 0; j < runs.size(); ++j) {
+      const std::string key = Indexed(Join(prefix, "runs"), j);
+      const YAML::Node m = runs[j];
+      int* owner = nullptr;
+      if (m.IsScalar() && m.Scalar() == "referee") {
+        host.referee = true;
+        owner = &referee_host;
+      } else if (m.IsScalar() && m.Scalar() == "discovery") {
+        if (!server) r.Fail(key, "a discovery server needs network.discovery: server");
+        host.discovery = true;
+        owner = &discovery_host;
+      } else {
+        const int id = DroneId(r, m, key, *s);
+        host.drones.push_back(id);
+        owner = &host_of[static_cast<std::size_t>(id)];
+      }
+      if (*owner >= 0)
+        r.Fail(key, "'" + Cut(m.IsScalar() ? m.Scalar() : "?") + "' already runs on host '" +
+                        s->hosts[static_cast<std::size_t>(*owner)].name + "'");
+      *owner = static_cast<int>(i);
+    }
+    s->hosts.push_back(host);
+  }
+  if (referee_host < 0) r.Fail("hosts", "no host runs the referee");
+  if (server && discovery_host < 0)
+    r.Fail("hosts", "network.discovery is server but no host runs discovery");
+  for (int id = 0; id < s->num_drones(); ++id) {
+    if (host_of[static_cast<std::size_t>(id)] < 0)
+      r.Fail("hosts", "no host runs drone " + std::to_string(id));
+  }
+  for (const HostConfig& h : s->hosts) {
+    if (Prefix24(h.address) != Prefix24(s->hosts.front().address))
+      r.Fail("hosts", "host '" + h.name + "' address " + h.address + " is not in " +
+                          Prefix24(s->hosts.front().address) +
+                          ".0/24 (the hosts share one subnet)");
+  }
+}
+
+/// A network fault's hosts: a list of names of the hosts: section.
+std::vector<std::string> FaultHosts(const Reader& r, const YAML::Node& node, const std::string& key,
+                                    const Scenario& s) {
+  if (!node.IsSequence() || node.size() == 0)
+    r.Fail(key, "must be a list of host names, got " + Quoted(node));
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    const std::string name = r.String(node[i], Indexed(key, i));
+    const bool known = std::any_of(s.hosts.begin(), s.hosts.end(),
+                                   [&](const HostConfig& h) { return h.name == name; });
+    if (!known) r.Fail(Indexed(key, i), "no host '" + Cut(name) + "' in hosts:");
+    if (std::find(out.begin(), out.end(), name) != out.end())
+      r.Fail(Indexed(key, i), "duplicate host '" + name + "'");
+    out.push_back(name);
+  }
+  return out;
 }
 
 void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
@@ -631,36 +762,59 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
   for (std::size_t i = 0; i < faults.size(); ++i) {
     const std::string prefix = Indexed("launch.faults", i);
     const YAML::Node f = faults[i];
-    if (!f.IsMap()) r.Fail(prefix, "must be a map {at_s, drone, action}");
-    r.CheckKeys(f, prefix, {"at_s", "drone", "action", "offset_ms"});
-    for (const char* key : {"at_s", "drone", "action"}) {
+    if (!f.IsMap())
+      r.Fail(prefix, "must be a map {at_s, drone, action} or {at_s, until_s, hosts, action}");
+    r.CheckKeys(f, prefix, {"at_s", "drone", "action", "offset_ms", "until_s", "hosts", "percent"});
+    for (const char* key : {"at_s", "action"}) {
       if (!Reader::Present(f, key)) r.Fail(Join(prefix, key), "missing required key");
     }
     FaultEvent event;
     event.at_s = r.Number(f["at_s"], Join(prefix, "at_s"), Range{0.0, kMaxLaunchTimeS, "s"});
-    event.drone = DroneId(r, f["drone"], Join(prefix, "drone"), *s);
     const std::string action = r.String(f["action"], Join(prefix, "action"));
-    if (action == "kill")
-      event.action = FaultEvent::Action::kKill;
-    else if (action == "stop")
-      event.action = FaultEvent::Action::kStop;
-    else if (action == "resume")
-      event.action = FaultEvent::Action::kResume;
-    else if (action == "clock_offset")
-      event.action = FaultEvent::Action::kClockOffset;
-    else
-      r.Fail(Join(prefix, "action"),
-             "unknown action '" + Cut(action) + "' (expected kill, stop, resume or clock_offset)");
+    const std::vector<std::pair<const char*, FaultEvent::Action>> actions = {
+        {"kill", FaultEvent::Action::kKill},     {"stop", FaultEvent::Action::kStop},
+        {"resume", FaultEvent::Action::kResume}, {"clock_offset", FaultEvent::Action::kClockOffset},
+        {"cut", FaultEvent::Action::kCut},       {"partition", FaultEvent::Action::kPartition},
+        {"loss", FaultEvent::Action::kLoss}};
+    const auto found = std::find_if(actions.begin(), actions.end(),
+                                    [&](const auto& a) { return action == a.first; });
+    if (found == actions.end())
+      r.Fail(Join(prefix, "action"), "unknown action '" + Cut(action) +
+                                         "' (expected kill, stop, resume, clock_offset, cut, "
+                                         "partition or loss)");
+    event.action = found->second;
+    // Which keys each kind takes: the process faults a drone, the network faults hosts.
+    const bool network = event.IsNetwork();
     const bool offset = event.action == FaultEvent::Action::kClockOffset;
-    if (offset != Reader::Present(f, "offset_ms"))
-      r.Fail(Join(prefix, "offset_ms"), offset ? "missing required key (the offset, ms)"
-                                               : "only applies to action clock_offset");
+    const bool loss = event.action == FaultEvent::Action::kLoss;
+    const std::vector<std::pair<const char*, bool>> takes = {{"drone", !network},
+                                                             {"offset_ms", offset},
+                                                             {"until_s", network},
+                                                             {"hosts", network},
+                                                             {"percent", loss}};
+    for (const auto& [key, needed] : takes) {
+      if (needed == Reader::Present(f, key)) continue;
+      r.Fail(Join(prefix, key), needed ? std::string("missing required key for action ") + action
+                                       : std::string("does not apply to action ") + action);
+    }
+    if (!network) event.drone = DroneId(r, f["drone"], Join(prefix, "drone"), *s);
     if (offset) {
       event.offset_ms = r.Number(f["offset_ms"], Join(prefix, "offset_ms"),
                                  Range{-kMaxClockOffsetMs, kMaxClockOffsetMs, "ms"});
       if (event.at_s != 0.0)
         r.Fail(Join(prefix, "at_s"), "must be 0 for clock_offset (it applies from the start)");
     }
+    if (network) {
+      if (s->hosts.empty())
+        r.Fail(Join(prefix, "action"), action + " needs a hosts: section (the run's hosts)");
+      event.until_s = r.Number(f["until_s"], Join(prefix, "until_s"),
+                               Range{event.at_s, kMaxLaunchTimeS, "s", true});
+      event.hosts = FaultHosts(r, f["hosts"], Join(prefix, "hosts"), *s);
+      if (event.action == FaultEvent::Action::kPartition && event.hosts.size() == s->hosts.size())
+        r.Fail(Join(prefix, "hosts"), "a partition needs hosts on both sides (name some, not all)");
+    }
+    if (loss)
+      event.percent = r.Number(f["percent"], Join(prefix, "percent"), Range{0.0, 100.0, "%", true});
     launch.faults.push_back(event);
   }
 }
@@ -712,7 +866,7 @@ Scenario ReadScenario(const std::string& path) {
   if (!root.IsNull() && !root.IsMap()) r.Fail("(top level)", "must be a map of sections");
   r.CheckKeys(root, "",
               {"name", "team", "world", "start", "limits", "rates", "peers", "airframe", "network",
-               "launch"});
+               "hosts", "launch"});
   if (Reader::Present(root, "name")) {
     s.name = r.String(root["name"], "name");
     if (!ValidName(s.name))
@@ -728,6 +882,7 @@ Scenario ReadScenario(const std::string& path) {
   ReadPeers(r, root, &s);
   ReadAirframe(r, root, &s);
   ReadNetwork(r, root, &s);
+  ReadHosts(r, root, &s);
   ReadLaunch(r, root, &s);
   s.mission.world = s.world.bounds;
   return s;
@@ -745,8 +900,47 @@ const char* ToString(FaultEvent::Action action) {
       return "resume";
     case FaultEvent::Action::kClockOffset:
       return "clock_offset";
+    case FaultEvent::Action::kCut:
+      return "cut";
+    case FaultEvent::Action::kPartition:
+      return "partition";
+    case FaultEvent::Action::kLoss:
+      return "loss";
   }
   return "?";
+}
+
+const HostConfig* HostOf(const Scenario& scenario, int member) {
+  for (const HostConfig& h : scenario.hosts) {
+    const bool runs = member == kRefereeMember ? h.referee
+                      : member == kDiscoveryMember
+                          ? h.discovery
+                          : std::find(h.drones.begin(), h.drones.end(), member) != h.drones.end();
+    if (runs) return &h;
+  }
+  return nullptr;
+}
+
+NetworkConfig NetworkFor(const Scenario& scenario, int member) {
+  NetworkConfig net = scenario.network;
+  const HostConfig* own = HostOf(scenario, member);
+  if (own == nullptr) return net;
+  net.interface = own->address;
+  net.initial_peers.clear();
+  for (const HostConfig& h : scenario.hosts) net.initial_peers.push_back(h.address);
+  if (const HostConfig* server = HostOf(scenario, kDiscoveryMember))
+    net.discovery_server = server->address;
+  return net;
+}
+
+std::vector<int> DronesOnHosts(const Scenario& scenario, const std::vector<std::string>& hosts) {
+  std::vector<int> out;
+  for (const HostConfig& h : scenario.hosts) {
+    if (std::find(hosts.begin(), hosts.end(), h.name) != hosts.end())
+      out.insert(out.end(), h.drones.begin(), h.drones.end());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 const std::vector<ScenarioKey>& ScenarioKeyTable() {

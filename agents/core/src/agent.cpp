@@ -110,7 +110,8 @@ void Agent::PublishState(std::int64_t tick, std::int64_t epoch_ns) {
 
 void Agent::UpdatePeers(double t_s, std::int64_t now_ns) {
   exchange_->PeerStates(&peer_states_);
-  peers_.Update(peer_states_, t_s, now_ns);
+  const Eigen::Vector3d self = position();
+  peers_.Update(peer_states_, t_s, now_ns, &self, config_.drone.sprr.r_plan_m);
 }
 
 void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
@@ -118,7 +119,7 @@ void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
   const double t_s = static_cast<double>(tick) * config_.control_dt_s;
   const std::int64_t now_ns = StampNs(epoch_ns, t_s);
   UpdatePeers(t_s, now_ns);
-  const Decision& d = logic_.Decide(position(), peers_.live(), velocity());
+  const Decision& d = logic_.Decide(position(), peers_.live(), velocity(), &peers_.out_of_sight());
   const planner::Region& region = logic_.motion_region();
   const planner::Region& sprr = logic_.own_region();
   ++stats_.replans;

@@ -72,7 +72,8 @@ void DroneLogic::FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal) {
 
 const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
                                    const std::vector<planner::AgentPosition>& peers,
-                                   const Eigen::Vector3d& self_velocity) {
+                                   const Eigen::Vector3d& self_velocity,
+                                   const std::vector<planner::AgentPosition>* out_of_sight) {
   using planner::Role;
   Decision& d = decision_;
   d.timing = {};
@@ -81,13 +82,20 @@ const Decision& DroneLogic::Decide(const Eigen::Vector3d& self,
   const planner::AgentPosition me{config_.id, config_.role, self};
 
   auto t0 = Clock::now();
-  d.own_status = builder_.Build(me, peers, &own_);
+  // What bounds the own region: every peer in sight, and the planes kept for those lost.
+  const bool lost_any = out_of_sight != nullptr && !out_of_sight->empty();
+  if (lost_any) {
+    bounds_.assign(peers.begin(), peers.end());
+    bounds_.insert(bounds_.end(), out_of_sight->begin(), out_of_sight->end());
+  }
+  const std::vector<planner::AgentPosition>& bounds = lost_any ? bounds_ : peers;
+  d.own_status = builder_.Build(me, bounds, &own_);
   use_corridor_ = false;
   if (config_.plan_past_evader && config_.role == Role::kPursuer) {
     mates_.clear();
-    for (const auto& p : peers)
+    for (const auto& p : bounds)
       if (p.role != Role::kEvader) mates_.push_back(p);
-    if (mates_.size() != peers.size()) {
+    if (mates_.size() != bounds.size()) {
       builder_.Build(me, mates_, &corridor_);
       use_corridor_ = true;
     }

@@ -1,11 +1,18 @@
 #include "sprr/agents/core/peer_table.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "sprr/agents/core/clock.h"
 
 namespace sprr::agents {
+namespace {
+/// Own positions kept: Update runs at the state rate (and at each replan), so 256 cover more
+/// than the lost limit (at most 1 s) at up to 128 Hz, the stamps of a peer that was just lost.
+constexpr std::size_t kOwnHistory = 256;
+}  // namespace
 
 const char* ToString(PeerEvent::Kind kind) {
   switch (kind) {
@@ -24,14 +31,33 @@ PeerTable::PeerTable(int self_id, double v_max_mps, double lost_after_s)
       v_max_mps_(v_max_mps),
       lost_after_s_(lost_after_s),
       known_(kMaxDrones, 0),
-      lost_(kMaxDrones, 0) {
+      lost_(kMaxDrones, 0),
+      own_(kOwnHistory) {
   if (!(v_max_mps > 0.0) || !(lost_after_s > 0.0))
     throw std::invalid_argument("PeerTable: v_max_mps and lost_after_s must be > 0");
   live_.reserve(kMaxDrones);
 }
 
-void PeerTable::Update(const std::vector<StateMsg>& states, double t_s, std::int64_t now_ns) {
+Eigen::Vector3d PeerTable::OwnPositionAt(std::int64_t stamp_ns) const {
+  const OwnSample* best = nullptr;
+  for (std::size_t i = 0; i < own_count_; ++i) {
+    const OwnSample& s = own_[i];
+    if (best == nullptr ||
+        std::llabs(s.stamp_ns - stamp_ns) < std::llabs(best->stamp_ns - stamp_ns))
+      best = &s;
+  }
+  return best != nullptr ? best->p : Eigen::Vector3d::Zero();
+}
+
+void PeerTable::Update(const std::vector<StateMsg>& states, double t_s, std::int64_t now_ns,
+                       const Eigen::Vector3d* self, double r_plan_m) {
   live_.clear();
+  out_of_sight_.clear();
+  if (self != nullptr) {
+    own_[own_next_] = {now_ns, *self};
+    own_next_ = (own_next_ + 1) % own_.size();
+    own_count_ = std::min(own_count_ + 1, own_.size());
+  }
   for (const StateMsg& m : states) {
     if (m.id == self_id_ || m.id < 0 || m.id >= kMaxDrones) continue;
     const auto id = static_cast<std::size_t>(m.id);
@@ -48,7 +74,27 @@ void PeerTable::Update(const std::vector<StateMsg>& states, double t_s, std::int
       lost_[id] = 0;
       events_.push_back({PeerEvent::Kind::kRegained, m.id, t_s, age_s});
     }
-    if (lost) continue;
+    if (lost) {
+      if (self != nullptr) {
+        // The bisector of the two positions at the peer's newest stamp, as a mirror image of
+        // this drone across it (its bisector with this drone is that plane).
+        const Eigen::Vector3d mine = OwnPositionAt(m.stamp_ns);
+        const Eigen::Vector3d gap = m.p - mine;
+        const double d = gap.norm();
+        if (d > 0.0 && std::isfinite(d)) {
+          const Eigen::Vector3d n = gap / d;
+          const Eigen::Vector3d mid = 0.5 * (m.p + mine);
+          // This drone's distance to the plane; at least r_plan so that it stays inside.
+          const double h = std::max(n.dot(mid - *self), r_plan_m);
+          planner::AgentPosition ghost;
+          ghost.id = m.id;
+          ghost.role = m.role;
+          ghost.position = *self + 2.0 * h * n;
+          out_of_sight_.push_back(ghost);
+        }
+      }
+      continue;
+    }
     planner::AgentPosition p;
     p.id = m.id;
     p.role = m.role;

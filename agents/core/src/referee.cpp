@@ -235,4 +235,16 @@ std::vector<RefereeEvent> Referee::TakeEvents() {
   return out;
 }
 
+std::vector<int> Referee::LostDrones() const {
+  std::vector<int> out;
+  for (std::size_t id = 0; id < drones_.size(); ++id)
+    if (drones_[id].lost) out.push_back(static_cast<int>(id));
+  return out;
+}
+
+std::int64_t Referee::NewestStampNs(int id) const {
+  if (id < 0 || id >= static_cast<int>(drones_.size())) return 0;
+  return drones_[static_cast<std::size_t>(id)].last.stamp_ns;
+}
+
 }  // namespace sprr::agents

@@ -72,6 +72,8 @@ RefereeReport RefereeNode::Run() {
   std::int64_t last_status_ns = 0, last_progress_ns = 0, ended_ns = 0;
   double last_sample_t = -1e300;
   bool interrupted = false;
+  std::vector<int> out_of_reach;  // drones lost when the mission ended and not heard since
+  bool lost_at_end = false;
   const std::int64_t period_ns = SecondsToNs(kUpdatePeriodS);
   std::int64_t next_ns = clock_->NowNs();
   while (true) {
@@ -86,7 +88,11 @@ RefereeReport RefereeNode::Run() {
     }
     const bool was_ended = referee_.ended();
     const bool changed = referee_.Update(now);
-    if (referee_.ended() && !was_ended) ended_ns = now;
+    if (referee_.ended() && !was_ended) {
+      ended_ns = now;
+      out_of_reach = referee_.LostDrones();
+      lost_at_end = !out_of_reach.empty();
+    }
     const std::uint64_t rejected = link_->Rejected().total();
     if (changed || now - last_status_ns >= SecondsToNs(kStatusPeriodS)) {
       MissionMsg status = referee_.Status();
@@ -120,9 +126,16 @@ RefereeReport RefereeNode::Run() {
       }
     }
     if (referee_.ended()) {
-      // Keep the final status up until every drone has gone, bounded.
-      const bool drones_gone = link_->ConnectedDrones() == 0;
-      if (drones_gone || now - ended_ns > SecondsToNs(kLingerS)) break;
+      // Keep the final status up until every drone has gone, bounded. A drone lost when the
+      // mission ended may be cut off rather than dead: the status stays up for it through the
+      // rejoin grace, until it is heard again (it then hears the end and goes).
+      out_of_reach.erase(
+          std::remove_if(out_of_reach.begin(), out_of_reach.end(),
+                         [&](int id) { return referee_.NewestStampNs(id) > ended_ns; }),
+          out_of_reach.end());
+      const double linger_s = kLingerS + (lost_at_end ? mission_.peer_rejoin_s : 0.0);
+      const bool drones_gone = link_->ConnectedDrones() == 0 && out_of_reach.empty();
+      if (drones_gone || now - ended_ns > SecondsToNs(linger_s)) break;
       if (stop && interrupted && now - ended_ns > kNsPerS) break;
     }
   }

@@ -14,9 +14,11 @@
 #include <cstring>
 #include <ctime>
 #include <exception>
+#include <fstream>
 #include <iostream>
 #include <limits>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <system_error>
@@ -41,6 +43,7 @@ constexpr int kExecFailedCode = 127;
 
 constexpr const char* kAgentBinary = "sprr_agent";
 constexpr const char* kRefereeBinary = "sprr_referee";
+constexpr const char* kDiscoveryServerBinary = "fast-discovery-server";
 
 std::string SignalName(int sig) {
   const char* abbrev = sigabbrev_np(sig);
@@ -92,8 +95,11 @@ int FaultSignal(FaultEvent::Action action) {
       return SIGSTOP;
     case FaultEvent::Action::kResume:
       return SIGCONT;
-    case FaultEvent::Action::kClockOffset:
-      break;  // not a signal: the drone's command line (LaunchRun)
+    case FaultEvent::Action::kClockOffset:  // the drone's command line (PlanChildren)
+    case FaultEvent::Action::kCut:          // the network (HostNetwork)
+    case FaultEvent::Action::kPartition:
+    case FaultEvent::Action::kLoss:
+      break;
   }
   return 0;
 }
@@ -180,6 +186,47 @@ void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::pat
   std::cout << out.str() << std::flush;
 }
 
+/// What the scenario needs that this machine lacks, as one sentence; empty when nothing.
+std::string MissingTools(const Scenario& scenario) {
+  std::vector<std::string> missing;
+  if (!scenario.hosts.empty() && !FindOnPath("ip")) missing.emplace_back("ip (iproute2)");
+  const bool nft = std::any_of(
+      scenario.launch.faults.begin(), scenario.launch.faults.end(), [](const FaultEvent& f) {
+        return f.action == FaultEvent::Action::kPartition || f.action == FaultEvent::Action::kLoss;
+      });
+  if (nft && !FindOnPath("nft")) missing.emplace_back("nft (nftables, for partition and loss)");
+  if (scenario.network.discovery == NetworkConfig::Discovery::kServer &&
+      !FindOnPath(kDiscoveryServerBinary))
+    missing.emplace_back(std::string(kDiscoveryServerBinary) + " (fastdds-tools)");
+  if (missing.empty()) return "";
+  return "this run needs " + Join(missing) + ", not found on PATH (deploy/install-deps.sh)";
+}
+
+/// run_dir/hosts.json: each host's namespace, address, processes and the network settings its
+/// processes use (NetworkFor), for whoever reads the run later.
+void WriteHostsFile(const Scenario& scenario, const HostNetwork& hosts, const fs::path& run_dir) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const HostConfig& h : scenario.hosts) {
+    const int member = h.referee          ? kRefereeMember
+                       : h.discovery      ? kDiscoveryMember
+                       : h.drones.empty() ? kRefereeMember
+                                          : h.drones.front();
+    const NetworkConfig net = NetworkFor(scenario, member);
+    list.push_back({{"name", h.name},
+                    {"namespace", hosts.NamespaceOf(h.name)},
+                    {"address", h.address},
+                    {"referee", h.referee},
+                    {"discovery", h.discovery},
+                    {"drones", h.drones},
+                    {"interface", net.interface},
+                    {"initial_peers", net.initial_peers}});
+  }
+  const nlohmann::json doc = {{"switch", hosts.SwitchNamespace()}, {"hosts", list}};
+  std::ofstream file(run_dir / "hosts.json");
+  file << doc.dump(2) << "\n";
+  if (!file) throw std::runtime_error((run_dir / "hosts.json").string() + ": cannot write");
+}
+
 }  // namespace
 
 /// launch_events.csv: wall_ns,kind,drone,detail; drone is empty for the referee and for
@@ -244,7 +291,7 @@ pid_t SystemProcesses::Spawn(const std::vector<std::string>& argv, const std::st
       close(fd);
     }
   }
-  execv(args[0], args.data());
+  execvp(args[0], args.data());
   const std::string message =
       std::string("sprr_launch: cannot run ") + args[0] + ": " + std::strerror(errno) + "\n";
   const ssize_t ignored = write(STDERR_FILENO, message.data(), message.size());
@@ -268,7 +315,8 @@ Launcher::Launcher(const Scenario& scenario, fs::path run_dir, bool quiet,
       clock_(clock),
       interrupts_(std::move(interrupts)),
       log_(std::make_unique<EventLog>(run_dir_ / kLaunchEventsFile, clock)),
-      escalate_at_s_(std::numeric_limits<double>::infinity()) {}
+      escalate_at_s_(std::numeric_limits<double>::infinity()),
+      services_kill_at_s_(std::numeric_limits<double>::infinity()) {}
 
 Launcher::~Launcher() = default;
 
@@ -277,23 +325,35 @@ void Launcher::Add(Child child) { children_.push_back(std::move(child)); }
 double Launcher::Elapsed() const { return NsToSeconds(clock_->NowNs() - t0_ns_); }
 
 void Launcher::Run() {
-  Child& referee = children_.front();
+  for (Child& c : children_)
+    if (c.service) StartChild(c);
+  const auto referee_it = std::find_if(children_.begin(), children_.end(),
+                                       [](const Child& c) { return !c.service && c.drone < 0; });
+  Child& referee = *referee_it;
   StartChild(referee);
   for (Child& c : children_)
     if (c.drone >= 0 && c.start_delay_s <= 0.0) StartChild(c);
   t0_ns_ = clock_->NowNs();
   pending_faults_.clear();
-  for (const FaultEvent& f : scenario_.launch.faults) {
+  const auto& faults = scenario_.launch.faults;
+  for (std::size_t i = 0; i < faults.size(); ++i) {
+    const FaultEvent& f = faults[i];
+    const int index = static_cast<int>(i);
     if (f.action != FaultEvent::Action::kClockOffset) {
-      pending_faults_.push_back(f);
+      pending_faults_.push_back({f.at_s, f, index, false});
+      if (f.IsNetwork()) pending_faults_.push_back({f.until_s, f, index, true});
       continue;
     }
     // Applied through the drone's command line from its start.
     log_->Write("fault_clock_offset", f.drone, Fixed(f.offset_ms, 1, " ms") + " from the start");
-    applied_faults_.push_back({t0_ns_, f.drone, ToString(f.action)});
+    FaultRecord record;
+    record.wall_ns = t0_ns_;
+    record.drone = f.drone;
+    record.action = ToString(f.action);
+    applied_faults_.push_back(record);
   }
   std::stable_sort(pending_faults_.begin(), pending_faults_.end(),
-                   [](const FaultEvent& a, const FaultEvent& b) { return a.at_s < b.at_s; });
+                   [](const Scheduled& a, const Scheduled& b) { return a.at_s < b.at_s; });
   const double safety_timeout_s =
       scenario_.mission.peer_wait_s + scenario_.mission.t_limit_s + kSafetyMarginS;
 
@@ -335,14 +395,14 @@ void Launcher::Run() {
     if (stage_ == Stage::kRunning) {
       for (Child& c : children_)
         if (c.drone >= 0 && !c.started && !c.cancelled && t >= c.start_delay_s) StartChild(c);
-      ApplyDueFaults(t);
     }
+    ApplyDueFaults(t);  // after the mission only the ends of network faults remain
     Escalate(t);
 
     const bool all_done = std::all_of(children_.begin(), children_.end(), [](const Child& c) {
-      return c.reaped || (!c.started && c.cancelled);
+      return c.service || c.reaped || (!c.started && c.cancelled);
     });
-    if (all_done) break;
+    if (all_done && StopServices(t)) break;
     clock_->SleepForS(kPollPeriodS);
   }
 }
@@ -360,6 +420,7 @@ std::vector<ProcessOutcome> Launcher::Outcomes() const {
     o.signal = WIFSIGNALED(c.status) ? WTERMSIG(c.status) : 0;
     o.expected = !o.exited && o.signal == SIGKILL && c.killed_by_fault;
     o.forced_by_launcher = c.forced_by_launcher;
+    o.stopped_at_end = c.stopped_at_end && !c.forced_by_launcher;
     out.push_back(o);
   }
   return out;
@@ -416,7 +477,8 @@ void Launcher::Reap() {
 
 void Launcher::SignalAll(int sig, const char* kind, bool forced) {
   for (Child& c : children_) {
-    if (!c.Live()) continue;
+    // Services run until the others have ended (StopServices); only a second Ctrl-C kills them.
+    if (!c.Live() || (c.service && sig != SIGKILL)) continue;
     processes_->Signal(c.pid, sig);
     if (c.stopped_by_fault && sig != SIGKILL) processes_->Signal(c.pid, SIGCONT);
     if (forced) c.forced_by_launcher = true;
@@ -434,10 +496,41 @@ void Launcher::BeginShutdown(double t) {
     c.cancelled = true;
     log_->Write("not_started", c.drone, c.name + ": the mission ended before its start delay");
   }
-  for (const FaultEvent& f : pending_faults_)
-    log_->Write(std::string("fault_") + ToString(f.action), f.drone,
-                "skipped: the mission ended before at_s " + Fixed(f.at_s, 3));
-  pending_faults_.clear();
+  // Faults not yet applied are moot; the end of an applied network fault still comes at its
+  // time, so that the hosts it cut off can hear the verdict during the grace.
+  for (const Scheduled& p : pending_faults_) {
+    if (!p.undo)
+      log_->Write(std::string("fault_") + ToString(p.fault.action), p.fault.drone,
+                  "skipped: the mission ended before at_s " + Fixed(p.at_s, 3));
+  }
+  pending_faults_.erase(std::remove_if(pending_faults_.begin(), pending_faults_.end(),
+                                       [&](const Scheduled& p) {
+                                         return !p.undo || network_applied_.count(p.index) == 0;
+                                       }),
+                        pending_faults_.end());
+}
+
+bool Launcher::StopServices(double t) {
+  bool live = false;
+  for (Child& c : children_) {
+    if (!c.service || !c.Live()) continue;
+    live = true;
+    if (c.stopped_at_end) continue;
+    processes_->Signal(c.pid, SIGINT);
+    c.stopped_at_end = true;
+    log_->Write("stop_service", -1, c.name + " SIGINT: every other process has ended");
+    services_kill_at_s_ = t + kTermToKillS;
+  }
+  if (live && t >= services_kill_at_s_) {
+    for (Child& c : children_) {
+      if (!c.service || !c.Live()) continue;
+      processes_->Signal(c.pid, SIGKILL);
+      c.forced_by_launcher = true;
+      log_->Write("forced_kill", -1, c.name + " SIGKILL");
+    }
+    services_kill_at_s_ = std::numeric_limits<double>::infinity();
+  }
+  return !live;
 }
 
 void Launcher::Escalate(double t) {
@@ -461,8 +554,14 @@ bool Launcher::AnyLive() const {
 
 void Launcher::ApplyDueFaults(double t) {
   while (!pending_faults_.empty() && pending_faults_.front().at_s <= t) {
-    const FaultEvent f = pending_faults_.front();
+    const Scheduled due = pending_faults_.front();
     pending_faults_.erase(pending_faults_.begin());
+    if (due.fault.IsNetwork()) {
+      ApplyNetworkFault(due, t);
+      continue;
+    }
+    if (stage_ != Stage::kRunning) continue;
+    const FaultEvent& f = due.fault;
     const std::string kind = std::string("fault_") + ToString(f.action);
     Child* target = nullptr;
     for (Child& c : children_)
@@ -482,22 +581,80 @@ void Launcher::ApplyDueFaults(double t) {
     if (f.action == FaultEvent::Action::kResume) target->stopped_by_fault = false;
     log_->Write(kind, f.drone, target->name + " " + SignalName(sig) + " at " + Fixed(t, 3) + " s");
     Say("fault: " + SignalName(sig) + " to " + target->name);
-    applied_faults_.push_back({wall_ns, f.drone, ToString(f.action)});
+    FaultRecord record;
+    record.wall_ns = wall_ns;
+    record.drone = f.drone;
+    record.action = ToString(f.action);
+    applied_faults_.push_back(record);
   }
+}
+
+void Launcher::ApplyNetworkFault(const Scheduled& due, double t) {
+  const FaultEvent& f = due.fault;
+  const std::string kind = std::string("fault_") + ToString(f.action) + (due.undo ? "_end" : "");
+  if (network_ == nullptr) {
+    log_->Write(kind, -1, "skipped: this run has no hosts");
+    return;
+  }
+  if (due.undo && network_applied_.count(due.index) == 0) return;  // its apply failed
+  const std::int64_t wall_ns = clock_->NowNs();
+  std::string detail;
+  try {
+    detail = due.undo ? network_->Undo(f, due.index) : network_->Apply(f, due.index);
+  } catch (const std::exception& e) {
+    log_->Write(kind, -1, std::string("failed: ") + e.what());
+    Say(kind + " failed: " + e.what());
+    return;
+  }
+  if (due.undo)
+    network_applied_.erase(due.index);
+  else
+    network_applied_.insert(due.index);
+  log_->Write(kind, -1, detail + " at " + Fixed(t, 3) + " s");
+  Say("fault: " + detail);
+  FaultRecord record;
+  record.wall_ns = wall_ns;
+  record.drone = -1;
+  record.action = std::string(ToString(f.action)) + (due.undo ? "_end" : "");
+  record.hosts = f.hosts;
+  record.side = DronesOnHosts(scenario_, f.hosts);
+  record.undo = due.undo;
+  record.detail = detail;
+  applied_faults_.push_back(record);
 }
 
 std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenario_file,
                                 const fs::path& bin_dir, const fs::path& run_dir, int domain,
-                                bool quiet) {
+                                bool quiet, const HostNetwork* hosts) {
+  const auto inside = [&](int member, std::vector<std::string> argv) {
+    if (hosts == nullptr) return argv;
+    std::vector<std::string> out = hosts->ExecPrefix(member);
+    out.insert(out.end(), argv.begin(), argv.end());
+    return out;
+  };
   // What every process of the run is told: the same scenario, domain and run folder.
   const std::vector<std::string> common = {"--scenario", scenario_file.string(),
                                            "--domain",   std::to_string(domain),
                                            "--out",      run_dir.string()};
   std::vector<Child> children;
+  const NetworkConfig& net = scenario.network;
+  if (net.discovery == NetworkConfig::Discovery::kServer) {
+    const NetworkConfig own = NetworkFor(scenario, kDiscoveryMember);
+    Child server;
+    server.name = "discovery";
+    server.service = true;
+    const std::optional<fs::path> program = FindOnPath(kDiscoveryServerBinary);
+    server.argv = inside(kDiscoveryMember,
+                         {program ? program->string() : kDiscoveryServerBinary, "-i", "0", "-l",
+                          own.discovery_server, "-p", std::to_string(own.discovery_port)});
+    server.output_path = (run_dir / "discovery.log").string();
+    children.push_back(server);
+  }
   Child referee;
   referee.name = "referee";
   referee.argv = {(bin_dir / kRefereeBinary).string()};
   referee.argv.insert(referee.argv.end(), common.begin(), common.end());
+  referee.argv = inside(kRefereeMember, referee.argv);
   if (quiet) referee.output_path = (run_dir / "referee.log").string();
   children.push_back(referee);
   for (int k = 0; k < scenario.num_drones(); ++k) {
@@ -510,6 +667,7 @@ std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenar
     for (const FaultEvent& f : scenario.launch.faults)
       if (f.action == FaultEvent::Action::kClockOffset && f.drone == k)
         drone.argv.insert(drone.argv.end(), {"--clock-offset-ms", Fixed(f.offset_ms, 3)});
+    drone.argv = inside(k, drone.argv);
     drone.output_path = (run_dir / DroneLogFile(k)).string();
     const auto& delays = scenario.launch.start_delay_s;
     if (static_cast<std::size_t>(k) < delays.size())
@@ -577,23 +735,44 @@ int LaunchRun(const LaunchArgs& args) {
     return kExitBadInput;
   }
 
+  if (const std::string missing = MissingTools(scenario); !missing.empty()) {
+    std::cerr << "sprr_launch: " << scenario.source_path << ": " << missing << "\n";
+    return kExitBadInput;
+  }
+
   const std::string out_text = run_dir.string();
   SystemProcesses processes;
   SystemClock clock;
+  SystemCommands commands;
+  std::optional<HostNetwork> hosts;
   std::optional<Launcher> launcher;
   try {
     launcher.emplace(scenario, run_dir, args.quiet, &processes, &clock);
+    if (!scenario.hosts.empty()) {
+      hosts.emplace(scenario, &commands, "sprr" + std::to_string(getpid()));
+      hosts->Up();
+      launcher->SetNetwork(&*hosts);
+      WriteHostsFile(scenario, *hosts, run_dir);
+      if (!args.quiet)
+        std::cerr << "sprr_launch: " << scenario.hosts.size() << " hosts on the switch "
+                  << hosts->SwitchNamespace() << " (run_dir/hosts.json)\n";
+    }
   } catch (const std::exception& e) {
     std::cerr << "sprr_launch: " << e.what() << "\n";
     return kExitBadInput;
   }
-  for (Child& c : PlanChildren(scenario, scenario_file, bin_dir, run_dir, domain, args.quiet))
+  for (Child& c : PlanChildren(scenario, scenario_file, bin_dir, run_dir, domain, args.quiet,
+                               hosts ? &*hosts : nullptr))
     launcher->Add(std::move(c));
   if (!args.quiet)
     std::cerr << "sprr_launch: scenario " << scenario.name << ", " << scenario.num_drones()
               << " drones, domain " << domain << ", run folder " << out_text << "\n";
 
   launcher->Run();
+  if (hosts) {
+    for (const std::string& failure : hosts->Down())
+      std::cerr << "sprr_launch: cleaning up the hosts: " << failure << "\n";
+  }
   CleanSharedMemoryIfNeeded(launcher->Outcomes(), run_dir);
 
   RunSummaryView view;

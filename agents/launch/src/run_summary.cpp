@@ -170,10 +170,22 @@ json ProcessJson(const ProcessOutcome& p) {
 
 /// Seconds from a fault to a drone's first event of the given kind about the faulted drone,
 /// or null.
-json NoticeDelay(const DroneReport& report, const FaultRecord& fault, const std::string& kind) {
+/// Whether drone k would notice a fault through drone id: the faulted drone itself, or, for a
+/// network fault, a drone across it from k.
+bool Across(const FaultRecord& fault, int k, int id) {
+  if (!fault.network()) return id == fault.drone;
+  const auto on_side = [&](int d) {
+    return std::find(fault.side.begin(), fault.side.end(), d) != fault.side.end();
+  };
+  if (id == k) return false;
+  return on_side(k) != on_side(id) || (on_side(k) && fault.action.rfind("loss", 0) == 0);
+}
+
+json NoticeDelay(const DroneReport& report, int k, const FaultRecord& fault,
+                 const std::string& kind) {
   std::optional<std::int64_t> first;
   for (const PeerEventRecord& e : report.peer_events) {
-    if (e.kind != kind || e.id != fault.drone || e.wall_ns < fault.wall_ns) continue;
+    if (e.kind != kind || !Across(fault, k, e.id) || e.wall_ns < fault.wall_ns) continue;
     if (!first || e.wall_ns < *first) first = e.wall_ns;
   }
   if (!first) return nullptr;
@@ -183,8 +195,9 @@ json NoticeDelay(const DroneReport& report, const FaultRecord& fault, const std:
 /// Why a drone has no notice time for a fault (its log had no such event after it).
 std::string NoNoticeReason(const DroneReport& report, const FaultRecord& fault,
                            const std::string& kind) {
-  return "no " + kind + " event about drone " + std::to_string(fault.drone) +
-         " after the fault in its log (it ended: " +
+  const std::string about =
+      fault.network() ? "a drone across it" : "drone " + std::to_string(fault.drone);
+  return "no " + kind + " event about " + about + " after the fault in its log (it ended: " +
          (report.exit_reason.empty() ? std::string("unknown") : report.exit_reason) + ")";
 }
 
@@ -200,6 +213,7 @@ Ending EndingOf(const ProcessOutcome& o) {
     return Ending::kFailed;
   }
   if (o.expected) return Ending::kFaultKilled;
+  if (o.stopped_at_end) return Ending::kClean;
   return o.forced_by_launcher ? Ending::kHung : Ending::kCrashed;
 }
 
@@ -404,21 +418,27 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
 
   json fault_list = json::array();
   for (const FaultRecord& f : faults) {
-    const std::string kind = f.action == "resume" ? "peer_regained" : "peer_lost";
+    const std::string kind = f.action == "resume" || f.undo ? "peer_regained" : "peer_lost";
     json noticed = json::object();
     json unnoticed = json::object();
     for (int k = 0; k < num_drones; ++k) {
       if (k == f.drone || !has_report[static_cast<std::size_t>(k)]) continue;
       const DroneReport& report = reports[static_cast<std::size_t>(k)];
-      noticed[std::to_string(k)] = NoticeDelay(report, f, kind);
+      noticed[std::to_string(k)] = NoticeDelay(report, k, f, kind);
       if (noticed[std::to_string(k)].is_null())
         unnoticed[std::to_string(k)] = NoNoticeReason(report, f, kind);
     }
-    fault_list.push_back({{"wall_ns", f.wall_ns},
-                          {"drone", f.drone},
-                          {"action", f.action},
-                          {"noticed_by", noticed},
-                          {"not_noticed_because", unnoticed}});
+    json entry = {{"wall_ns", f.wall_ns},
+                  {"drone", f.network() ? json(nullptr) : json(f.drone)},
+                  {"action", f.action},
+                  {"noticed_by", noticed},
+                  {"not_noticed_because", unnoticed}};
+    if (f.network()) {
+      entry["hosts"] = f.hosts;
+      entry["drones_on_hosts"] = f.side;
+      entry["detail"] = f.detail;
+    }
+    fault_list.push_back(entry);
   }
   s["faults"] = fault_list;
   s["lost_drones"] = field("lost_drones");

@@ -1,5 +1,6 @@
 #include "sprr/agents/net/dds.h"
 
+#include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/common/InstanceHandle.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
@@ -60,6 +61,9 @@ constexpr std::uint32_t kDomainGain = 250;
 constexpr std::uint32_t kParticipantGain = 2;
 constexpr std::uint32_t kMetaUnicastOffset = 10;
 constexpr std::uint32_t kMaxPort = 65535;
+/// The GUID prefix of fast-discovery-server -i 0 (Fast DDS's well-known server prefix with id 0).
+constexpr const char* kDiscoveryServerGuidPrefix = "44.53.00.5f.45.50.52.4f.53.49.4d.41";
+
 /// Initial peers are tried at participant ids 0..kMaxDrones+3: every drone plus the referee,
 /// the launcher and a spare or two.
 constexpr int kPeerParticipantIds = kMaxDrones + 4;
@@ -309,8 +313,28 @@ dds::DomainParticipantQos DdsNode::Impl::ParticipantQos() const {
     case NetworkConfig::Transport::kBuiltin:
       break;
   }
-  AddInitialPeers(net, options.domain_id, &qos);
-  if (net.transport == NetworkConfig::Transport::kUdp && !net.initial_peers.empty()) {
+  const bool server = net.discovery == NetworkConfig::Discovery::kServer;
+  if (server) {
+    // A client of the discovery server: it announces itself to the server only and learns every
+    // other participant from it (DESIGN.md section 7), so discovery traffic grows with the team,
+    // not with its square.
+    if (!rtps::IPLocator::isIPv4(net.discovery_server)) {
+      throw std::runtime_error("DDS: discovery server '" + net.discovery_server +
+                               "' is not an IPv4 address");
+    }
+    auto& discovery = qos.wire_protocol().builtin.discovery_config;
+    discovery.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
+    eprosima::fastdds::rtps::RemoteServerAttributes remote;
+    remote.ReadguidPrefix(kDiscoveryServerGuidPrefix);
+    rtps::Locator_t locator;
+    rtps::IPLocator::setIPv4(locator, net.discovery_server);
+    locator.port = static_cast<std::uint32_t>(net.discovery_port);
+    remote.metatrafficUnicastLocatorList.push_back(locator);
+    discovery.m_DiscoveryServers.push_back(remote);
+  } else {
+    AddInitialPeers(net, options.domain_id, &qos);
+  }
+  if (net.transport == NetworkConfig::Transport::kUdp && (server || !net.initial_peers.empty())) {
     // Unicast discovery only: an explicit metatraffic unicast locator keeps Fast DDS from
     // listening on (and announcing to) the multicast group, so the peers list is the whole
     // truth and a cut link really cuts discovery too.

@@ -208,7 +208,8 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
        {"rates.replan_hz", "integer multiple"}},
       {"bad fault action",
        team + base + "launch: {faults: [{at_s: 5, drone: 1, action: explode}]}\n",
-       {"launch.faults[0].action", "'explode'", "kill, stop, resume or clock_offset"}},
+       {"launch.faults[0].action", "'explode'",
+        "kill, stop, resume, clock_offset, cut, partition or loss"}},
       {"fault without a drone",
        team + base + "launch: {faults: [{at_s: 5, action: kill}]}\n",
        {"launch.faults[0].drone", "missing required key"}},
@@ -219,6 +220,54 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
        team + base + "launch: {start_delay_s: {7: 1.0}}\n",
        {"launch.start_delay_s.7", "[0, 2]"}},
       {"bad name", "name: my run\n" + team + base, {"name", "'my run'"}},
+      {"a drone on no host",
+       team + base + "hosts: [{name: a, runs: [referee, 0]}, {name: b, runs: [1]}]\n",
+       {"hosts", "no host runs drone 2"}},
+      {"a drone on two hosts",
+       team + base + "hosts: [{name: a, runs: [referee, 0, 1]}, {name: b, runs: [1, 2]}]\n",
+       {"hosts[1].runs[0]", "already runs on host 'a'"}},
+      {"no referee host",
+       team + base + "hosts: [{name: a, runs: [0, 1, 2]}]\n",
+       {"hosts", "no host runs the referee"}},
+      {"bad host name",
+       team + base + "hosts: [{name: Ground, runs: [referee, 0, 1, 2]}]\n",
+       {"hosts[0].name", "'Ground'"}},
+      {"hosts in two subnets",
+       team + base +
+           "hosts: [{name: a, runs: [referee, 0]}, {name: b, runs: [1, 2], address: 10.1.2.3}]\n",
+       {"hosts", "not in 10.77.0.0/24"}},
+      {"hosts on shared memory",
+       team + base + "network: {transport: shm}\nhosts: [{name: a, runs: [referee, 0, 1, 2]}]\n",
+       {"hosts", "network.transport: udp"}},
+      {"a discovery host without server discovery",
+       team + base + "hosts: [{name: a, runs: [referee, 0, 1, 2]}, {name: d, runs: [discovery]}]\n",
+       {"hosts[1].runs[0]", "network.discovery: server"}},
+      {"server discovery without its host",
+       team + base + "network: {discovery: server}\nhosts: [{name: a, runs: [referee, 0, 1, 2]}]\n",
+       {"hosts", "no host runs discovery"}},
+      {"a network fault without hosts",
+       team + base + "launch: {faults: [{at_s: 5, until_s: 8, hosts: [a], action: cut}]}\n",
+       {"launch.faults[0].action", "needs a hosts: section"}},
+      {"a network fault on an unknown host",
+       team + base + "hosts: [{name: a, runs: [referee, 0, 1, 2]}]\n" +
+           "launch: {faults: [{at_s: 5, until_s: 8, hosts: [b], action: cut}]}\n",
+       {"launch.faults[0].hosts[0]", "no host 'b'"}},
+      {"a network fault that ends before it starts",
+       team + base + "hosts: [{name: a, runs: [referee, 0, 1, 2]}]\n" +
+           "launch: {faults: [{at_s: 5, until_s: 5, hosts: [a], action: cut}]}\n",
+       {"launch.faults[0].until_s", "(5, 3600]"}},
+      {"a partition with nobody on the other side",
+       team + base + "hosts: [{name: a, runs: [referee, 0, 1, 2]}]\n" +
+           "launch: {faults: [{at_s: 5, until_s: 8, hosts: [a], action: partition}]}\n",
+       {"launch.faults[0].hosts", "both sides"}},
+      {"a loss without its percent",
+       team + base + "hosts: [{name: a, runs: [referee, 0, 1, 2]}]\n" +
+           "launch: {faults: [{at_s: 5, until_s: 8, hosts: [a], action: loss}]}\n",
+       {"launch.faults[0].percent", "missing required key"}},
+      {"a drone on a network fault",
+       team + base + "hosts: [{name: a, runs: [referee, 0, 1, 2]}]\n" +
+           "launch: {faults: [{at_s: 5, until_s: 8, hosts: [a], drone: 1, action: cut}]}\n",
+       {"launch.faults[0].drone", "does not apply to action cut"}},
   };
   for (const BadCase& c : cases) {
     SCOPED_TRACE(c.what);
@@ -429,6 +478,52 @@ TEST_F(ScenarioTest, AClockOffsetFaultNeedsItsOffsetAndAppliesFromTheStart) {
       EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
     }
   }
+}
+
+TEST_F(ScenarioTest, EachProcessOfAMultiHostRunTakesItsHostsAddress) {
+  // GIVEN three hosts, the third with its own address, and server discovery on the second
+  const std::string path = Write("hosts.yaml",
+                                 "team: {pursuers: 2}\nworld: {map: {seed: 1}}\n"
+                                 "network: {discovery: server}\n"
+                                 "hosts:\n"
+                                 "  - {name: ground, runs: [referee, 0]}\n"
+                                 "  - {name: ds, runs: [discovery]}\n"
+                                 "  - {name: far, runs: [1, 2], address: 10.77.0.9}\n"
+                                 "launch: {faults: [{at_s: 4, until_s: 7.5, hosts: [far], "
+                                 "action: loss, percent: 12.5}]}\n");
+  const Scenario s = LoadScenario(path);
+  // THEN every member is on its host, addresses by position unless given
+  ASSERT_EQ(s.hosts.size(), 3u);
+  EXPECT_EQ(HostOf(s, kRefereeMember)->name, "ground");
+  EXPECT_EQ(HostOf(s, kDiscoveryMember)->address, "10.77.0.2");
+  EXPECT_EQ(HostOf(s, 2)->name, "far");
+  EXPECT_EQ(DronesOnHosts(s, {"far"}), (std::vector<int>{1, 2}));
+  // AND drone 2's process uses its host's address, every host as a peer, the server's address
+  const NetworkConfig net = NetworkFor(s, 2);
+  EXPECT_EQ(net.interface, "10.77.0.9");
+  EXPECT_EQ(net.initial_peers, (std::vector<std::string>{"10.77.0.1", "10.77.0.2", "10.77.0.9"}));
+  EXPECT_EQ(net.discovery, NetworkConfig::Discovery::kServer);
+  EXPECT_EQ(net.discovery_server, "10.77.0.2");
+  // AND the loss fault is read with its window and share
+  ASSERT_EQ(s.launch.faults.size(), 1u);
+  const FaultEvent& f = s.launch.faults[0];
+  EXPECT_EQ(f.action, FaultEvent::Action::kLoss);
+  EXPECT_TRUE(f.IsNetwork());
+  EXPECT_DOUBLE_EQ(f.until_s, 7.5);
+  EXPECT_DOUBLE_EQ(f.percent, 12.5);
+  EXPECT_EQ(f.hosts, (std::vector<std::string>{"far"}));
+  // AND without hosts a process keeps network: as written (loopback)
+  const Scenario plain =
+      LoadScenario(Write("plain.yaml", "team: {pursuers: 2}\nworld: {map: {seed: 1}}\n"));
+  EXPECT_EQ(HostOf(plain, 0), nullptr);
+  EXPECT_EQ(NetworkFor(plain, 0).interface, "127.0.0.1");
+  EXPECT_EQ(NetworkFor(plain, 0).initial_peers, (std::vector<std::string>{"127.0.0.1"}));
+}
+
+TEST_F(ScenarioTest, TheShippedMultiHostScenarioLoads) {
+  const Scenario s = LoadScenario((test::RepoRoot() / "deploy/scenarios/hosts3.yaml").string());
+  ASSERT_EQ(s.hosts.size(), 3u);
+  EXPECT_EQ(HostOf(s, s.evader_id())->name, "far");
 }
 
 TEST_F(ScenarioTest, TheDefaultScenarioDocumentsEveryNumericKeyWithItsDefault) {

@@ -46,7 +46,10 @@ struct RefereeRun {
   perception::KdTree tree{world.points};
   FakeLink link;
   ManualClock clock{kT0_ns};
-  fs::path dir = fs::path(testing::TempDir()) / "referee_node_test";
+  // One folder per test: ctest runs the tests of this file in parallel processes.
+  fs::path dir = fs::path(testing::TempDir()) /
+                 (std::string("referee_node_test_") +
+                  testing::UnitTest::GetInstance()->current_test_info()->name());
   std::unique_ptr<RefereeNode> node;
 
   explicit RefereeRun(bool files) {

@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <csignal>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <string>
 #include <vector>
@@ -84,7 +86,10 @@ struct LaunchFixture {
                        {4.0, 0, FaultEvent::Action::kResume}};
     return s;
   }();
-  fs::path dir = fs::path(testing::TempDir()) / "launcher_test";
+  // One folder per test: ctest runs the tests of this file in parallel processes.
+  fs::path dir = fs::path(testing::TempDir()) /
+                 (std::string("launcher_test_") +
+                  testing::UnitTest::GetInstance()->current_test_info()->name());
   ManualClock clock{kT0_ns};
   FakeProcesses processes{&clock};
   int interrupts = 0;
@@ -239,6 +244,147 @@ TEST(LauncherTest, TellsACrashFromAnExitWithAReason) {
   EXPECT_TRUE(IsCrash(outcome(1, true, 2, 0)));
   EXPECT_EQ(EndingOf(outcome(2, true, 4, 0)), Ending::kRefused);
   EXPECT_FALSE(IsCrash(outcome(2, true, 4, 0)));
+}
+
+/// Network faults as the launcher hands them over, with their times.
+class FakeNetwork : public NetworkFaults {
+ public:
+  explicit FakeNetwork(Clock* clock) : clock_(clock) {}
+  std::string Apply(const FaultEvent& f, int index) override {
+    done.push_back({NsToSeconds(clock_->NowNs() - kT0_ns), std::string(ToString(f.action)), index});
+    return std::string(ToString(f.action)) + " applied";
+  }
+  std::string Undo(const FaultEvent& f, int index) override {
+    done.push_back(
+        {NsToSeconds(clock_->NowNs() - kT0_ns), std::string(ToString(f.action)) + "_end", index});
+    return std::string(ToString(f.action)) + " undone";
+  }
+  struct Done {
+    double t_s;
+    std::string what;
+    int index;
+  };
+  std::vector<Done> done;
+
+ private:
+  Clock* clock_;
+};
+
+Scenario TwoHosts() {
+  Scenario s;
+  s.mission.num_pursuers = 2;
+  s.launch.start_delay_s = {0.0, 0.0, 0.0};
+  s.launch.shutdown_grace_s = 4.0;
+  s.hosts = {{"a", "10.77.0.1", true, false, {0}}, {"b", "10.77.0.2", false, false, {1, 2}}};
+  FaultEvent cut;
+  cut.at_s = 1.0;
+  cut.until_s = 3.0;
+  cut.action = FaultEvent::Action::kCut;
+  cut.hosts = {"b"};
+  FaultEvent partition = cut;
+  partition.action = FaultEvent::Action::kPartition;
+  partition.at_s = 2.0;
+  partition.until_s = 6.0;  // after the mission's end (5 s), within the grace
+  FaultEvent loss = cut;
+  loss.action = FaultEvent::Action::kLoss;
+  loss.at_s = 8.0;  // after the end: never applied
+  loss.until_s = 9.0;
+  loss.percent = 20.0;
+  s.launch.faults = {cut, partition, loss};
+  return s;
+}
+
+TEST(LauncherTest, NetworkFaultsAreAppliedAndUndoneOnTimeAndAnEndOutlivesTheMission) {
+  // GIVEN two hosts, a cut of b from 1 to 3 s, a partition of b from 2 to 6 s and a loss from
+  // 8 s; the referee ends at 5 s, the drones at 7 s
+  LaunchFixture f;
+  f.scenario = TwoHosts();
+  FakeNetwork network(&f.clock);
+  f.launcher->SetNetwork(&network);
+  f.clock.on_advance = [&](std::int64_t now) {
+    const double t = NsToSeconds(now - kT0_ns);
+    if (t >= 5.0) f.processes.End(f.Pid("referee"), 0);
+    for (const char* d : {"drone_0", "drone_1", "drone_2"})
+      if (t >= 7.0 && f.Pid(d) > 0) f.processes.End(f.Pid(d), 0);
+  };
+  f.launcher->Run();
+  // THEN cut, partition, the cut's end and the partition's end came in time order, each at its
+  // time; the partition ended during the grace (so the far side can hear the verdict); the loss
+  // due after the end was never applied, so it is never undone either
+  ASSERT_EQ(network.done.size(), 4u);
+  const std::vector<std::string> order = {"cut", "partition", "cut_end", "partition_end"};
+  const std::vector<double> times = {1.0, 2.0, 3.0, 6.0};
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    EXPECT_EQ(network.done[i].what, order[i]);
+    EXPECT_NEAR(network.done[i].t_s, times[i], 0.02) << order[i];
+  }
+  // AND each is recorded with the hosts and the drones on them, for summary.json
+  const auto& faults = f.launcher->Faults();
+  ASSERT_EQ(faults.size(), 4u);
+  EXPECT_EQ(faults[0].action, "cut");
+  EXPECT_TRUE(faults[0].network());
+  EXPECT_EQ(faults[0].side, (std::vector<int>{1, 2}));
+  EXPECT_EQ(faults[3].action, "partition_end");
+  EXPECT_TRUE(faults[3].undo);
+  // AND no signal went to any drone for them
+  EXPECT_EQ(f.SignalsTo("drone_1"), std::vector<int>{});
+}
+
+TEST(LauncherTest, WithoutHostsANetworkFaultIsLoggedAsSkipped) {
+  LaunchFixture f;
+  f.scenario = TwoHosts();
+  f.clock.on_advance = [&](std::int64_t now) {
+    if (now < kT0_ns + 4 * kNsPerS) return;
+    for (const char* p : {"referee", "drone_0", "drone_1", "drone_2"})
+      if (f.Pid(p) > 0) f.processes.End(f.Pid(p), 0);
+  };
+  f.launcher->Run();
+  EXPECT_TRUE(f.launcher->Faults().empty());
+  std::ifstream events(f.dir / kLaunchEventsFile);
+  const std::string text((std::istreambuf_iterator<char>(events)),
+                         std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("fault_cut,,skipped: this run has no hosts"), std::string::npos) << text;
+}
+
+TEST(LauncherTest, TheDiscoveryServerStartsFirstAndStopsLastAsAService) {
+  // GIVEN server discovery: the plan starts with the server, listening on its address
+  Scenario s;
+  s.mission.num_pursuers = 1;
+  s.launch.start_delay_s = {0.0, 0.0};
+  s.network.discovery = NetworkConfig::Discovery::kServer;
+  const std::vector<Child> children = PlanChildren(s, "/s.yaml", "/bin", "/run", 7, true);
+  ASSERT_EQ(children.size(), 4u);
+  EXPECT_TRUE(children[0].service);
+  EXPECT_EQ(children[0].name, "discovery");
+  EXPECT_NE(fs::path(children[0].argv[0]).filename(), "");
+  EXPECT_EQ(std::vector<std::string>(children[0].argv.begin() + 1, children[0].argv.end()),
+            (std::vector<std::string>{"-i", "0", "-l", "127.0.0.1", "-p", "11811"}));
+  // WHEN it runs with the others, which all end at 2 s (the server ends on SIGINT)
+  LaunchFixture f;
+  f.scenario.launch.faults.clear();
+  f.launcher =
+      std::make_unique<Launcher>(f.scenario, f.dir, true, &f.processes, &f.clock, [] { return 0; });
+  Child server = children[0];
+  server.argv = {"discovery"};
+  f.launcher->Add(server);
+  f.launcher->Add({"referee", -1, {"referee"}, "", 0.0});
+  for (int k = 0; k < f.scenario.num_drones(); ++k)
+    f.launcher->Add({DroneName(k), k, {DroneName(k)}, "", 0.0});
+  f.clock.on_advance = [&](std::int64_t now) {
+    if (f.Pid("discovery") > 0) f.processes.exits_on_int[f.Pid("discovery")] = true;
+    if (now < kT0_ns + 2 * kNsPerS) return;
+    for (const char* p : {"referee", "drone_0", "drone_1", "drone_2"})
+      if (f.Pid(p) > 0) f.processes.End(f.Pid(p), 0);
+  };
+  f.launcher->Run();
+  // THEN it was spawned first and got SIGINT only once everything else had ended, and its
+  // end counts as clean
+  ASSERT_FALSE(f.processes.spawned.empty());
+  EXPECT_EQ(f.processes.spawned.front().argv.front(), "discovery");
+  EXPECT_EQ(f.SignalsTo("discovery"), (std::vector<int>{SIGINT}));
+  for (const ProcessOutcome& o : f.launcher->Outcomes()) {
+    EXPECT_EQ(EndingOf(o), Ending::kClean) << o.name;
+  }
 }
 
 }  // namespace

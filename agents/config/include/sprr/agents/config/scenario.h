@@ -49,7 +49,29 @@ struct NetworkConfig {
   double announcement_period_s = 0.25;  ///< participant announcements
   /// MANUAL_BY_TOPIC liveliness lease of the state writers (every sample asserts it).
   double liveliness_lease_s = 0.5;
+  enum class Discovery : std::uint8_t {
+    kPeers,   ///< each participant announces itself to the initial peers (or multicast)
+    kServer,  ///< Fast DDS discovery server (fast-discovery-server); every process its client
+  };
+  Discovery discovery = Discovery::kPeers;
+  /// kServer: the server's address (with hosts, the address of the host that runs it).
+  std::string discovery_server = "127.0.0.1";
+  int discovery_port = 11811;
 };
+
+/// Where a process of a multi-host run runs: one simulated host (sprr_launch gives it a network
+/// namespace of its own on the run's bridge) or, on real machines, one machine.
+struct HostConfig {
+  std::string name;     ///< [a-z0-9_-], at most 12 characters (it names the namespace)
+  std::string address;  ///< its IPv4 address; default 10.77.0.<position in the list + 1>
+  bool referee = false;
+  bool discovery = false;   ///< runs the discovery server (network.discovery: server)
+  std::vector<int> drones;  ///< drone ids
+};
+
+/// A member of a run that a host can run: a drone id, the referee or the discovery server.
+inline constexpr int kRefereeMember = -1;
+inline constexpr int kDiscoveryMember = -2;
 
 struct FaultEvent {
   enum class Action : std::uint8_t {
@@ -59,11 +81,22 @@ struct FaultEvent {
     /// The drone's process runs with its clock offset_ms off the host's (sprr_agent
     /// --clock-offset-ms), from its start: a host whose clock is not synchronised. at_s is 0.
     kClockOffset,
+    /// Network faults (a hosts: section is needed), applied at at_s and undone at until_s:
+    kCut,        ///< each host of hosts loses its link (ip link set down)
+    kPartition,  ///< hosts on one side, every other host on the other: no traffic across
+    kLoss,       ///< each host of hosts drops percent % of what it receives (nftables)
   };
   double at_s = 0.0;  ///< seconds after the launcher started the drones
-  int drone = 0;
+  int drone = 0;      ///< process faults only
   Action action = Action::kKill;
-  double offset_ms = 0.0;  ///< kClockOffset only
+  double offset_ms = 0.0;               ///< kClockOffset only
+  double until_s = 0.0;                 ///< network faults: undone at this time (> at_s)
+  std::vector<std::string> hosts = {};  ///< network faults: host names
+  double percent = 0.0;                 ///< kLoss only, (0, 100]
+
+  bool IsNetwork() const {
+    return action == Action::kCut || action == Action::kPartition || action == Action::kLoss;
+  }
 };
 const char* ToString(FaultEvent::Action action);
 
@@ -96,6 +129,9 @@ struct Scenario {
 
   std::string airframe_path;  ///< resolved; empty = dynamics defaults
   NetworkConfig network;
+  /// Empty: every process on this host (the default). Else each of the referee and the drones
+  /// (and the discovery server, if used) on exactly one host; see NetworkFor.
+  std::vector<HostConfig> hosts;
   LaunchConfig launch;
 
   int num_drones() const { return mission.num_drones(); }
@@ -127,6 +163,17 @@ double DefaultOf(const ScenarioKey& key);
 /// unreadable file, a YAML syntax error, an unknown key, a missing required key, a value of
 /// the wrong type or outside its range, or a map file that does not exist.
 Scenario LoadScenario(const std::string& path);
+
+/// The host that runs member (a drone id, kRefereeMember or kDiscoveryMember), or null when the
+/// scenario has no hosts: section (or, for kDiscoveryMember, no discovery server).
+const HostConfig* HostOf(const Scenario& scenario, int member);
+/// The network settings of member's process: network: as written when there are no hosts;
+/// with hosts, the interface is its host's address, the initial peers are every host's address
+/// and the discovery server's address is its host's. A real multi-host run uses this too: every
+/// machine reads the same scenario and each process takes its own host's part.
+NetworkConfig NetworkFor(const Scenario& scenario, int member);
+/// The drone ids running on the given hosts.
+std::vector<int> DronesOnHosts(const Scenario& scenario, const std::vector<std::string>& hosts);
 
 /// The scenario's mission at another fidelity (sprr_sim --scenario --fidelity): that fidelity's
 /// rates and planning margin (MissionConfig::ForFidelity), everything else the scenario's.

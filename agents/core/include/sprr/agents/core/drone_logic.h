@@ -74,10 +74,13 @@ class DroneLogic {
 
   /// peers: every other drone's latest position (the evader among them for a pursuer);
   /// self_velocity: the drone's own (look-ahead evaders keep their heading with it).
+  /// out_of_sight: lost peers as bounds of the own region only (PeerTable::out_of_sight);
+  /// they take no part in the evader's region or the strategy.
   /// Never throws; a drone that cannot build a usable region gets a kHold goal.
   const Decision& Decide(const Eigen::Vector3d& self,
                          const std::vector<planner::AgentPosition>& peers,
-                         const Eigen::Vector3d& self_velocity = Eigen::Vector3d::Zero());
+                         const Eigen::Vector3d& self_velocity = Eigen::Vector3d::Zero(),
+                         const std::vector<planner::AgentPosition>* out_of_sight = nullptr);
 
   /// The last Decide()'s result.
   const Decision& decision() const { return decision_; }
@@ -109,7 +112,8 @@ class DroneLogic {
   void FollowRoute(const Eigen::Vector3d& self, planner::Goal* goal);
   // Working lists, kept to avoid allocating per cycle.
   std::vector<planner::AgentPosition> team_;
-  std::vector<planner::AgentPosition> mates_;  // the peers but the evader
+  std::vector<planner::AgentPosition> mates_;   // the peers but the evader
+  std::vector<planner::AgentPosition> bounds_;  // the peers and the lost peers' planes
 };
 
 }  // namespace sprr::agents

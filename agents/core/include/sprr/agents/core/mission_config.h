@@ -52,7 +52,7 @@ struct MissionConfig {
   double peer_lost_after_s = 0.5;
   /// The grace a lost drone has to be heard again: the referee aborts only once the evader has
   /// been silent this long, and a drone waits this much longer for a silent referee.
-  double peer_rejoin_s = 10.0;
+  double peer_rejoin_s = 15.0;
   /// The referee starts the mission once every drone is ready, or after this long with the
   /// drones that are (at least the evader and one pursuer).
   double peer_wait_s = 20.0;

@@ -54,7 +54,7 @@ struct RunnerOptions {
   double peer_wait_s = 20.0;   ///< the referee's wait for drones (bounds ours)
   double t_limit_s = 120.0;
   double peer_lost_after_s = 0.5;
-  double peer_rejoin_s = 10.0;
+  double peer_rejoin_s = 15.0;
   /// How far this drone's clock may be from the referee's: the receivers' future-stamp
   /// tolerance (ValidationLimits::future_tolerance_s). Beyond it the drone's samples would be
   /// dropped by every peer (its clock ahead) or every peer's by it (behind): it would fly unseen

@@ -1,9 +1,23 @@
 #pragma once
 // What a drone knows of its peers (DESIGN.md section 3): the newest valid state of each, grown
 // by v_max * age before it bounds a region (the peer may have flown that far since), and lost
-// once its newest sample is older than the lost limit (a lost peer bounds nothing until it is
-// heard from again). Joins, losses and regains are kept as events for the drone's log.
+// once its newest sample is older than the lost limit. Joins, losses and regains are kept as
+// events for the drone's log.
+//
+// A lost peer is out of sight, not out of the sky: it keeps bounding this drone's own region
+// (never the evader's region or the strategy) by the bisector of the two drones' positions at
+// the same instant, the stamp of its newest sample, taken from this drone's own recent
+// positions. The peer, losing this drone at the same time (a cut or a partition cuts both
+// ways), bounds itself by the same plane from its side, so two sides that cannot hear each
+// other keep 2 r_plan apart without growing apart: the plane does not move while they are
+// lost. Up to the difference of the two newest stamps (a state period; with clocks off by up
+// to the 50 ms the drones accept, v_max x 50 ms more) both planes are one. The plane is handed
+// to the region builder as a mirror image of this drone across it (out_of_sight()), whose
+// bisector with this drone is that plane; if this drone is already past it (it flew toward the
+// peer while the sample aged), the plane is moved back to r_plan ahead of it: it may then move
+// away from the peer, not toward it.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
 
@@ -28,9 +42,15 @@ class PeerTable {
 
   /// Judges the newest state of every peer (as Exchange::PeerStates gives them) at mission
   /// time t_s, stamp now_ns: live peers become positions with uncertainty v_max * age.
-  void Update(const std::vector<StateMsg>& states, double t_s, std::int64_t now_ns);
+  /// self: this drone's position now, for the lost peers' planes (null: lost peers bound
+  /// nothing); r_plan_m: the builder's offset of every bisector from its midpoint.
+  void Update(const std::vector<StateMsg>& states, double t_s, std::int64_t now_ns,
+              const Eigen::Vector3d* self = nullptr, double r_plan_m = 0.0);
   /// The live peers of the last Update, in id order.
   const std::vector<planner::AgentPosition>& live() const { return live_; }
+  /// The lost peers of the last Update as bounds of this drone's own region: mirror images of
+  /// this drone across the plane each keeps (see above). Empty without self.
+  const std::vector<planner::AgentPosition>& out_of_sight() const { return out_of_sight_; }
   /// Events not yet taken; TakeEvents clears them.
   std::vector<PeerEvent> TakeEvents();
 
@@ -40,8 +60,20 @@ class PeerTable {
   double lost_after_s_;
   std::vector<char> known_;
   std::vector<char> lost_;
+  /// This drone's position at a past stamp (nearest kept; the oldest if older).
+  Eigen::Vector3d OwnPositionAt(std::int64_t stamp_ns) const;
+
   std::vector<planner::AgentPosition> live_;
+  std::vector<planner::AgentPosition> out_of_sight_;
   std::vector<PeerEvent> events_;
+  /// This drone's recent positions (a ring, one per Update with self).
+  struct OwnSample {
+    std::int64_t stamp_ns = 0;
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  };
+  std::vector<OwnSample> own_;
+  std::size_t own_next_ = 0;
+  std::size_t own_count_ = 0;
 };
 
 }  // namespace sprr::agents

@@ -92,6 +92,10 @@ class Referee {
   /// The evaluation of the last Update while running (valid when has_sample()).
   const RefereeSample& sample() const { return sample_; }
   bool has_sample() const { return has_sample_; }
+  /// The drones lost now (silent for peers.lost_after_s), by id.
+  std::vector<int> LostDrones() const;
+  /// The stamp of drone id's newest state (0 if never heard).
+  std::int64_t NewestStampNs(int id) const;
 
  private:
   struct Drone {

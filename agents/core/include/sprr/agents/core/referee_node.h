@@ -3,7 +3,8 @@
 // period it lets the Referee (referee.h) judge the newest states, publishes the mission status
 // on every change and once a second, records the run (referee.csv, events.csv, map_points.csv,
 // referee.json) and prints a progress line a second; after the end it keeps the final status up
-// until every drone has gone, bounded. sprr_referee runs it over DDS on the system clock; its
+// until every drone has gone (through peers.rejoin_s more for a drone lost at the end: it may
+// be cut off, not dead), bounded. sprr_referee runs it over DDS on the system clock; its
 // tests run it over a fake link on a ManualClock.
 
 #include <cstdint>

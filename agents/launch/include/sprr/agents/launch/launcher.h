@@ -14,11 +14,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "sprr/agents/config/scenario.h"
 #include "sprr/agents/core/clock.h"
+#include "sprr/agents/launch/host_network.h"
 #include "sprr/agents/launch/run_summary.h"
 
 namespace sprr::agents {
@@ -42,7 +44,7 @@ class ProcessControl {
   virtual bool Reap(pid_t* pid, int* status) = 0;
 };
 
-/// fork + execv with the child in its own process group (a terminal's Ctrl-C reaches only the
+/// fork + execvp with the child in its own process group (a terminal's Ctrl-C reaches only the
 /// launcher, which forwards it once), stdin from /dev/null, and SIGTERM if the launcher dies; an
 /// exec failure exits the child with 127. Reap is waitpid(-1, WNOHANG).
 class SystemProcesses final : public ProcessControl {
@@ -54,11 +56,14 @@ class SystemProcesses final : public ProcessControl {
 
 /// One process of a run.
 struct Child {
-  std::string name;  ///< "referee" or "drone_<K>"
-  int drone = -1;    ///< -1 for the referee
+  std::string name;  ///< "referee", "drone_<K>" or "discovery"
+  int drone = -1;    ///< -1 for the referee and services
   std::vector<std::string> argv;
   std::string output_path;  ///< stdout+stderr go here; empty = the launcher's own
   double start_delay_s = 0.0;
+  /// A service the others need (the discovery server): started first, stopped (SIGINT, then
+  /// the usual escalation) once every other process has ended.
+  bool service = false;
 
   pid_t pid = -1;
   bool started = false;
@@ -68,6 +73,7 @@ struct Child {
   bool stopped_by_fault = false;
   bool killed_by_fault = false;
   bool forced_by_launcher = false;  ///< got SIGTERM/SIGKILL for outliving the grace
+  bool stopped_at_end = false;      ///< a service the launcher stopped at the end
 
   bool Live() const { return started && !reaped; }
 };
@@ -82,8 +88,10 @@ class Launcher {
   Launcher(const Launcher&) = delete;
   Launcher& operator=(const Launcher&) = delete;
 
-  /// The referee first, then the drones by id.
+  /// Services, then the referee, then the drones by id.
   void Add(Child child);
+  /// Where network faults (cut, partition, loss) go; without it they are logged as skipped.
+  void SetNetwork(NetworkFaults* network) { network_ = network; }
   /// Runs every child to its end; returns when all started ones are reaped.
   void Run();
 
@@ -92,6 +100,13 @@ class Launcher {
 
  private:
   enum class Stage { kRunning, kGrace, kTerminated, kKilled };
+  /// A fault to apply, or a network fault to undo, at at_s.
+  struct Scheduled {
+    double at_s = 0.0;
+    FaultEvent fault;
+    int index = 0;  ///< in launch.faults
+    bool undo = false;
+  };
   class EventLog;
   void Say(const std::string& line) const;
   void StartChild(Child& c);
@@ -105,6 +120,9 @@ class Launcher {
   void Escalate(double t);
   bool AnyLive() const;
   void ApplyDueFaults(double t);
+  void ApplyNetworkFault(const Scheduled& s, double t);
+  /// Stops the services once nothing else runs; true when they have ended too.
+  bool StopServices(double t);
   double Elapsed() const;
 
   const Scenario& scenario_;
@@ -115,20 +133,26 @@ class Launcher {
   std::function<int()> interrupts_;
   std::unique_ptr<EventLog> log_;
   std::vector<Child> children_;
-  std::vector<FaultEvent> pending_faults_;
+  NetworkFaults* network_ = nullptr;
+  std::vector<Scheduled> pending_faults_;
+  std::set<int> network_applied_;  ///< network faults applied and not yet undone
   std::vector<FaultRecord> applied_faults_;
   Stage stage_ = Stage::kRunning;
   std::int64_t t0_ns_ = 0;
   double escalate_at_s_;
+  double services_kill_at_s_;
 };
 
-/// The processes of a run: the referee, then drone 0..n (sprr_agent --id K --role ...), each
-/// with the scenario's start delay, its output in run_dir/drone_<K>.log, and a clock_offset
-/// fault as its --clock-offset-ms.
+/// The processes of a run: the discovery server (network.discovery: server; fast-discovery-server
+/// from PATH, its output in run_dir/discovery.log), the referee, then drone 0..n (sprr_agent
+/// --id K --role ...), each with the scenario's start delay, its output in run_dir/drone_<K>.log,
+/// and a clock_offset fault as its --clock-offset-ms. With hosts, each command runs inside its
+/// host (hosts->ExecPrefix).
 std::vector<Child> PlanChildren(const Scenario& scenario,
                                 const std::filesystem::path& scenario_file,
                                 const std::filesystem::path& bin_dir,
-                                const std::filesystem::path& run_dir, int domain, bool quiet);
+                                const std::filesystem::path& run_dir, int domain, bool quiet,
+                                const HostNetwork* hosts = nullptr);
 
 /// sprr_launch's command line.
 struct LaunchArgs {

@@ -36,6 +36,9 @@ struct ProcessOutcome {
   /// The launcher sent it SIGTERM or SIGKILL because it outlived the shutdown grace (or on a
   /// second Ctrl-C).
   bool forced_by_launcher = false;
+  /// A service of the run (the discovery server) that the launcher stopped after every other
+  /// process had ended: its end by that signal is clean.
+  bool stopped_at_end = false;
 };
 
 /// How a process ended, as the summary says it.
@@ -54,11 +57,18 @@ const char* ToString(Ending ending);
 bool IsCrash(const ProcessOutcome& outcome);
 
 /// A fault the launcher applied: when (system clock, ns since the Unix epoch), to which drone,
-/// and which action ("kill", "stop" or "resume").
+/// and which action ("kill", "stop", "resume", "clock_offset"; for network faults "cut",
+/// "partition", "loss" and, when undone, "cut_end", "partition_end", "loss_end").
 struct FaultRecord {
   std::int64_t wall_ns = 0;
-  int drone = 0;
+  int drone = 0;  ///< process faults; -1 for network faults
   std::string action;
+  /// Network faults: the hosts named and the drones on them (one side of the fault).
+  std::vector<std::string> hosts = {};
+  std::vector<int> side = {};
+  bool undo = false;        ///< the end of a network fault (noticed as peer_regained)
+  std::string detail = {};  ///< what was done, as the event log says it
+  bool network() const { return drone < 0; }
 };
 
 /// The headline numbers of a summary, for the launcher's result table. A value that no file
@@ -102,7 +112,10 @@ struct RunSummaryView {
 ///
 /// noticed_by: for each drone K (other than the faulted one) whose report exists, the seconds
 /// from the fault's wall_ns to K's first peer event about the faulted drone at or after it —
-/// peer_lost for kill and stop, peer_regained for resume — or null if K never saw one.
+/// peer_lost for kill and stop, peer_regained for resume — or null if K never saw one. For a
+/// network fault, the event is about any drone across it from K (K on the named hosts: any
+/// drone elsewhere; else any drone on them; a fault on every host: any other drone), peer_lost
+/// when applied, peer_regained when undone.
 RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scenario, int domain_id,
                                const std::vector<ProcessOutcome>& processes,
                                const std::vector<FaultRecord>& faults);

@@ -1,0 +1,307 @@
+#!/usr/bin/env python3
+"""The standard fault campaign on simulated hosts (README, "Fault campaign").
+
+Usage: deploy/faults.py [--short] [--seeds N] [--cases a,b,...] [--out DIR] [--bin DIR]
+
+Each case is deploy/scenarios/hosts3.yaml (referee and pursuers 0-1 on ground, pursuer 2 on
+relay, pursuer 3 and the evader on far) with one fault or network setting added, run by
+sprr_launch as separate processes in network namespaces (root needed), once per start seed.
+Per run it keeps the run folder and recomputes safety from the drones' own logs
+(deploy/check_run.py); it prints a table, writes DIR/campaign.json and DIR/campaign.png, and
+checks what each case must show (the "expect" column). Exits 0 when every run met its case's
+expectation, 1 when one did not, 77 when namespaces cannot be made here (a clean skip).
+"""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import yaml
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import check_run  # noqa: E402
+
+SKIP = 77
+BASE = os.path.join(HERE, "scenarios", "hosts3.yaml")
+FIVE_HOSTS = [
+    {"name": "ground", "runs": ["referee", 0]},
+    {"name": "h1", "runs": [1]},
+    {"name": "h2", "runs": [2]},
+    {"name": "h3", "runs": [3]},
+    {"name": "far", "runs": [4]},
+]
+WITH_SERVER = [
+    {"name": "ground", "runs": ["referee", 0, 1]},
+    {"name": "relay", "runs": [2]},
+    {"name": "far", "runs": [3, 4]},
+    {"name": "ds", "runs": ["discovery"]},
+]
+ALL = ["ground", "relay", "far"]
+END_S = 3600  # a loss for the whole run
+
+
+def fault(at, action, **kw):
+    return dict({"at_s": at, "action": action}, **kw)
+
+
+# name: (what it adds to the scenario, what it must show, the short campaign's too)
+# expect: "capture"  captured, every process clean, safe
+#         "safe"     every process clean (or fault_killed / refused as the case says), safe,
+#                    the mission not aborted by the fault
+CASES = {
+    "baseline": ({}, "capture", True),
+    "kill_pursuer": ({"faults": [fault(10, "kill", drone=1)]}, "capture", False),
+    "freeze_pursuer_3s": ({"faults": [fault(10, "stop", drone=2), fault(13, "resume", drone=2)]},
+                          "capture", False),
+    "freeze_evader_2s": ({"faults": [fault(10, "stop", drone=4), fault(12, "resume", drone=4)]},
+                         "capture", False),
+    "cut_far_3s": ({"faults": [fault(10, "cut", until_s=13, hosts=["far"])]}, "capture", False),
+    "partition_far_3s": ({"faults": [fault(10, "partition", until_s=13, hosts=["far"])]},
+                         "capture", True),
+    "partition_far_10s": ({"faults": [fault(8, "partition", until_s=18, hosts=["far"])]},
+                          "capture", False),
+    "loss_20": ({"faults": [fault(0, "loss", until_s=END_S, hosts=ALL, percent=20)]},
+                "capture", True),
+    "loss_40": ({"faults": [fault(0, "loss", until_s=END_S, hosts=ALL, percent=40)]},
+                "safe", False),
+    "clock_plus_100ms": ({"faults": [fault(0, "clock_offset", drone=3, offset_ms=100)]},
+                         "refused", False),
+    "clock_minus_100ms": ({"faults": [fault(0, "clock_offset", drone=3, offset_ms=-100)]},
+                          "refused", False),
+    "discovery_server": ({"network": {"discovery": "server"}, "hosts": WITH_SERVER},
+                         "capture", False),
+    "five_hosts": ({"hosts": FIVE_HOSTS}, "capture", False),
+}
+
+
+def scenario_for(case, seed, folder):
+    """The case's scenario file (absolute paths, so it can live in the campaign folder)."""
+    with open(BASE) as f:
+        s = yaml.safe_load(f)
+    s["name"] = "%s-s%d" % (case, seed)
+    s["airframe"] = os.path.normpath(os.path.join(os.path.dirname(BASE), s["airframe"]))
+    s["start"] = {"seed": seed}
+    add = CASES[case][0]
+    if "faults" in add:
+        s["launch"] = {"faults": add["faults"]}
+    if "network" in add:
+        s["network"] = add["network"]
+    if "hosts" in add:
+        s["hosts"] = add["hosts"]
+    path = os.path.join(folder, s["name"] + ".yaml")
+    with open(path, "w") as f:
+        yaml.safe_dump(s, f, sort_keys=False)
+    return path
+
+
+def endings(summary):
+    return {p["name"]: p["ending"] for p in summary.get("processes", [])}
+
+
+def notice(summary):
+    """Slowest first notice of the faults applied (s), and of their ends (rejoin)."""
+    lost, back = [], []
+    for f in summary.get("faults", []):
+        values = [v for v in (f.get("noticed_by") or {}).values() if v is not None]
+        if not values:
+            continue
+        (back if f["action"].endswith("_end") or f["action"] == "resume" else lost).append(
+            max(values))
+    return (max(lost) if lost else None), (max(back) if back else None)
+
+
+def judge(case, summary, offline, code):
+    """(ok, why) against the case's expectation."""
+    expect = CASES[case][1]
+    ends = endings(summary)
+    why = []
+    if not offline["separation_ok"] or not offline["clearance_ok"]:
+        why.append("breach in the drones' logs")
+    allowed = {"clean"}
+    if case == "kill_pursuer":
+        allowed.add("fault_killed")
+    if expect == "refused":
+        allowed.add("refused")
+        if ends.get("drone_3") != "refused":
+            why.append("drone 3 was not refused (%s)" % ends.get("drone_3"))
+    bad = {n: e for n, e in ends.items() if e not in allowed}
+    if bad:
+        why.append("processes ended %s" % bad)
+    if len(ends) == 0:
+        why.append("no process outcomes (launcher exit %d)" % code)
+    if expect in ("capture", "refused") and not summary.get("captured"):
+        why.append("not captured (%s)" % summary.get("reason"))
+    if expect == "safe" and summary.get("phase") == "aborted":
+        why.append("aborted (%s)" % summary.get("reason"))
+    return not why, "; ".join(why)
+
+
+def run_case(case, seed, folder, bin_dir):
+    scenario = scenario_for(case, seed, folder)
+    run_dir = os.path.join(folder, "%s-s%d" % (case, seed))
+    started = time.time()
+    with open(run_dir + ".launch.log", "w") as log:
+        code = subprocess.call([os.path.join(bin_dir, "sprr_launch"), scenario, "--out", run_dir,
+                                "--quiet"], stdout=log, stderr=subprocess.STDOUT)
+    try:
+        with open(os.path.join(run_dir, "summary.json")) as f:
+            summary = json.load(f)
+    except (OSError, ValueError):
+        summary = {}
+    try:
+        offline = check_run.check(run_dir)
+    except (OSError, ValueError) as e:
+        offline = {"separation_ok": False, "clearance_ok": False, "error": str(e),
+                   "min_pursuer_separation_m": None, "min_obstacle_clearance_m": None}
+    ok, why = judge(case, summary, offline, code)
+    lost, back = notice(summary)
+    ends = endings(summary)
+    return {
+        "case": case, "seed": seed, "run_dir": run_dir, "launch_exit": code,
+        "wall_s": round(time.time() - started, 1),
+        "expect": CASES[case][1], "ok": ok, "why": why,
+        "captured": bool(summary.get("captured")),
+        "capture_time_s": summary.get("capture_time_s"),
+        "phase": summary.get("phase"), "reason": summary.get("reason"),
+        "min_separation_m": offline.get("min_pursuer_separation_m"),
+        "min_clearance_m": offline.get("min_obstacle_clearance_m"),
+        "referee_separation_m": summary.get("min_pursuer_separation_m"),
+        "crashed": len(summary.get("crashed_processes") or []),
+        "not_clean": sorted(n for n, e in ends.items() if e != "clean"),
+        "rejected": summary.get("rejected_messages"),
+        "notice_s": lost, "rejoin_s": back,
+    }
+
+
+def fmt(v, digits=2):
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else \
+        ("%.*f" % (digits, v))
+
+
+def table(rows):
+    head = ("case", "seed", "captured", "t_cap s", "min sep m", "min clr m", "crashed",
+            "not clean", "rejected", "notice s", "rejoin s", "expect", "ok")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        lines.append("| " + " | ".join([
+            r["case"], str(r["seed"]), "yes" if r["captured"] else "no",
+            fmt(r["capture_time_s"]), fmt(r["min_separation_m"], 3), fmt(r["min_clearance_m"], 3),
+            str(r["crashed"]), ",".join(r["not_clean"]) or "-", str(r["rejected"]),
+            fmt(r["notice_s"]), fmt(r["rejoin_s"]), r["expect"],
+            "yes" if r["ok"] else "NO: " + r["why"]]) + " |")
+    return "\n".join(lines)
+
+
+def plot(rows, path):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 0.45 * len(cases) + 1.8), sharey=True)
+    for y, case in enumerate(cases):
+        mine = [r for r in rows if r["case"] == case]
+        caps = [r["capture_time_s"] for r in mine if r["captured"]]
+        axes[0].scatter(caps, [y] * len(caps), color="tab:blue")
+        missed = [r for r in mine if not r["captured"]]
+        axes[0].scatter([0] * len(missed), [y] * len(missed), color="tab:red", marker="x")
+        seps = [r["min_separation_m"] for r in mine if r["min_separation_m"] is not None]
+        clrs = [r["min_clearance_m"] for r in mine if r["min_clearance_m"] is not None]
+        axes[1].scatter(seps, [y] * len(seps), color="tab:green", label="separation" if y == 0 else None)
+        axes[1].scatter(clrs, [y] * len(clrs), color="tab:orange", marker="s",
+                        label="clearance" if y == 0 else None)
+    r_safe = 0.3
+    axes[1].axvline(2 * r_safe, color="tab:green", linestyle="--", linewidth=1)
+    axes[1].axvline(r_safe, color="tab:orange", linestyle="--", linewidth=1)
+    axes[0].set_yticks(range(len(cases)))
+    axes[0].set_yticklabels(cases)
+    axes[0].set_xlabel("capture time, s (x: not captured)")
+    axes[1].set_xlabel("min from the drones' logs, m (dashed: 2 r_s, r_s)")
+    axes[1].legend(loc="lower right")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle("Fault campaign on simulated hosts")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return True
+
+
+def can_make_namespaces():
+    name = "sprr%d-probe" % os.getpid()
+    try:
+        made = subprocess.call(["ip", "netns", "add", name], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL) == 0
+    except OSError:
+        return False
+    if made:
+        subprocess.call(["ip", "netns", "del", name], stderr=subprocess.DEVNULL)
+    return made
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter,
+                                     epilog="Cases: " + ", ".join(CASES))
+    parser.add_argument("--short", action="store_true",
+                        help="the short campaign of deploy/test.sh (baseline, partition 3 s, "
+                             "loss 20 %%; one seed)")
+    parser.add_argument("--seeds", type=int, default=2, help="start seeds 1..N (default 2)")
+    parser.add_argument("--cases", help="comma-separated case names (default all)")
+    parser.add_argument("--out", default=None, help="campaign folder (default runs/faults-<time>)")
+    parser.add_argument("--bin", default=os.path.join(HERE, "..", "build", "bin"),
+                        help="folder of sprr_launch (default build/bin)")
+    args = parser.parse_args()
+
+    cases = list(CASES)
+    if args.cases:
+        cases = args.cases.split(",")
+        unknown = [c for c in cases if c not in CASES]
+        if unknown:
+            parser.error("unknown case %s (known: %s)" % (", ".join(unknown), ", ".join(CASES)))
+    seeds = list(range(1, args.seeds + 1))
+    if args.short:
+        cases = [c for c in cases if CASES[c][2]]
+        seeds = [1]
+    if not os.access(os.path.join(args.bin, "sprr_launch"), os.X_OK):
+        print("faults: %s/sprr_launch not found (build first, or --bin)" % args.bin, file=sys.stderr)
+        return 2
+    if not can_make_namespaces():
+        print("faults: SKIP: cannot make network namespaces here (needs root: ip netns add)")
+        return SKIP
+    folder = os.path.abspath(args.out or os.path.join(
+        "runs", "faults-" + time.strftime("%Y%m%d-%H%M%S")))
+    os.makedirs(folder, exist_ok=True)
+
+    rows = []
+    for case in cases:
+        for seed in seeds:
+            row = run_case(case, seed, folder, args.bin)
+            rows.append(row)
+            print("faults: %-18s seed %d: %s%s (%.0f s)" % (
+                case, seed, "captured at %s s" % fmt(row["capture_time_s"]) if row["captured"]
+                else "not captured", "" if row["ok"] else "  FAILED: " + row["why"],
+                row["wall_s"]), flush=True)
+    text = table(rows)
+    print("\n" + text)
+    with open(os.path.join(folder, "campaign.json"), "w") as f:
+        json.dump({"cases": cases, "seeds": seeds, "runs": rows}, f, indent=2)
+    with open(os.path.join(folder, "campaign.md"), "w") as f:
+        f.write(text + "\n")
+    if plot(rows, os.path.join(folder, "campaign.png")):
+        print("faults: %s/campaign.{json,md,png}" % folder)
+    failed = [r for r in rows if not r["ok"]]
+    if failed:
+        print("faults: %d of %d runs did not show what their case must" % (len(failed), len(rows)))
+        return 1
+    print("faults: all %d runs showed what their case must" % len(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
