@@ -15,6 +15,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -59,7 +60,7 @@ CASES = {
                           "capture", False),
     "freeze_evader_2s": ({"faults": [fault(10, "stop", drone=4), fault(12, "resume", drone=4)]},
                          "capture", False),
-    "cut_far_3s": ({"faults": [fault(10, "cut", until_s=13, hosts=["far"])]}, "capture", False),
+    "cut_far_3s": ({"faults": [fault(10, "cut", until_s=13, hosts=["far"])]}, "capture", True),
     "partition_far_3s": ({"faults": [fault(10, "partition", until_s=13, hosts=["far"])]},
                          "capture", True),
     "partition_far_10s": ({"faults": [fault(8, "partition", until_s=18, hosts=["far"])]},
@@ -114,11 +115,34 @@ def notice(summary):
     return (max(lost) if lost else None), (max(back) if back else None)
 
 
-def judge(case, summary, offline, code):
+def stalls(run_dir, case):
+    """Drones whose own loop fell behind the mission clock ("resumed" in their report) though
+    nobody froze them: a control loop must never wait for the network."""
+    frozen = {f["drone"] for f in CASES[case][0].get("faults", []) if f["action"] == "stop"}
+    out = []
+    for name in sorted(os.listdir(run_dir)):
+        if not (name.startswith("drone_") and name.endswith(".json")):
+            continue
+        try:
+            with open(os.path.join(run_dir, name)) as f:
+                report = json.load(f)
+        except (OSError, ValueError):
+            continue
+        drone = int(name[6:-5])
+        if drone in frozen:
+            continue
+        if any(e.get("kind") == "resumed" for e in report.get("peer_events", [])):
+            out.append(drone)
+    return out
+
+
+def judge(case, summary, offline, code, stalled):
     """(ok, why) against the case's expectation."""
     expect = CASES[case][1]
     ends = endings(summary)
     why = []
+    if stalled:
+        why.append("drones %s fell behind the mission clock" % stalled)
     if not offline["separation_ok"] or not offline["clearance_ok"]:
         why.append("breach in the drones' logs")
     allowed = {"clean"}
@@ -145,8 +169,16 @@ def run_case(case, seed, folder, bin_dir):
     run_dir = os.path.join(folder, "%s-s%d" % (case, seed))
     started = time.time()
     with open(run_dir + ".launch.log", "w") as log:
-        code = subprocess.call([os.path.join(bin_dir, "sprr_launch"), scenario, "--out", run_dir,
-                                "--quiet"], stdout=log, stderr=subprocess.STDOUT)
+        launcher = subprocess.Popen([os.path.join(bin_dir, "sprr_launch"), scenario, "--out",
+                                     run_dir, "--quiet"], stdout=log, stderr=subprocess.STDOUT)
+        try:
+            code = launcher.wait()
+        except BaseException:
+            # Ctrl-C or a test timeout: the launcher ends its processes and removes its hosts
+            # on SIGINT; wait for that rather than leave namespaces behind.
+            launcher.send_signal(signal.SIGINT)
+            launcher.wait()
+            raise
     try:
         with open(os.path.join(run_dir, "summary.json")) as f:
             summary = json.load(f)
@@ -157,7 +189,8 @@ def run_case(case, seed, folder, bin_dir):
     except (OSError, ValueError) as e:
         offline = {"separation_ok": False, "clearance_ok": False, "error": str(e),
                    "min_pursuer_separation_m": None, "min_obstacle_clearance_m": None}
-    ok, why = judge(case, summary, offline, code)
+    stalled = stalls(run_dir, case) if os.path.isdir(run_dir) else []
+    ok, why = judge(case, summary, offline, code, stalled)
     lost, back = notice(summary)
     ends = endings(summary)
     return {
@@ -245,11 +278,13 @@ def can_make_namespaces():
 
 
 def main():
+    # A timeout's SIGTERM unwinds like Ctrl-C, through the launcher's clean-up.
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog="Cases: " + ", ".join(CASES))
     parser.add_argument("--short", action="store_true",
-                        help="the short campaign of deploy/test.sh (baseline, partition 3 s, "
+                        help="the short campaign of deploy/test.sh (baseline, cut 3 s, partition 3 s, "
                              "loss 20 %%; one seed)")
     parser.add_argument("--seeds", type=int, default=2, help="start seeds 1..N (default 2)")
     parser.add_argument("--cases", help="comma-separated case names (default all)")

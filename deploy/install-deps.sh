@@ -15,7 +15,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libfastrtps-dev fastddsgen fastdds-tools  # the distributed stack (agents)
   python3 python3-matplotlib python3-yaml    # run plots
-  iproute2               # network namespaces in multi-host tests
+  iproute2               # network namespaces: multi-host runs and their tests
+  nftables               # partition and loss faults inside those namespaces
   clang libclang-rt-14-dev  # libFuzzer and the sanitizers of the fuzz targets (deploy/fuzz.sh)
   clang-tidy             # deploy/lint.sh
 )

@@ -51,4 +51,15 @@ add_dependencies(agents_sim_experiment_test sprr_sim)
 add_dependencies(agents_launch_bad_input_test sprr_launch sprr_agent sprr_referee sprr_rogue
                  sprr_sim sprr_bench)
 
+# The short fault campaign on simulated hosts (deploy/faults.py --short: baseline, cut,
+# partition and loss on three hosts): separate processes in network namespaces, real time, as
+# root; a clean skip (77) where namespaces cannot be made. `ctest -L multihost` (or -L faults)
+# runs it alone; it is slow, so -LE slow skips it too.
+find_program(SPRR_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+add_test(NAME faults_short_campaign
+         COMMAND ${SPRR_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/deploy/faults.py --short
+                 --bin $<TARGET_FILE_DIR:sprr_launch> --out ${CMAKE_CURRENT_BINARY_DIR}/faults_short)
+set_tests_properties(faults_short_campaign PROPERTIES LABELS "multihost;faults;slow"
+                     SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)
+
 add_subdirectory(bench)

@@ -295,6 +295,10 @@ dds::DomainParticipantQos DdsNode::Impl::ParticipantQos() const {
   switch (net.transport) {
     case NetworkConfig::Transport::kUdp: {
       auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+      // A send that would block is dropped instead: writes run on the control thread, and a
+      // link without carrier (a pulled cable; the cut fault) filled the socket buffer and
+      // held a drone's whole loop for the 3 s of the cut.
+      udp->non_blocking_send = true;
       if (!net.interface.empty()) {
         if (!rtps::IPLocator::isIPv4(net.interface)) {
           throw std::runtime_error("DDS: interface '" + net.interface + "' is not an IPv4 address");
