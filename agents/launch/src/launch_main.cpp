@@ -1,4 +1,5 @@
-// sprr_launch: runs one scenario of the distributed stack on this host (agents/launch/launcher.h).
+// sprr_launch: runs one scenario of the distributed stack on this host, or on simulated hosts
+// (agents/launch/launcher.h, host_network.h).
 
 #include "sprr/agents/config/cli.h"
 #include "sprr/agents/core/clock.h"
@@ -10,8 +11,13 @@ constexpr const char* kDescription =
     "sprr_launch: run one scenario of the distributed pursuit stack on this host.\n"
     "Starts `sprr_referee` (its output on this terminal), then one `sprr_agent` per drone\n"
     "(ids 0..n-1 pursuers, id n the evader; output in DIR/drone_<K>.log), each drone after its\n"
-    "launch.start_delay_s. Applies launch.faults (kill = SIGKILL, stop = SIGSTOP, resume =\n"
-    "SIGCONT) at at_s seconds after the drones were started. When the referee ends, the drones\n"
+    "launch.start_delay_s; with network.discovery: server, `fast-discovery-server` first.\n"
+    "With a hosts: section (run as root), every host is a network namespace of its own on a\n"
+    "bridge, each process runs inside its host, and everything made is removed at the end\n"
+    "(DIR/hosts.json says what). Applies launch.faults at at_s seconds after the drones were\n"
+    "started: kill = SIGKILL, stop = SIGSTOP, resume = SIGCONT; with hosts also cut (a host's\n"
+    "link down), partition (two groups of hosts apart) and loss (a share of a host's input\n"
+    "dropped), each undone at its until_s. When the referee ends, the drones\n"
     "get launch.shutdown_grace_s to exit, then SIGTERM, then SIGKILL 3 s later; the same\n"
     "escalation follows Ctrl-C and the safety timeout (peers.wait_s + limits.t_limit_s + 60 s).\n"
     "Ctrl-C once: SIGINT to every process; twice: SIGKILL to every process.\n"

@@ -319,6 +319,28 @@ TEST_F(RunSummaryTest, NoticedByIsTheDelayToEachDronesFirstPeerLostAfterTheFault
   EXPECT_FALSE(fault["noticed_by"].contains("2"));
 }
 
+TEST_F(RunSummaryTest, ANetworkFaultIsNoticedThroughTheDronesAcrossIt) {
+  // GIVEN a partition of the host running drone 2 (drone 0 also lost drone 1, on its own side,
+  // 200 ms after it: a loss that is not across the partition)
+  FaultRecord partition;
+  partition.wall_ns = kFaultWallNs;
+  partition.drone = -1;
+  partition.action = "partition";
+  partition.hosts = {"far"};
+  partition.side = {2};
+  partition.detail = "partition: far | ground";
+  faults_ = {partition};
+  Write();
+  const json fault = ReadSummary(dir_.path())["faults"][0];
+  // THEN each drone's notice is its first loss of a drone on the far side, and the record says
+  // which hosts and drones the fault was about
+  EXPECT_TRUE(fault["drone"].is_null());
+  EXPECT_EQ(fault["hosts"], json::array({"far"}));
+  EXPECT_EQ(fault["drones_on_hosts"], json::array({2}));
+  EXPECT_NEAR(fault["noticed_by"]["0"].get<double>(), 0.7, 1e-9);
+  EXPECT_NEAR(fault["noticed_by"]["1"].get<double>(), 1.25, 1e-9);
+}
+
 TEST_F(RunSummaryTest, AbsentAndCutOffFilesAreListed) {
   // GIVEN drone 2 left no report and a cut-off timing file
   const RunSummaryView view = Write();

@@ -1,7 +1,10 @@
 #pragma once
-// sprr_launch's work (DESIGN.md section 7): start the referee and one sprr_agent per drone on
-// this host, each drone after its launch.start_delay_s; apply launch.faults (kill = SIGKILL,
-// stop = SIGSTOP, resume = SIGCONT) at at_s after the drones were started; forward Ctrl-C (once:
+// sprr_launch's work (DESIGN.md section 7): start the services (the discovery server), the
+// referee and one sprr_agent per drone, each drone after its launch.start_delay_s, on this host
+// or inside their hosts (host_network.h); apply launch.faults (kill = SIGKILL, stop = SIGSTOP,
+// resume = SIGCONT; the network faults cut, partition and loss through NetworkFaults, each
+// undone at its until_s, also during the grace) at at_s after the drones were started; stop the
+// services once everything else has ended; forward Ctrl-C (once:
 // SIGINT to every process; twice: SIGKILL); when the referee ends, give the drones
 // launch.shutdown_grace_s to exit, then SIGTERM, then SIGKILL 3 s later (the same escalation
 // follows Ctrl-C and the safety timeout, peers.wait_s + limits.t_limit_s + 60 s); reap every
