@@ -103,15 +103,23 @@ def endings(summary):
     return {p["name"]: p["ending"] for p in summary.get("processes", [])}
 
 
+NOTICED = {"kill", "stop", "cut", "partition"}  # a drone goes out of sight
+REJOINED = {"resume", "cut_end", "partition_end"}  # it comes back
+
+
 def notice(summary):
-    """Slowest first notice of the faults applied (s), and of their ends (rejoin)."""
+    """Slowest notice of a drone going out of sight (kill, stop, cut, partition) and of its
+    coming back (resume, the end of a cut or partition), over every drone, in s. Loss and clock
+    faults have none: nobody is meant to go out of sight."""
     lost, back = [], []
     for f in summary.get("faults", []):
         values = [v for v in (f.get("noticed_by") or {}).values() if v is not None]
         if not values:
             continue
-        (back if f["action"].endswith("_end") or f["action"] == "resume" else lost).append(
-            max(values))
+        if f["action"] in NOTICED:
+            lost.append(max(values))
+        elif f["action"] in REJOINED:
+            back.append(max(values))
     return (max(lost) if lost else None), (max(back) if back else None)
 
 
@@ -179,6 +187,11 @@ def run_case(case, seed, folder, bin_dir):
             launcher.send_signal(signal.SIGINT)
             launcher.wait()
             raise
+    return analyse(case, seed, run_dir, code, round(time.time() - started, 1))
+
+
+def analyse(case, seed, run_dir, code, wall_s):
+    """One row of the table from a run folder (its summary.json and the drones' own logs)."""
     try:
         with open(os.path.join(run_dir, "summary.json")) as f:
             summary = json.load(f)
@@ -194,8 +207,7 @@ def run_case(case, seed, folder, bin_dir):
     lost, back = notice(summary)
     ends = endings(summary)
     return {
-        "case": case, "seed": seed, "run_dir": run_dir, "launch_exit": code,
-        "wall_s": round(time.time() - started, 1),
+        "case": case, "seed": seed, "run_dir": run_dir, "launch_exit": code, "wall_s": wall_s,
         "expect": CASES[case][1], "ok": ok, "why": why,
         "captured": bool(summary.get("captured")),
         "capture_time_s": summary.get("capture_time_s"),
@@ -289,6 +301,9 @@ def main():
     parser.add_argument("--seeds", type=int, default=2, help="start seeds 1..N (default 2)")
     parser.add_argument("--cases", help="comma-separated case names (default all)")
     parser.add_argument("--out", default=None, help="campaign folder (default runs/faults-<time>)")
+    parser.add_argument("--report", metavar="DIR",
+                        help="rebuild the table, campaign.json/md/png of an earlier campaign "
+                             "folder from its run folders, running nothing")
     parser.add_argument("--bin", default=os.path.join(HERE, "..", "build", "bin"),
                         help="folder of sprr_launch (default build/bin)")
     args = parser.parse_args()
@@ -300,6 +315,12 @@ def main():
         if unknown:
             parser.error("unknown case %s (known: %s)" % (", ".join(unknown), ", ".join(CASES)))
     seeds = list(range(1, args.seeds + 1))
+    if args.report:
+        with open(os.path.join(args.report, "campaign.json")) as f:
+            earlier = json.load(f)
+        rows = [analyse(r["case"], r["seed"], r["run_dir"], r["launch_exit"], r["wall_s"])
+                for r in earlier["runs"]]
+        return finish(os.path.abspath(args.report), earlier["cases"], earlier["seeds"], rows)
     if args.short:
         cases = [c for c in cases if CASES[c][2]]
         seeds = [1]
@@ -322,6 +343,11 @@ def main():
                 case, seed, "captured at %s s" % fmt(row["capture_time_s"]) if row["captured"]
                 else "not captured", "" if row["ok"] else "  FAILED: " + row["why"],
                 row["wall_s"]), flush=True)
+    return finish(folder, cases, seeds, rows)
+
+
+def finish(folder, cases, seeds, rows):
+    """Prints the table, writes campaign.json/md/png; the exit code."""
     text = table(rows)
     print("\n" + text)
     with open(os.path.join(folder, "campaign.json"), "w") as f:

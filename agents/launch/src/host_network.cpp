@@ -235,12 +235,4 @@ std::vector<std::string> HostNetwork::RemoveStale(CommandRunner* commands) {
   return removed;
 }
 
-bool HostNetwork::CanMakeNamespaces(CommandRunner* commands) {
-  const std::string probe = "sprr" + std::to_string(getpid()) + "-probe";
-  std::string output;
-  if (commands->Run({"ip", "netns", "add", probe}, &output) != 0) return false;
-  commands->Run({"ip", "netns", "del", probe}, &output);
-  return true;
-}
-
 }  // namespace sprr::agents

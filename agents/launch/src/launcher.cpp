@@ -500,7 +500,8 @@ void Launcher::BeginShutdown(double t) {
   // time, so that the hosts it cut off can hear the verdict during the grace.
   for (const Scheduled& p : pending_faults_) {
     if (!p.undo)
-      log_->Write(std::string("fault_") + ToString(p.fault.action), p.fault.drone,
+      log_->Write(std::string("fault_") + ToString(p.fault.action),
+                  p.fault.IsNetwork() ? -1 : p.fault.drone,
                   "skipped: the mission ended before at_s " + Fixed(p.at_s, 3));
   }
   pending_faults_.erase(std::remove_if(pending_faults_.begin(), pending_faults_.end(),
@@ -759,6 +760,9 @@ int LaunchRun(const LaunchArgs& args) {
     }
   } catch (const std::exception& e) {
     std::cerr << "sprr_launch: " << e.what() << "\n";
+    if (!scenario.hosts.empty() && geteuid() != 0)
+      std::cerr << "sprr_launch: " << scenario.source_path
+                << ": hosts: a multi-host run makes network namespaces, which needs root\n";
     return kExitBadInput;
   }
   for (Child& c : PlanChildren(scenario, scenario_file, bin_dir, run_dir, domain, args.quiet,

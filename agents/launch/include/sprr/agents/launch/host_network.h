@@ -80,10 +80,6 @@ class HostNetwork final : public NetworkFaults {
   /// their names.
   static std::vector<std::string> RemoveStale(CommandRunner* commands);
 
-  /// True if this process may make network namespaces (root, or CAP_SYS_ADMIN): tests skip
-  /// cleanly where it may not.
-  static bool CanMakeNamespaces(CommandRunner* commands);
-
  private:
   void Must(const std::vector<std::string>& argv);
   /// nft -f - style: runs "ip netns exec <ns> nft <words...>".
