@@ -10,7 +10,8 @@
 namespace sprr::agents {
 namespace {
 /// Own positions kept: Update runs at the state rate (and at each replan), so 256 cover more
-/// than the lost limit (at most 1 s) at up to 128 Hz, the stamps of a peer that was just lost.
+/// than the lost limit (at most 1 s) at up to 128 Hz, the stamps of a peer that was just lost
+/// (its plane is then kept in anchor_ for as long as it stays lost).
 constexpr std::size_t kOwnHistory = 256;
 }  // namespace
 
@@ -32,7 +33,9 @@ PeerTable::PeerTable(int self_id, double v_max_mps, double lost_after_s)
       lost_after_s_(lost_after_s),
       known_(kMaxDrones, 0),
       lost_(kMaxDrones, 0),
-      own_(kOwnHistory) {
+      own_(kOwnHistory),
+      anchor_stamp_ns_(kMaxDrones, 0),
+      anchor_(kMaxDrones, Eigen::Vector3d::Zero()) {
   if (!(v_max_mps > 0.0) || !(lost_after_s > 0.0))
     throw std::invalid_argument("PeerTable: v_max_mps and lost_after_s must be > 0");
   live_.reserve(kMaxDrones);
@@ -78,7 +81,12 @@ void PeerTable::Update(const std::vector<StateMsg>& states, double t_s, std::int
       if (self != nullptr) {
         // The bisector of the two positions at the peer's newest stamp, as a mirror image of
         // this drone across it (its bisector with this drone is that plane).
-        const Eigen::Vector3d mine = OwnPositionAt(m.stamp_ns);
+        // Where this drone was at that stamp, found once per stamp: the history moves on.
+        if (anchor_stamp_ns_[id] != m.stamp_ns) {
+          anchor_stamp_ns_[id] = m.stamp_ns;
+          anchor_[id] = OwnPositionAt(m.stamp_ns);
+        }
+        const Eigen::Vector3d& mine = anchor_[id];
         const Eigen::Vector3d gap = m.p - mine;
         const double d = gap.norm();
         if (d > 0.0 && std::isfinite(d)) {

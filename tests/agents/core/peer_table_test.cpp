@@ -72,9 +72,12 @@ TEST(PeerTableTest, ALostPeerKeepsTheBisectorOfTheLastCommonInstant) {
   EXPECT_NEAR(from_b.mid.x(), 2.0, 1e-9);
   EXPECT_NEAR(from_a.n.x(), 1.0, 1e-9);
   EXPECT_NEAR(from_b.n.x(), -1.0, 1e-9);
-  // AND the plane does not move while they stay lost (a second later it is the same)
-  for (int k = 0; k < 50; ++k, now += kStepNs) a.Update({last_b}, 0.0, now, &pa, kRPlan);
+  // AND the plane does not move while they stay lost, also long after the drone's own
+  // history of that instant is gone (10 s later, 0.5 m back from it, it is the same plane)
+  pa.x() -= 0.5;
+  for (int k = 0; k < 500; ++k, now += kStepNs) a.Update({last_b}, 0.0, now, &pa, kRPlan);
   EXPECT_NEAR(PlaneOf(pa, a.out_of_sight()[0]).mid.x(), 2.0, 1e-9);
+  EXPECT_NEAR(PlaneOf(pa, a.out_of_sight()[0]).n.x(), 1.0, 1e-9);
 }
 
 TEST(PeerTableTest, ADroneAlreadyPastThePlaneMayOnlyMoveAway) {

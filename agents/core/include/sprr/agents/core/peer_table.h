@@ -74,6 +74,9 @@ class PeerTable {
   std::vector<OwnSample> own_;
   std::size_t own_next_ = 0;
   std::size_t own_count_ = 0;
+  /// Per lost peer: the stamp of its newest sample and this drone's position then.
+  std::vector<std::int64_t> anchor_stamp_ns_;
+  std::vector<Eigen::Vector3d> anchor_;
 };
 
 }  // namespace sprr::agents
