@@ -285,11 +285,13 @@ TEST(LaunchTest, AFrozenEvaderDoesNotEndTheMission) {
 
 TEST(LaunchTest, DronesWhoseClocksAreOffRefuseAtTheStartAndAreNeverInvisible) {
   // GIVEN pursuer 2 whose clock runs 100 ms ahead and pursuer 3 whose clock runs 100 ms behind
-  // (an unsynchronised host each), a 3 s wait for drones and a 30 s mission
+  // (an unsynchronised host each), a 10 s wait for drones (drone 2 is never counted ready, so
+  // the referee waits all of it: 3 s was too short for the others to be ready on a loaded CI
+  // machine, which then aborted with nobody ready) and a 30 s mission
   const LaunchRun run = Launch("clock", 226, "{}",
                                "[{at_s: 0, drone: 2, action: clock_offset, offset_ms: 100},"
                                " {at_s: 0, drone: 3, action: clock_offset, offset_ms: -100}]",
-                               3.0, 4, 30);
+                               10.0, 4, 30);
   // THEN both refused to fly with one line saying by how much (exit 4, "refused", which is not
   // a crash), the drone whose stamps lay ahead was never counted ready, the others flew the
   // mission safely, and the launcher did not report a crash
