@@ -164,7 +164,9 @@ TEST(LaunchTest, LateDroneJoinsInFlightAndMalformedSamplesAreDroppedAndCounted) 
     _exit(127);
   }
   // WHEN the launcher runs it
-  const LaunchRun run = Launch("late", kDomain, "{2: 8.0}", "[]", 3.0);
+  // (A 6 s wait: with 3 s, two of these runs starting at once on 2 cores had the evader ready
+  // only after the wait, and the referee aborted; drone 2, 8 s late, still misses the start.)
+  const LaunchRun run = Launch("late", kDomain, "{2: 8.0}", "[]", 6.0);
   kill(rogue, SIGINT);
   int status = 0;
   waitpid(rogue, &status, 0);
