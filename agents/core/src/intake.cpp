@@ -32,6 +32,7 @@ Reject SampleGate::Order(const LastTaken& last, const WriterId& writer, std::uin
                          std::int64_t stamp_ns, std::int64_t now_ns, bool by_seq_only) const {
   if (!last.valid) return Reject::kNone;
   if (last.writer == writer) return SeqNewer(seq, last.seq) ? Reject::kNone : Reject::kStaleStamp;
+  if (last.owned) return Reject::kSpoofedId;
   if (now_ns - last.taken_ns < SecondsToNs(kTakeoverSilenceS)) return Reject::kSpoofedId;
   if (by_seq_only) return Reject::kNone;
   return stamp_ns > last.stamp_ns ? Reject::kNone : Reject::kStaleStamp;
@@ -63,6 +64,9 @@ Reject SampleGate::AdmitLocked(const Msg& m, int slot, Slots* slots, const Write
   last->stamp_ns = m.stamp_ns;
   last->taken_ns = now_ns;
   if constexpr (std::is_same_v<Msg, StateMsg>) last->position = m.p;
+  if constexpr (std::is_same_v<Msg, MissionMsg>) {
+    if (m.phase != MissionPhase::kWaiting) last->owned = true;
+  }
   return Reject::kNone;
 }
 
@@ -86,10 +90,11 @@ Reject SampleGate::Admit(const MissionMsg& m, const WriterId& writer, std::int64
   return AdmitLocked(m, 0, &mission_, writer, now_ns, "mission", true);
 }
 
-void SampleGate::Refuse(Reject reason, const char* what, int sender_id, std::int64_t now_ns) {
+void SampleGate::Refuse(Reject reason, const char* what, int sender_id, std::int64_t now_ns,
+                        const char* detail) {
   std::lock_guard<std::mutex> lock(mutex_);
   rejected_.Count(reason);
-  log_.Dropped(reason, what, sender_id, now_ns);
+  log_.Dropped(reason, what, sender_id, now_ns, detail);
 }
 
 RejectCounters SampleGate::rejected() const {

@@ -33,6 +33,8 @@ const char* ToString(Reject reason) {
       return "malformed";
     case Reject::kMotion:
       return "implausible_motion";
+    case Reject::kUnauthorised:
+      return "unauthorised";
   }
   return "unknown";
 }

@@ -276,7 +276,8 @@ RateLimitedLog::RateLimitedLog(std::string prefix, double period_s, std::FILE* o
   last_ns_.fill(kNeverLogged_ns);
 }
 
-bool RateLimitedLog::Dropped(Reject reason, const char* what, int sender_id, std::int64_t now_ns) {
+bool RateLimitedLog::Dropped(Reject reason, const char* what, int sender_id, std::int64_t now_ns,
+                             const char* detail) {
   const auto r = static_cast<std::size_t>(reason);
   if (r >= last_ns_.size()) return false;
   // A clock that jumped backwards restarts the period rather than silencing the log.
@@ -292,6 +293,7 @@ bool RateLimitedLog::Dropped(Reject reason, const char* what, int sender_id, std
   }
   std::fprintf(out_, "%s: dropped %s from drone %d: %s", prefix_.c_str(),
                what != nullptr ? what : "sample", sender_id, ToString(reason));
+  if (detail != nullptr && *detail != '\0') std::fprintf(out_, " (%s)", detail);
   if (suppressed_[r] > 0) std::fprintf(out_, " (%" PRIu64 " more suppressed)", suppressed_[r]);
   std::fputc('\n', out_);
   std::fflush(out_);

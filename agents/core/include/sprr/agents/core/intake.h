@@ -8,8 +8,10 @@
 //   (3) a different writer under the same id is an impostor (kSpoofedId) while the writer
 //       holding the id has been heard within the last kTakeoverSilenceS; after that silence it
 //       is taken as the sender restarted (a drone: if its stamp is newer than the last taken
-//       one's). The mission topic has one sender, ordered by seq, and the same rule against a
-//       second referee;
+//       one's). The mission topic has one sender, ordered by seq: before the start the same
+//       rule holds against a second referee, but the writer whose status started the epoch
+//       (any phase past waiting) owns the mission from then on, and every other writer's
+//       status is refused however long the owner is silent (no take-over window);
 //   (4) states: Validator::CheckMotion against the previous state from the same writer.
 // A refusal is counted by reason and logged through one RateLimitedLog. Thread-safe.
 
@@ -43,8 +45,10 @@ class SampleGate {
   Reject Admit(const RegionMsg& m, const WriterId& writer, std::int64_t now_ns);
   Reject Admit(const TrajectoryMsg& m, const WriterId& writer, std::int64_t now_ns);
   Reject Admit(const MissionMsg& m, const WriterId& writer, std::int64_t now_ns);
-  /// Counts and logs a sample refused before it could be read (e.g. by the IDL conversion).
-  void Refuse(Reject reason, const char* what, int sender_id, std::int64_t now_ns);
+  /// Counts and logs a sample refused before the gate (by the IDL conversion, or because its
+  /// writer may not speak for the id it claims); detail goes into the log line.
+  void Refuse(Reject reason, const char* what, int sender_id, std::int64_t now_ns,
+              const char* detail = nullptr);
 
   RejectCounters rejected() const;
   const ValidationLimits& limits() const { return validator_.limits(); }
@@ -55,7 +59,8 @@ class SampleGate {
     WriterId writer{};
     std::uint32_t seq = 0;
     std::int64_t stamp_ns = 0;
-    std::int64_t taken_ns = 0;                           ///< receiver's clock when it was taken
+    std::int64_t taken_ns = 0;  ///< receiver's clock when it was taken
+    bool owned = false;  ///< mission: the writer started the epoch; no other writer takes over
     Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< states: where it was
   };
   using Slots = std::array<LastTaken, kMaxDrones>;

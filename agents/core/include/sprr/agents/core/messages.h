@@ -127,8 +127,12 @@ enum class Reject : std::uint8_t {
   kRoleMismatch,  ///< a role that contradicts the scenario's role for that id
   kMalformed,     ///< anything else structurally wrong (e.g. a non-positive piece duration)
   kMotion,        ///< moved farther since the sender's previous state than its speed allows
+  /// the id a sample claims is not the one its writer may speak for: a state, region or
+  /// trajectory of drone K from a writer outside partition "droneK", a mission status from one
+  /// outside "referee" (with DDS Security the partition is bound to the writer's certificate)
+  kUnauthorised,
 };
-inline constexpr int kNumRejects = 13;
+inline constexpr int kNumRejects = 14;
 const char* ToString(Reject reason);
 const char* ToString(Health health);
 const char* ToString(MissionPhase phase);

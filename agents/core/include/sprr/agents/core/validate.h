@@ -79,10 +79,11 @@ class RejectCounters {
 class RateLimitedLog {
  public:
   explicit RateLimitedLog(std::string prefix, double period_s = 1.0, std::FILE* out = stderr);
-  /// Logs "prefix: dropped <what> from drone <id>: <reason> (<n> more suppressed)" unless a
-  /// line for this reason was written less than period_s ago (by now_ns). Returns whether a
-  /// line was written.
-  bool Dropped(Reject reason, const char* what, int sender_id, std::int64_t now_ns);
+  /// Logs "prefix: dropped <what> from drone <id>: <reason> (<detail>) (<n> more suppressed)"
+  /// unless a line for this reason was written less than period_s ago (by now_ns). Returns
+  /// whether a line was written.
+  bool Dropped(Reject reason, const char* what, int sender_id, std::int64_t now_ns,
+               const char* detail = nullptr);
 
  private:
   std::string prefix_;
