@@ -11,3 +11,6 @@ target_link_libraries(sprr_agents_launch PUBLIC sprr::agents_core sprr::agents_c
                                          PRIVATE sprr_warnings)
 add_executable(sprr_launch src/launch_main.cpp)
 target_link_libraries(sprr_launch PRIVATE sprr_agents_launch sprr_warnings)
+# The launcher makes a fresh PKI for a secured run with make-pki.sh, found next to itself.
+configure_file(${PROJECT_SOURCE_DIR}/deploy/security/make-pki.sh
+               ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/sprr-make-pki.sh COPYONLY)

@@ -4,6 +4,8 @@
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
 find_program(FASTDDSGEN_EXECUTABLE fastddsgen REQUIRED)
+# DDS Security: the checks of a process's own certificate (security.cpp).
+find_package(OpenSSL REQUIRED)
 
 # Generated code lives in the build tree only; it is never committed.
 set(SPRR_IDL_FILE ${PROJECT_SOURCE_DIR}/idl/sprr_msgs.idl)
@@ -38,12 +40,13 @@ add_library(sprr_agents_net
   src/dds.cpp
   src/net_config.cpp
   src/rogue.cpp
+  src/security.cpp
 )
 add_library(sprr::agents_net ALIAS sprr_agents_net)
 target_include_directories(sprr_agents_net PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sprr_agents_net PUBLIC sprr::agents_core sprr::agents_config sprr_msgs
                                              fastrtps fastcdr
-                                      PRIVATE sprr_warnings)
+                                      PRIVATE OpenSSL::Crypto sprr_warnings)
 
 foreach(tool agent referee rogue)
   add_executable(sprr_${tool} src/${tool}_main.cpp)

@@ -866,7 +866,7 @@ Scenario ReadScenario(const std::string& path) {
   if (!root.IsNull() && !root.IsMap()) r.Fail("(top level)", "must be a map of sections");
   r.CheckKeys(root, "",
               {"name", "team", "world", "start", "limits", "rates", "peers", "airframe", "network",
-               "hosts", "launch"});
+               "hosts", "launch", "security"});
   if (Reader::Present(root, "name")) {
     s.name = r.String(root["name"], "name");
     if (!ValidName(s.name))
@@ -884,11 +884,26 @@ Scenario ReadScenario(const std::string& path) {
   ReadNetwork(r, root, &s);
   ReadHosts(r, root, &s);
   ReadLaunch(r, root, &s);
+  if (Reader::Present(root, "security")) {
+    const std::string text = r.String(root["security"], "security");
+    if (text == "on" || text == "true")
+      s.security = true;
+    else if (text == "off" || text == "false")
+      s.security = false;
+    else
+      r.Fail("security", "must be on or off, got '" + Cut(text) + "'");
+  }
   s.mission.world = s.world.bounds;
   return s;
 }
 
 }  // namespace
+
+std::string MemberName(int member) {
+  if (member == kRefereeMember) return "referee";
+  if (member == kDiscoveryMember) return "discovery";
+  return "drone" + std::to_string(member);
+}
 
 const char* ToString(FaultEvent::Action action) {
   switch (action) {

@@ -21,6 +21,8 @@ constexpr const char* kDescription =
     "get launch.shutdown_grace_s to exit, then SIGTERM, then SIGKILL 3 s later; the same\n"
     "escalation follows Ctrl-C and the safety timeout (peers.wait_s + limits.t_limit_s + 60 s).\n"
     "Ctrl-C once: SIGINT to every process; twice: SIGKILL to every process.\n"
+    "With security: on, every process authenticates with its own keys from --pki (default a\n"
+    "fresh PKI in DIR/pki; with hosts, each host gets a bundle of only its own members' keys).\n"
     "Writes DIR/scenario.yaml, DIR/launch_events.csv and DIR/summary.json, and prints a table.";
 
 constexpr const char* kFooter =
@@ -54,6 +56,10 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet", args.quiet,
                "no progress lines; the referee's output goes to DIR/referee.log; the result "
                "table is still printed");
+  app.add_option("--pki", args.pki,
+                 "security: on only: an existing PKI folder (deploy/security/make-pki.sh), e.g. "
+                 "the one shared by several machines; default a fresh one in DIR/pki")
+      ->check(CLI::ExistingDirectory);
   app.footer(kFooter);
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();

@@ -43,6 +43,8 @@ constexpr int kExecFailedCode = 127;
 
 constexpr const char* kAgentBinary = "sprr_agent";
 constexpr const char* kRefereeBinary = "sprr_referee";
+/// deploy/security/make-pki.sh, copied next to the binaries by the build.
+constexpr const char* kMakePkiScript = "sprr-make-pki.sh";
 constexpr const char* kDiscoveryServerBinary = "fast-discovery-server";
 
 std::string SignalName(int sig) {
@@ -626,8 +628,13 @@ void Launcher::ApplyNetworkFault(const Scheduled& due, double t) {
 
 std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenario_file,
                                 const fs::path& bin_dir, const fs::path& run_dir, int domain,
-                                bool quiet, const HostNetwork* hosts) {
+                                bool quiet, const HostNetwork* hosts, const fs::path& pki) {
   const auto inside = [&](int member, std::vector<std::string> argv) {
+    if (!pki.empty() && member != kDiscoveryMember) {
+      const HostConfig* host = hosts != nullptr ? HostOf(scenario, member) : nullptr;
+      argv.insert(argv.end(), {"--pki", host != nullptr ? (pki / "hosts" / host->name).string()
+                                                        : pki.string()});
+    }
     if (hosts == nullptr) return argv;
     std::vector<std::string> out = hosts->ExecPrefix(member);
     out.insert(out.end(), argv.begin(), argv.end());
@@ -676,6 +683,32 @@ std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenar
     children.push_back(drone);
   }
   return children;
+}
+
+fs::path PreparePki(const Scenario& scenario, const fs::path& given, const fs::path& run_dir,
+                    const fs::path& make_pki, CommandRunner* commands) {
+  const auto run = [&](const std::vector<std::string>& argv) {
+    std::string output;
+    if (commands->Run(argv, &output) != 0) {
+      std::string line;
+      for (const std::string& a : argv) line += (line.empty() ? "" : " ") + a;
+      throw std::runtime_error("security: '" + line + "' failed: " + output);
+    }
+  };
+  fs::path pki = given.empty() ? run_dir / "pki" : fs::absolute(given);
+  if (given.empty()) {
+    if (fs::exists(pki)) fs::remove_all(pki);  // a rerun into the same folder: new keys
+    run({make_pki.string(), "--out", pki.string(), "--drones",
+         std::to_string(scenario.num_drones())});
+  }
+  for (const HostConfig& h : scenario.hosts) {
+    std::vector<std::string> argv = {make_pki.string(), "--bundle", pki.string(), "--to",
+                                     (pki / "hosts" / h.name).string()};
+    if (h.referee) argv.push_back(MemberName(kRefereeMember));
+    for (const int drone : h.drones) argv.push_back(MemberName(drone));
+    if (argv.size() > 5) run(argv);
+  }
+  return pki;
 }
 
 int FreshDomain() {
@@ -736,6 +769,11 @@ int LaunchRun(const LaunchArgs& args) {
     return kExitBadInput;
   }
 
+  if (!args.pki.empty() && !scenario.security) {
+    std::cerr << "sprr_launch: --pki " << args.pki << ": security is off in "
+              << scenario.source_path << " (set security: on to use it)\n";
+    return kExitBadInput;
+  }
   if (const std::string missing = MissingTools(scenario); !missing.empty()) {
     std::cerr << "sprr_launch: " << scenario.source_path << ": " << missing << "\n";
     return kExitBadInput;
@@ -765,8 +803,18 @@ int LaunchRun(const LaunchArgs& args) {
                 << ": hosts: a multi-host run makes network namespaces, which needs root\n";
     return kExitBadInput;
   }
+  fs::path pki;
+  if (scenario.security) {
+    try {
+      pki = PreparePki(scenario, args.pki, run_dir, bin_dir / kMakePkiScript, &commands);
+    } catch (const std::exception& e) {
+      std::cerr << "sprr_launch: " << e.what() << "\n";
+      if (hosts) hosts->Down();
+      return kExitBadInput;
+    }
+  }
   for (Child& c : PlanChildren(scenario, scenario_file, bin_dir, run_dir, domain, args.quiet,
-                               hosts ? &*hosts : nullptr))
+                               hosts ? &*hosts : nullptr, pki))
     launcher->Add(std::move(c));
   if (!args.quiet)
     std::cerr << "sprr_launch: scenario " << scenario.name << ", " << scenario.num_drones()

@@ -16,7 +16,7 @@ namespace sprr::agents {
 namespace {
 
 int Run(int id, const std::string& role, const std::string& scenario_path, int domain_arg,
-        const std::string& out, double clock_offset_ms) {
+        const std::string& out, double clock_offset_ms, const std::string& pki) {
   SetClockOffsetNs(SecondsToNs(clock_offset_ms * 1e-3));
   if (!out.empty()) CheckOutputFolder("--out", out);
   const Scenario scenario = LoadScenario(scenario_path);
@@ -28,14 +28,16 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
     throw InputError("--role " + role + ": drone " + std::to_string(id) + " is the scenario's " +
                      scenario_role);
   const int domain = DomainFor(scenario, domain_arg);
-  const std::string name = "drone " + std::to_string(id);
+  DdsOptions dds =
+      DdsOptionsFor(scenario, domain, DroneParticipantId(id), "drone " + std::to_string(id));
+  dds.pki_dir = PkiFor(scenario, pki);
+  const std::string& name = dds.name;
   const perception::World world = LoadScenarioMap(scenario);
   const PlanningMap map(world.points, world.bounds);
   const StartConfig start = ScenarioStart(scenario, world, map.tree);
   const Eigen::Vector3d p0 =
       id == scenario.evader_id() ? start.evader : start.pursuers[static_cast<std::size_t>(id)];
-  DdsExchange exchange(DdsOptionsFor(scenario, domain, DroneParticipantId(id), name),
-                       ValidationLimitsFor(scenario.mission, id));
+  DdsExchange exchange(dds, ValidationLimitsFor(scenario.mission, id));
   Agent agent(AgentConfigFor(scenario.mission, id, p0), &map, &exchange);
   std::unique_ptr<DroneLogs> logs;
   if (!out.empty()) logs = std::make_unique<DroneLogs>(out, id);
@@ -59,7 +61,7 @@ int main(int argc, char** argv) {
   namespace agents = sprr::agents;
   int id = -1, domain = -1;
   double clock_offset_ms = 0.0;
-  std::string role, scenario, out;
+  std::string role, scenario, out, pki;
   CLI::App app{
       "sprr_agent: one quadrotor of the SPRR capture stack. It joins the scenario's DDS domain, "
       "waits for the referee to start the mission, flies its own rigid-body model and exits 0 "
@@ -74,9 +76,10 @@ int main(int argc, char** argv) {
   app.add_option("--clock-offset-ms", clock_offset_ms,
                  "fault campaigns only: run this process's clock this far off the host's")
       ->check(agents::FiniteRange(-10000.0, 10000.0));
+  agents::AddPkiOption(app, &pki);
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();
   return agents::RunTool("sprr_agent (drone " + std::to_string(id) + ")", [&] {
-    return agents::Run(id, role, scenario, domain, out, clock_offset_ms);
+    return agents::Run(id, role, scenario, domain, out, clock_offset_ms, pki);
   });
 }

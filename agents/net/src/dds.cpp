@@ -2,8 +2,10 @@
 
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/common/InstanceHandle.h>
+#include <fastdds/rtps/participant/ParticipantDiscoveryInfo.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastdds/rtps/writer/WriterDiscoveryInfo.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <sprr_msgsPubSubTypes.h>
@@ -14,25 +16,35 @@
 #include <cstring>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
+#include <fastdds/dds/topic/ContentFilteredTopic.hpp>
+#include <fastdds/dds/topic/IContentFilter.hpp>
+#include <fastdds/dds/topic/IContentFilterFactory.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <map>
 #include <mutex>
 #include <set>
+#include <sstream>
 #include <stdexcept>
 #include <type_traits>
 
+#include "sprr/agents/config/cli.h"
 #include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/intake.h"
 #include "sprr/agents/net/convert.h"
+#include "sprr/agents/net/security.h"
 
 namespace sprr::agents {
 namespace {
@@ -82,6 +94,97 @@ eprosima::fastrtps::Duration_t Seconds(double s) {
   return eprosima::fastrtps::Duration_t(static_cast<long double>(s));
 }
 
+/// The keyed readers' filter (Fast DDS runs it on a sample before the sample gets an instance in
+/// the reader's history): only the team's ids pass. A reader keeps an instance per id for as
+/// long as its writer lives, so without it a process writing under hundreds of ids filled the
+/// readers (max_instances) and every drone that came after was never heard (a run aborted,
+/// "drones missing"). The id is the first field of the payload; a refused sample is counted
+/// as kBadId through the node's gate. Thread-safe (Fast DDS calls it from its receive threads).
+// Fast DDS's filter interfaces have no virtual destructor; ours are deleted as themselves.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wnon-virtual-dtor"
+class TeamIdFilter final : public dds::IContentFilter {
+ public:
+  TeamIdFilter(int team_size, std::function<void(int id)> refuse)
+      : team_size_(team_size), refuse_(std::move(refuse)) {}
+  bool evaluate(const SerializedPayload& payload, const FilterSampleInfo& /*info*/,
+                const GUID_t& /*reader*/) const override {
+    // Encapsulation (RTPS 10.5): 2 bytes of representation, 2 of options, then the fields.
+    // Plain CDR and XCDR2 of a final struct put the key first; odd representation = little
+    // endian. Parameter lists (mutable types) are not ours: refused as id -1.
+    int id = -1;
+    if (payload.length >= 8 && payload.data[0] == 0 &&
+        (payload.data[1] <= 1 || payload.data[1] == 6 || payload.data[1] == 7)) {
+      std::uint8_t b[4];
+      std::memcpy(b, payload.data + 4, 4);
+      const bool little = (payload.data[1] & 1) != 0;
+      const std::uint32_t u = little ? (std::uint32_t{b[0]} | std::uint32_t{b[1]} << 8 |
+                                        std::uint32_t{b[2]} << 16 | std::uint32_t{b[3]} << 24)
+                                     : (std::uint32_t{b[3]} | std::uint32_t{b[2]} << 8 |
+                                        std::uint32_t{b[1]} << 16 | std::uint32_t{b[0]} << 24);
+      std::memcpy(&id, &u, 4);
+    }
+    if (id >= 0 && id < team_size_) return true;
+    refuse_(id);
+    return false;
+  }
+
+ private:
+  int team_size_;
+  std::function<void(int id)> refuse_;
+};
+
+/// Makes the TeamIdFilter of each keyed reader (filter class kTeamIdFilter).
+class TeamIdFilterFactory final : public dds::IContentFilterFactory {
+ public:
+  TeamIdFilterFactory(int team_size, std::function<void(const char* topic, int id)> refuse)
+      : team_size_(team_size), refuse_(std::move(refuse)) {}
+  ReturnCode_t create_content_filter(const char* /*filter_class*/, const char* type_name,
+                                     const dds::TopicDataType* /*type*/, const char* /*expression*/,
+                                     const ParameterSeq& /*parameters*/,
+                                     dds::IContentFilter*& filter) override {
+    const std::string what =
+        std::string(type_name).find("AgentState") != std::string::npos ? "state"
+        : std::string(type_name).find("Region") != std::string::npos   ? "region"
+                                                                       : "trajectory";
+    delete static_cast<TeamIdFilter*>(filter);  // the old one, when the expression changes
+    filter = new TeamIdFilter(team_size_, [this, what](int id) { refuse_(what.c_str(), id); });
+    return ReturnCode_t::RETCODE_OK;
+  }
+  ReturnCode_t delete_content_filter(const char* /*filter_class*/,
+                                     dds::IContentFilter* filter) override {
+    delete static_cast<TeamIdFilter*>(filter);
+    return ReturnCode_t::RETCODE_OK;
+  }
+
+ private:
+  int team_size_;
+  std::function<void(const char* topic, int id)> refuse_;
+};
+#pragma GCC diagnostic pop
+
+constexpr const char* kTeamIdFilter = "SPRR_TEAM_ID";
+
+/// Forwards the participant's discovery and authentication events to the node.
+class ParticipantListener : public dds::DomainParticipantListener {
+ public:
+  ParticipantListener(std::function<void(const rtps::WriterDiscoveryInfo&)> on_writer,
+                      std::function<void(const rtps::ParticipantAuthenticationInfo&)> on_auth)
+      : on_writer_(std::move(on_writer)), on_auth_(std::move(on_auth)) {}
+  void on_publisher_discovery(dds::DomainParticipant* /*participant*/,
+                              rtps::WriterDiscoveryInfo&& info) override {
+    on_writer_(info);
+  }
+  void onParticipantAuthentication(dds::DomainParticipant* /*participant*/,
+                                   rtps::ParticipantAuthenticationInfo&& info) override {
+    on_auth_(info);
+  }
+
+ private:
+  std::function<void(const rtps::WriterDiscoveryInfo&)> on_writer_;
+  std::function<void(const rtps::ParticipantAuthenticationInfo&)> on_auth_;
+};
+
 /// Forwards a reader's events to the node.
 class ReaderListener : public dds::DataReaderListener {
  public:
@@ -121,6 +224,23 @@ int SenderOf(const msgs::AgentState& m) { return m.id(); }
 int SenderOf(const msgs::Region& m) { return m.id(); }
 int SenderOf(const msgs::Trajectory& m) { return m.id(); }
 int SenderOf(const msgs::MissionStatus& /*m*/) { return -1; }
+
+/// The partition a writer must publish in to speak for the sample's sender.
+std::string PartitionFor(const msgs::AgentState& m) { return MemberName(m.id()); }
+std::string PartitionFor(const msgs::Region& m) { return MemberName(m.id()); }
+std::string PartitionFor(const msgs::Trajectory& m) { return MemberName(m.id()); }
+std::string PartitionFor(const msgs::MissionStatus& /*m*/) { return MemberName(kRefereeMember); }
+
+/// Readers' partitions: every drone's and the referee's.
+constexpr const char* kDronePartitions = "drone*";
+constexpr const char* kRefereePartition = "referee";
+
+template <typename T>
+std::string Str(const T& value) {
+  std::ostringstream out;
+  out << value;
+  return out.str();
+}
 
 /// The gate's name of a writer: its 16-byte GUID.
 WriterId WriterIdOf(const rtps::GUID_t& guid) {
@@ -254,7 +374,15 @@ struct DdsNode::Impl {
   dds::Subscriber* subscriber = nullptr;
   dds::DataReader* state_reader = nullptr;
   std::vector<std::unique_ptr<ReaderListener>> listeners;
+  std::unique_ptr<ParticipantListener> participant_listener;
+  std::unique_ptr<TeamIdFilterFactory> filter_factory;  // outlives the participant
   rtps::GuidPrefix_t own_prefix;
+
+  /// Every remote writer's partitions, from its discovery data (access control checked them
+  /// against its permissions before matching, with security on).
+  mutable std::mutex writers_mutex;
+  std::map<rtps::GUID_t, std::vector<std::string>> writer_partitions;  // under writers_mutex
+  std::set<std::string> refused_participants;                          // under writers_mutex
 
   Outbox<msgs::AgentState> state_out;
   Outbox<msgs::Region> region_out;
@@ -273,13 +401,20 @@ struct DdsNode::Impl {
   dds::DomainParticipantQos ParticipantQos() const;
   dds::Topic* MakeTopic(dds::TopicDataType* type, const char* name);
   dds::DataWriter* MakeWriter(dds::Topic* topic, const dds::DataWriterQos& qos);
+  dds::TopicDescription* TeamOnly(dds::Topic* topic);
   template <typename Idl, typename Plain, typename Handler>
-  void MakeReader(dds::Topic* topic, const dds::DataReaderQos& qos, Inbox<Idl, Plain>* box,
-                  const char* what, const Handler* handler, dds::DataReader** out);
+  void MakeReader(dds::TopicDescription* topic, const dds::DataReaderQos& qos,
+                  Inbox<Idl, Plain>* box, const char* what, const Handler* handler,
+                  dds::DataReader** out);
   template <typename Idl, typename Plain, typename Handler>
   void Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const char* what,
              const Handler& handler);
   void OnStateMatched(const dds::SubscriptionMatchedStatus& info);
+  void OnWriterDiscovery(const rtps::WriterDiscoveryInfo& info);
+  void OnAuthentication(const rtps::ParticipantAuthenticationInfo& info);
+  /// Empty if `writer` may speak in `partition`; otherwise what it publishes in instead.
+  std::string PartitionRefusal(const rtps::GUID_t& writer, const std::string& partition) const;
+  void AddSecurity(dds::DomainParticipantQos* qos) const;
   template <typename Idl, typename Plain>
   bool Write(Outbox<Idl>* box, const Plain& m);
 };
@@ -292,6 +427,7 @@ dds::DomainParticipantQos DdsNode::Impl::ParticipantQos() const {
   qos.wire_protocol().builtin.discovery_config.leaseDuration_announcementperiod =
       Seconds(net.announcement_period_s);
   if (options.participant_id >= 0) qos.wire_protocol().participant_id = options.participant_id;
+  if (!options.pki_dir.empty()) AddSecurity(&qos);
   switch (net.transport) {
     case NetworkConfig::Transport::kUdp: {
       auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
@@ -352,6 +488,26 @@ dds::DomainParticipantQos DdsNode::Impl::ParticipantQos() const {
   return qos;
 }
 
+void DdsNode::Impl::AddSecurity(dds::DomainParticipantQos* qos) const {
+  const std::string member = options.member.empty() ? options.partition : options.member;
+  const SecurityFiles files = SecurityFilesFor(options.pki_dir, member);
+  CheckCredentials(files, member);
+  auto& properties = qos->properties().properties();
+  const auto set = [&](const char* name, const std::string& value) {
+    properties.emplace_back(name, value);
+  };
+  const auto file = [](const std::string& path) { return "file://" + path; };
+  set("dds.sec.auth.plugin", "builtin.PKI-DH");
+  set("dds.sec.auth.builtin.PKI-DH.identity_ca", file(files.identity_ca));
+  set("dds.sec.auth.builtin.PKI-DH.identity_certificate", file(files.certificate));
+  set("dds.sec.auth.builtin.PKI-DH.private_key", file(files.private_key));
+  set("dds.sec.access.plugin", "builtin.Access-Permissions");
+  set("dds.sec.access.builtin.Access-Permissions.permissions_ca", file(files.permissions_ca));
+  set("dds.sec.access.builtin.Access-Permissions.governance", file(files.governance));
+  set("dds.sec.access.builtin.Access-Permissions.permissions", file(files.permissions));
+  set("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
 dds::Topic* DdsNode::Impl::MakeTopic(dds::TopicDataType* type, const char* name) {
   dds::TypeSupport support(type);
   if (support.register_type(participant) != ReturnCode_t::RETCODE_OK) {
@@ -365,14 +521,39 @@ dds::Topic* DdsNode::Impl::MakeTopic(dds::TopicDataType* type, const char* name)
 
 dds::DataWriter* DdsNode::Impl::MakeWriter(dds::Topic* topic, const dds::DataWriterQos& qos) {
   dds::DataWriter* writer = publisher->create_datawriter(topic, qos, nullptr);
+  if (writer == nullptr && !options.pki_dir.empty()) {
+    const std::string member = options.member.empty() ? options.partition : options.member;
+    throw InputError("security: the permissions of " + member + " (" +
+                     SecurityFilesFor(options.pki_dir, member).permissions +
+                     ") do not allow writing " + topic->get_name() + " in partition '" +
+                     options.partition + "'");
+  }
   if (writer == nullptr) {
     throw std::runtime_error("DDS: cannot create writer on " + topic->get_name());
   }
   return writer;
 }
 
+dds::TopicDescription* DdsNode::Impl::TeamOnly(dds::Topic* topic) {
+  if (!filter_factory) {
+    const int team =
+        gate.limits().roles.empty() ? kMaxDrones : static_cast<int>(gate.limits().roles.size());
+    filter_factory = std::make_unique<TeamIdFilterFactory>(team, [this](const char* what, int id) {
+      gate.Refuse(Reject::kBadId, what, id, SystemNowNs(), "not a drone of the team; filtered");
+    });
+    if (participant->register_content_filter_factory(kTeamIdFilter, filter_factory.get()) !=
+        ReturnCode_t::RETCODE_OK)
+      throw std::runtime_error("DDS: cannot register the team id filter");
+  }
+  dds::ContentFilteredTopic* filtered = participant->create_contentfilteredtopic(
+      topic->get_name() + "/team", topic, "id in team", {}, kTeamIdFilter);
+  if (filtered == nullptr)
+    throw std::runtime_error("DDS: cannot filter " + topic->get_name() + " by team id");
+  return filtered;
+}
+
 template <typename Idl, typename Plain, typename Handler>
-void DdsNode::Impl::MakeReader(dds::Topic* topic, const dds::DataReaderQos& qos,
+void DdsNode::Impl::MakeReader(dds::TopicDescription* topic, const dds::DataReaderQos& qos,
                                Inbox<Idl, Plain>* box, const char* what, const Handler* handler,
                                dds::DataReader** out) {
   std::function<void(const dds::SubscriptionMatchedStatus&)> on_match;
@@ -412,10 +593,15 @@ void DdsNode::Impl::Create() {
     reserved_id = true;
   }
   DisableIntraprocessDelivery();
+  participant_listener = std::make_unique<ParticipantListener>(
+      [this](const rtps::WriterDiscoveryInfo& info) { OnWriterDiscovery(info); },
+      [this](const rtps::ParticipantAuthenticationInfo& info) { OnAuthentication(info); });
   participant = dds::DomainParticipantFactory::get_instance()->create_participant(
-      static_cast<dds::DomainId_t>(domain), participant_qos, nullptr, dds::StatusMask::none());
+      static_cast<dds::DomainId_t>(domain), participant_qos, participant_listener.get(),
+      dds::StatusMask::none());
   if (participant == nullptr) {
     std::string what = "DDS: cannot create participant";
+    if (!options.pki_dir.empty()) what = "DDS Security refused the credentials: " + what;
     if (!options.name.empty()) what += " '" + options.name + "'";
     what += " on domain " + std::to_string(domain);
     if (options.participant_id >= 0) {
@@ -430,14 +616,30 @@ void DdsNode::Impl::Create() {
   dds::Topic* trajectory = MakeTopic(new msgs::TrajectoryPubSubType(), kTrajectoryTopic);
   dds::Topic* mission = MakeTopic(new msgs::MissionStatusPubSubType(), kMissionTopic);
 
-  publisher = participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT, nullptr);
-  subscriber = participant->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT, nullptr);
+  dds::PublisherQos publisher_qos = dds::PUBLISHER_QOS_DEFAULT;
+  if (!options.partition.empty()) publisher_qos.partition().push_back(options.partition.c_str());
+  dds::SubscriberQos subscriber_qos = dds::SUBSCRIBER_QOS_DEFAULT;
+  subscriber_qos.partition().push_back(kDronePartitions);
+  subscriber_qos.partition().push_back(kRefereePartition);
+  // Without security a writer in the default partition is heard too, and refused loudly
+  // (kUnauthorised) rather than never matched in silence; with it, every writer is a member.
+  if (options.pki_dir.empty()) subscriber_qos.partition().push_back("");
+  publisher = participant->create_publisher(publisher_qos, nullptr);
+  subscriber = participant->create_subscriber(subscriber_qos, nullptr);
   if (publisher == nullptr || subscriber == nullptr) {
     throw std::runtime_error("DDS: cannot create publisher or subscriber on domain " +
                              std::to_string(domain));
   }
   const NetworkConfig& net = options.network;
-  if (options.publish_state) state_out.writer = MakeWriter(state, StateWriterQos(net));
+  if (options.publish_state) {
+    dds::DataWriterQos qos = StateWriterQos(net);
+    if (options.state_writer_instances > 0) {
+      qos.resource_limits().max_instances = options.state_writer_instances;
+      qos.resource_limits().max_samples_per_instance = 1;
+      qos.resource_limits().max_samples = options.state_writer_instances;
+    }
+    state_out.writer = MakeWriter(state, qos);
+  }
   if (options.publish_region) region_out.writer = MakeWriter(region, BestEffortWriterQos());
   if (options.publish_trajectory) {
     trajectory_out.writer = MakeWriter(trajectory, BestEffortWriterQos());
@@ -447,13 +649,15 @@ void DdsNode::Impl::Create() {
   // Readers last: from here on samples flow, and everything they touch exists.
   dds::DataReader* unused = nullptr;
   if (options.subscribe_state) {
-    MakeReader(state, StateReaderQos(net), &state_in, "state", &handlers.on_state, &state_reader);
+    MakeReader(TeamOnly(state), StateReaderQos(net), &state_in, "state", &handlers.on_state,
+               &state_reader);
   }
   if (options.subscribe_region) {
-    MakeReader(region, BestEffortReaderQos(), &region_in, "region", &handlers.on_region, &unused);
+    MakeReader(TeamOnly(region), BestEffortReaderQos(), &region_in, "region", &handlers.on_region,
+               &unused);
   }
   if (options.subscribe_trajectory) {
-    MakeReader(trajectory, BestEffortReaderQos(), &trajectory_in, "trajectory",
+    MakeReader(TeamOnly(trajectory), BestEffortReaderQos(), &trajectory_in, "trajectory",
                &handlers.on_trajectory, &unused);
   }
   if (options.subscribe_mission) {
@@ -486,6 +690,43 @@ void DdsNode::Impl::OnStateMatched(const dds::SubscriptionMatchedStatus& info) {
   }
 }
 
+void DdsNode::Impl::OnWriterDiscovery(const rtps::WriterDiscoveryInfo& info) {
+  const rtps::GUID_t guid = info.info.guid();
+  std::lock_guard<std::mutex> lock(writers_mutex);
+  if (info.status == rtps::WriterDiscoveryInfo::REMOVED_WRITER) {
+    writer_partitions.erase(guid);
+  } else {
+    writer_partitions[guid] = info.info.m_qos.m_partition.getNames();
+  }
+}
+
+void DdsNode::Impl::OnAuthentication(const rtps::ParticipantAuthenticationInfo& info) {
+  if (info.status != rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT) return;
+  const std::string who = Str(info.guid.guidPrefix);
+  {
+    std::lock_guard<std::mutex> lock(writers_mutex);
+    if (!refused_participants.insert(who).second) return;  // one line per participant
+  }
+  std::fprintf(stderr,
+               "%s: refused participant %s: authentication failed (no valid certificate of "
+               "this run's identity CA)\n",
+               options.name.c_str(), who.c_str());
+  std::fflush(stderr);
+}
+
+std::string DdsNode::Impl::PartitionRefusal(const rtps::GUID_t& writer,
+                                            const std::string& partition) const {
+  std::lock_guard<std::mutex> lock(writers_mutex);
+  const auto it = writer_partitions.find(writer);
+  if (it == writer_partitions.end()) return "writer " + Str(writer) + " was never discovered";
+  const std::vector<std::string>& names = it->second;
+  if (names.size() == 1 && names.front() == partition) return "";
+  std::string in;
+  for (const std::string& n : names) in += (in.empty() ? "'" : ", '") + n + "'";
+  if (in.empty() || in == "''") in = "the default partition";
+  return "writer " + Str(writer) + " publishes in " + in + ", not '" + partition + "'";
+}
+
 template <typename Idl, typename Plain, typename Handler>
 void DdsNode::Impl::Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const char* what,
                           const Handler& handler) {
@@ -499,6 +740,11 @@ void DdsNode::Impl::Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const
     const Reject converted = FromIdl(box->idl, &box->plain);
     if (converted != Reject::kNone) {
       gate.Refuse(converted, what, SenderOf(box->idl), now_ns);
+      continue;
+    }
+    const std::string refusal = PartitionRefusal(writer, PartitionFor(box->idl));
+    if (!refusal.empty()) {
+      gate.Refuse(Reject::kUnauthorised, what, SenderOf(box->idl), now_ns, refusal.c_str());
       continue;
     }
     if (gate.Admit(box->plain, WriterIdOf(writer), now_ns) != Reject::kNone) continue;

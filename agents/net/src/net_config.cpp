@@ -1,5 +1,7 @@
 #include "sprr/agents/net/net_config.h"
 
+#include "sprr/agents/config/cli.h"
+
 namespace sprr::agents {
 
 DdsOptions DdsOptionsFor(const Scenario& scenario, int domain_id, int participant_id,
@@ -15,7 +17,20 @@ DdsOptions DdsOptionsFor(const Scenario& scenario, int domain_id, int participan
   o.domain_id = domain_id;
   o.participant_id = participant_id;
   o.name = name;
+  // A tool shares the referee's host but not its partition: it chooses its own.
+  if (participant_id == kRefereeParticipantId || member != kRefereeMember)
+    o.partition = MemberName(member);
   return o;
+}
+
+std::string PkiFor(const Scenario& scenario, const std::string& pki_arg) {
+  if (scenario.security && pki_arg.empty())
+    throw InputError("security is on in " + scenario.source_path +
+                     ": --pki DIR is needed (make one with deploy/security/make-pki.sh)");
+  if (!scenario.security && !pki_arg.empty())
+    throw InputError("--pki " + pki_arg + ": security is off in " + scenario.source_path +
+                     " (set security: on to use it)");
+  return pki_arg;
 }
 
 }  // namespace sprr::agents

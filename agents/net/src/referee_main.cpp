@@ -27,10 +27,12 @@ class DdsRefereeLink final : public RefereeLink {
   DdsNode* node_ = nullptr;
 };
 
-int Run(const std::string& scenario_path, int domain_arg, const std::string& out, bool quiet) {
+int Run(const std::string& scenario_path, int domain_arg, const std::string& out, bool quiet,
+        const std::string& pki) {
   if (!out.empty()) CheckOutputFolder("--out", out);
   const Scenario scenario = LoadScenario(scenario_path);
   const int domain = DomainFor(scenario, domain_arg);
+  const std::string pki_dir = PkiFor(scenario, pki);
   const perception::World world = LoadScenarioMap(scenario);
   const perception::KdTree tree(world.points);
   SystemClock clock;
@@ -41,6 +43,7 @@ int Run(const std::string& scenario_path, int domain_arg, const std::string& out
   DdsRefereeLink link;
   RefereeNode referee(scenario.mission, world, &tree, &link, &clock, options);
   DdsOptions dds = DdsOptionsFor(scenario, domain, kRefereeParticipantId, "referee");
+  dds.pki_dir = pki_dir;
   dds.publish_mission = true;
   dds.subscribe_state = true;
   // Regions are checked and counted like every sample on the wire, but their content is not
@@ -59,7 +62,7 @@ int Run(const std::string& scenario_path, int domain_arg, const std::string& out
 
 int main(int argc, char** argv) {
   namespace agents = sprr::agents;
-  std::string scenario, out;
+  std::string scenario, out, pki;
   int domain = -1;
   bool quiet = false;
   CLI::App app{
@@ -69,7 +72,9 @@ int main(int argc, char** argv) {
   agents::AddScenarioOptions(app, &scenario, &domain);
   app.add_option("--out", out, "run folder for referee.csv, events.csv, referee.json");
   app.add_flag("--quiet", quiet, "no progress lines");
+  agents::AddPkiOption(app, &pki);
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();
-  return agents::RunTool("sprr_referee", [&] { return agents::Run(scenario, domain, out, quiet); });
+  return agents::RunTool("sprr_referee",
+                         [&] { return agents::Run(scenario, domain, out, quiet, pki); });
 }

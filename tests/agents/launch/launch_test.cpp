@@ -8,11 +8,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -41,7 +43,7 @@ std::string ReadFile(const fs::path& p) {
 // The default scenario with its airframe made absolute and the launch section replaced.
 fs::path WriteScenario(const fs::path& dir, const std::string& start_delays,
                        const std::string& faults, double peer_wait_s = 20.0, int pursuers = 4,
-                       int t_limit_s = 120) {
+                       int t_limit_s = 120, const std::string& extra_yaml = "") {
   std::string text = ReadFile(RepoRoot() / "deploy/scenarios/default.yaml");
   text = std::regex_replace(text, std::regex("pursuers: 4 "),
                             "pursuers: " + std::to_string(pursuers) + " ");
@@ -54,6 +56,7 @@ fs::path WriteScenario(const fs::path& dir, const std::string& start_delays,
   text = std::regex_replace(text, std::regex("start_delay_s: \\{\\}"),
                             "start_delay_s: " + start_delays);
   text = std::regex_replace(text, std::regex("faults: \\[\\]"), "faults: " + faults);
+  text += extra_yaml;
   fs::create_directories(dir);
   const fs::path path = dir / "scenario.yaml";
   std::ofstream(path) << text;
@@ -72,21 +75,106 @@ struct LaunchRun {
   fs::path dir;
 };
 
-LaunchRun Launch(const std::string& name, int domain, const std::string& start_delays = "{}",
-                 const std::string& faults = "[]", double peer_wait_s = 20.0, int pursuers = 4,
-                 int t_limit_s = 120) {
-  LaunchRun run;
+/// A test's folder, emptied.
+fs::path FreshFolder(const std::string& name) {
   const fs::path base = fs::path(::testing::TempDir()) / ("sprr_launch_" + name);
   fs::remove_all(base);
+  fs::create_directories(base);
+  return base;
+}
+
+/// extra_yaml is appended to the scenario (e.g. "security: on"), extra_args to the launcher's
+/// command line. The test's folder is not emptied (it may hold the test's PKI).
+LaunchRun Launch(const std::string& name, int domain, const std::string& start_delays = "{}",
+                 const std::string& faults = "[]", double peer_wait_s = 20.0, int pursuers = 4,
+                 int t_limit_s = 120, const std::string& extra_yaml = "",
+                 const std::vector<std::string>& extra_args = {}) {
+  LaunchRun run;
+  const fs::path base = fs::path(::testing::TempDir()) / ("sprr_launch_" + name);
+  fs::create_directories(base);
   const fs::path scenario =
-      WriteScenario(base, start_delays, faults, peer_wait_s, pursuers, t_limit_s);
+      WriteScenario(base, start_delays, faults, peer_wait_s, pursuers, t_limit_s, extra_yaml);
   run.dir = base / "run";
-  run.exit_code = RunCommand({(BinDir() / "sprr_launch").string(), scenario.string(), "--out",
-                              run.dir.string(), "--domain", std::to_string(domain)},
-                             base / "launch.log");
+  fs::remove_all(run.dir);
+  std::vector<std::string> args = {(BinDir() / "sprr_launch").string(),
+                                   scenario.string(),
+                                   "--out",
+                                   run.dir.string(),
+                                   "--domain",
+                                   std::to_string(domain)};
+  args.insert(args.end(), extra_args.begin(), extra_args.end());
+  run.exit_code = RunCommand(args, base / "launch.log");
   const fs::path summary = run.dir / "summary.json";
   if (fs::exists(summary)) run.summary = nlohmann::json::parse(ReadFile(summary), nullptr, false);
   return run;
+}
+
+/// sprr_rogue processes of one test, each with its own log in the test's folder; ended with
+/// SIGINT (and reaped) when the test is over, however it ends.
+class Rogues {
+ public:
+  Rogues(fs::path folder, fs::path scenario, int domain)
+      : folder_(std::move(folder)), scenario_(std::move(scenario)), domain_(domain) {}
+  ~Rogues() { Stop(); }
+  /// SIGINT to each (they print what they sent and exit), then reaps them.
+  void Stop() {
+    for (const pid_t pid : pids_) kill(pid, SIGINT);
+    for (const pid_t pid : pids_) waitpid(pid, nullptr, 0);
+    pids_.clear();
+  }
+  Rogues(const Rogues&) = delete;
+  Rogues& operator=(const Rogues&) = delete;
+
+  /// Starts one with these arguments (after --scenario, --domain and --duration 200); its
+  /// output goes to rogue_<name>.log.
+  void Start(const std::string& name, const std::vector<std::string>& args) {
+    std::vector<std::string> argv = {(BinDir() / "sprr_rogue").string(),
+                                     "--scenario",
+                                     scenario_.string(),
+                                     "--domain",
+                                     std::to_string(domain_),
+                                     "--duration",
+                                     "200"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    const std::string log = (folder_ / ("rogue_" + name + ".log")).string();
+    const pid_t pid = fork();
+    if (pid == 0) {
+      std::FILE* f = std::fopen(log.c_str(), "w");
+      if (f != nullptr) {
+        dup2(fileno(f), STDOUT_FILENO);
+        dup2(fileno(f), STDERR_FILENO);
+      }
+      std::vector<char*> raw;
+      for (std::string& a : argv) raw.push_back(a.data());
+      raw.push_back(nullptr);
+      execv(raw[0], raw.data());
+      _exit(127);
+    }
+    if (pid > 0) pids_.push_back(pid);
+  }
+
+ private:
+  fs::path folder_;
+  fs::path scenario_;
+  int domain_;
+  std::vector<pid_t> pids_;
+};
+
+/// Where a drone was at mission time t, from its own CSV log (the first row at or after t).
+std::optional<Eigen::Vector3d> LoggedPosition(const fs::path& csv, double t) {
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);  // header: t_s,id,role,x,y,z,...
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::string t_s, id, role, x, y, z;
+    if (!std::getline(row, t_s, ',') || !std::getline(row, id, ',') ||
+        !std::getline(row, role, ',') || !std::getline(row, x, ',') || !std::getline(row, y, ',') ||
+        !std::getline(row, z, ','))
+      continue;
+    if (std::stod(t_s) >= t) return Eigen::Vector3d(std::stod(x), std::stod(y), std::stod(z));
+  }
+  return std::nullopt;
 }
 
 // What every run of the default scenario must show, whatever was done to it: a summary, safety,
@@ -147,35 +235,29 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
 
 TEST(LaunchTest, LateDroneJoinsInFlightAndMalformedSamplesAreDroppedAndCounted) {
   // GIVEN the default scenario whose referee waits only 3 s, with pursuer 2 started 8 s after
-  // the others (so after the start), and a rogue process publishing malformed samples into
-  // the same domain throughout the run, among them samples under drone 0's id
+  // the others (so after the start), a rogue process publishing malformed samples into the
+  // same domain throughout the run, among them samples under drone 0's id, and a second one
+  // that publishes "aborted" with the mission's epoch once the mission has started, and a third
+  // that writes under 256 ids beyond the team from before the start, enough to fill every
+  // keyed reader (security is off: the receivers' checks are the only wall)
   constexpr int kDomain = 221;
-  const fs::path base = fs::path(::testing::TempDir()) / "sprr_launch_rogue";
-  fs::remove_all(base);
+  const fs::path base = FreshFolder("late");
   const fs::path scenario = WriteScenario(base / "rogue", "{2: 8.0}", "[]", 3.0);
-  const pid_t rogue = fork();
-  if (rogue == 0) {
-    const std::string bin = (BinDir() / "sprr_rogue").string();
-    const std::string sc = scenario.string();
-    std::FILE* f = std::fopen((base / "rogue.log").c_str(), "w");
-    if (f != nullptr) dup2(fileno(f), STDOUT_FILENO);
-    execl(bin.c_str(), bin.c_str(), "--scenario", sc.c_str(), "--domain", "221", "--duration", "40",
-          "--rate", "20", "--target", "0", static_cast<char*>(nullptr));
-    _exit(127);
-  }
+  Rogues rogues(base, scenario, kDomain);
+  rogues.Start("malformed", {"--rate", "20", "--target", "0"});
+  rogues.Start("hijack", {"--mission", "abort", "--rate", "20"});
+  rogues.Start("flood", {"--flood-instances", "--rate", "200"});
   // WHEN the launcher runs it
   // (A 6 s wait: with 3 s, two of these runs starting at once on 2 cores had the evader ready
   // only after the wait, and the referee aborted; drone 2, 8 s late, still misses the start.)
   const LaunchRun run = Launch("late", kDomain, "{2: 8.0}", "[]", 6.0);
-  kill(rogue, SIGINT);
-  int status = 0;
-  waitpid(rogue, &status, 0);
-  // THEN the mission started without pursuer 2, which joined in flight; the run stays safe with
-  // every process exiting 0; and the malformed samples were dropped and counted by their
-  // reasons. (Capture is the default run's test: in one fresh-clone CI run of 5 this team
-  // closed to 0.41 m and then hovered 0.6-0.8 m from the evader until the time limit, a real-time
-  // endgame stall the simulator's 1-2 % of uncaptured trials also show; here it would only make
-  // a test of joining and rejecting fail by chance.)
+  // THEN the mission started without pursuer 2, which joined in flight (heard in spite of the
+  // flood); the run stays safe with
+  // every process exiting 0 (none obeyed the hijacker's abort); and the malformed samples
+  // were dropped and counted by their reasons. (Capture is the default run's test: in one
+  // fresh-clone CI run of 5 this team closed to 0.41 m and then hovered 0.6-0.8 m from the evader
+  // until the time limit, a real-time endgame stall the simulator's 1-2 % of uncaptured trials also
+  // show; here it would only make a test of joining and rejecting fail by chance.)
   EXPECT_TRUE(run.exit_code == 0 || run.exit_code == 1) << run.exit_code;
   ExpectSafeRun(run);
   ASSERT_TRUE(run.summary.is_object());
@@ -189,8 +271,78 @@ TEST(LaunchTest, LateDroneJoinsInFlightAndMalformedSamplesAreDroppedAndCounted) 
   EXPECT_GT(s.value("rejected_messages", 0), 0);
   const auto& by = s["rejected_by_reason"];
   for (const char* reason : {"nan", "outside_q", "speed", "future_stamp", "unknown_role",
-                             "role_mismatch", "bad_id", "oversized", "spoofed_id"})
+                             "role_mismatch", "bad_id", "oversized", "unauthorised", "spoofed_id"})
     EXPECT_GT(by.value(reason, 0), 0) << reason << ": " << by.dump();
+  // (the abort, from a writer other than the one that started the epoch, is the spoofed one)
+  EXPECT_NE(ReadFile(run.dir / "drone_0.log").find("dropped mission from drone -1: spoofed_id"),
+            std::string::npos);
+  for (const auto& p : s["processes"]) EXPECT_EQ(p.value("exit_code", -1), 0) << p.dump();
+}
+
+TEST(LaunchTest, SecuredRunCapturesWhileEveryImpostorFails) {
+  // GIVEN the default scenario with security on and its PKI made beforehand (as for drones on
+  // several machines), pursuer 0 started 8 s late, and impostors on the same domain from
+  // before the start: without keys, one claiming pursuer 0 next to the evader (a fake
+  // capture), one claiming the evader (a ghost), one waiting to abort the mission, one
+  // flooding the readers with ids; with a foreign PKI's keys, one claiming pursuer 0; with
+  // pursuer 2's own keys, one claiming the evader from its own partition
+  constexpr int kDomain = 223;
+  const fs::path base = FreshFolder("secured");
+  const std::string make_pki = (RepoRoot() / "deploy/security/make-pki.sh").string();
+  ASSERT_EQ(
+      std::system(
+          (make_pki + " --out " + (base / "pki").string() + " --drones 5 > /dev/null").c_str()),
+      0);
+  ASSERT_EQ(
+      std::system(
+          (make_pki + " --out " + (base / "foreign").string() + " --drones 5 > /dev/null").c_str()),
+      0);
+  const fs::path scenario = WriteScenario(base, "{0: 8.0}", "[]", 20.0, 4, 120, "security: on\n");
+  Rogues rogues(base, scenario, kDomain);
+  rogues.Start("fake_capture", {"--impersonate", "0"});
+  rogues.Start("ghost_evader", {"--fake-evader"});
+  rogues.Start("hijack", {"--mission", "abort"});
+  rogues.Start("flood", {"--flood-instances", "--rate", "200"});
+  rogues.Start("foreign",
+               {"--impersonate", "0", "--pki", (base / "foreign").string(), "--as", "drone0"});
+  rogues.Start("insider", {"--fake-evader", "--pki", (base / "pki").string(), "--as", "drone2",
+                           "--partition", "drone2"});
+  // WHEN the launcher runs it with that PKI
+  const LaunchRun run = Launch("secured", kDomain, "{0: 8.0}", "[]", 20.0, 4, 120, "security: on\n",
+                               {"--pki", (base / "pki").string()});
+  rogues.Stop();
+  // THEN the referee waited for the real pursuer 0 and the run captured safely, by a real
+  // pursuer next to the real evader by the drones' own logs
+  EXPECT_EQ(run.exit_code, 0);
+  ExpectSafeCapture(run);
+  const auto& s = run.summary;
+  ASSERT_TRUE(s.is_object());
+  EXPECT_EQ(s["missing_at_start"], nlohmann::json::array()) << s["missing_at_start"].dump();
+  const std::string events = ReadFile(run.dir / "events.csv");
+  std::smatch ready;
+  ASSERT_TRUE(std::regex_search(events, ready, std::regex("\\n([0-9.]+),drone_ready,0,")));
+  EXPECT_GE(std::stod(ready[1].str()), 8.0) << "the referee heard a pursuer 0 before it started";
+  const int by = s.value("captured_by", -1);
+  ASSERT_GE(by, 0);
+  const double t = s.value("capture_time_s", -1.0);
+  const auto pursuer = LoggedPosition(run.dir / ("drone_" + std::to_string(by) + ".csv"), t);
+  const auto evader = LoggedPosition(run.dir / "drone_4.csv", t);
+  ASSERT_TRUE(pursuer && evader);
+  EXPECT_LE((*pursuer - *evader).norm(), s.value("r_capture_m", 0.0) + 0.05);
+  // AND no keyless or foreign impostor was ever heard (authentication refused them, logged at
+  // the receivers), the insider's claim was refused as unauthorised, and nothing else was
+  // refused: no other sample reached any receiver
+  const auto& reasons = s["rejected_by_reason"];
+  EXPECT_GT(reasons.value("unauthorised", 0), 0) << reasons.dump();
+  EXPECT_EQ(s.value("rejected_messages", -1), reasons.value("unauthorised", 0)) << reasons.dump();
+  for (const char* log : {"drone_1.log", "drone_4.log"}) {
+    const std::string text = ReadFile(run.dir / log);
+    EXPECT_NE(text.find("refused participant"), std::string::npos) << log;
+    EXPECT_NE(text.find("unauthorised (writer"), std::string::npos) << log;
+  }
+  EXPECT_NE(ReadFile(base / "rogue_hijack.log").find("never heard a started mission"),
+            std::string::npos)
+      << "the keyless hijacker heard the mission's epoch";
 }
 
 TEST(LaunchTest, KilledDroneIsNoticedWithinASecondAndTheRestCapture) {

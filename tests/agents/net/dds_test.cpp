@@ -15,6 +15,7 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <functional>
@@ -44,11 +45,13 @@ NetworkConfig LoopbackUdp() {
   return net;
 }
 
+// A node named as a member ("drone2", "referee") writes in that member's partition.
 DdsOptions Options(int domain, const std::string& name) {
   DdsOptions o;
   o.network = LoopbackUdp();
   o.domain_id = domain;
   o.name = name;
+  o.partition = name;
   return o;
 }
 
@@ -252,7 +255,8 @@ TEST(DdsNode, LateJoinerReceivesMissionStatus) {
 /// A participant that writes raw generated samples, as a rogue process would.
 class RogueWriter {
  public:
-  RogueWriter(int domain, const NetworkConfig& net) {
+  /// partition: its publisher's (empty = the default partition).
+  RogueWriter(int domain, const NetworkConfig& net, const std::string& partition) {
     dds::DomainParticipantQos qos = dds::PARTICIPANT_QOS_DEFAULT;
     qos.name("rogue");
     auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
@@ -276,7 +280,9 @@ class RogueWriter {
                                                    dds::TOPIC_QOS_DEFAULT);
     dds::Topic* region = participant_->create_topic("sprr/region", region_type.get_type_name(),
                                                     dds::TOPIC_QOS_DEFAULT);
-    dds::Publisher* publisher = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+    dds::PublisherQos pqos = dds::PUBLISHER_QOS_DEFAULT;
+    if (!partition.empty()) pqos.partition().push_back(partition.c_str());
+    dds::Publisher* publisher = participant_->create_publisher(pqos);
     dds::DataWriterQos wqos = dds::DATAWRITER_QOS_DEFAULT;
     wqos.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
     wqos.history().depth = 1;
@@ -304,14 +310,15 @@ class RogueWriter {
 };
 
 TEST(DdsNode, RogueSamplesAreCountedByReasonAndGoodOnesStillFlow) {
-  // GIVEN drone 1 subscribing state and region, and a rogue writer on the same domain
+  // GIVEN drone 1 subscribing state and region, and a rogue writer on the same domain, in
+  // drone 2's partition
   constexpr int kDomain = 213;
   DdsOptions sub = Options(kDomain, "drone1");
   sub.subscribe_state = true;
   sub.subscribe_region = true;
   Received got;
   DdsNode drone(sub, Limits(1), got.Handlers());
-  RogueWriter rogue(kDomain, sub.network);
+  RogueWriter rogue(kDomain, sub.network, "drone2");
   ASSERT_TRUE(RetryUntil([&] { return drone.MatchedPeers() == 1; }));
 
   std::uint32_t seq = 100;
@@ -327,8 +334,8 @@ TEST(DdsNode, RogueSamplesAreCountedByReasonAndGoodOnesStillFlow) {
     };
   };
 
-  // WHEN the rogue sends a role of 7, a region of 1000 halfspaces, the receiver's own id,
-  // id 99 and a NaN position
+  // WHEN the rogue sends a role of 7, a region of 1000 halfspaces, the receiver's own id (not
+  // its partition's), id 99 and a NaN position
   // THEN each is dropped and counted under its own reason
   EXPECT_TRUE(rejects_until_counted(Reject::kUnknownRole,
                                     bad_state([](msgs::AgentState* m) { m->role(7); })));
@@ -342,8 +349,8 @@ TEST(DdsNode, RogueSamplesAreCountedByReasonAndGoodOnesStillFlow) {
     ToIdl(region, &idl);
     rogue.Write(idl);
   }));
-  EXPECT_TRUE(
-      rejects_until_counted(Reject::kSpoofedId, bad_state([](msgs::AgentState* m) { m->id(1); })));
+  EXPECT_TRUE(rejects_until_counted(Reject::kUnauthorised,
+                                    bad_state([](msgs::AgentState* m) { m->id(1); })));
   EXPECT_TRUE(
       rejects_until_counted(Reject::kBadId, bad_state([](msgs::AgentState* m) { m->id(99); })));
   EXPECT_TRUE(rejects_until_counted(Reject::kNonFinite, bad_state([](msgs::AgentState* m) {
@@ -371,7 +378,7 @@ TEST(DdsNode, RogueSamplesAreCountedByReasonAndGoodOnesStillFlow) {
   // AND no sample was counted under any other reason
   const RejectCounters r = drone.Rejected();
   EXPECT_EQ(r.total(), r.count(Reject::kUnknownRole) + r.count(Reject::kOversized) +
-                           r.count(Reject::kSpoofedId) + r.count(Reject::kBadId) +
+                           r.count(Reject::kUnauthorised) + r.count(Reject::kBadId) +
                            r.count(Reject::kNonFinite) + r.count(Reject::kStaleStamp));
 }
 

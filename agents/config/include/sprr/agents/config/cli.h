@@ -75,6 +75,15 @@ inline void AddScenarioOptions(CLI::App& app, std::string* scenario, int* domain
       ->check(CLI::Range(0, kMaxDomainId));
 }
 
+/// --pki DIR: the run's keys (deploy/security/make-pki.sh), needed when the scenario's security
+/// is on; the process uses members/<its member>/ and the public files of DIR.
+inline void AddPkiOption(CLI::App& app, std::string* pki) {
+  app.add_option("--pki", *pki,
+                 "PKI folder of a secured run (security: on), made by "
+                 "deploy/security/make-pki.sh; this process uses its own member's keys")
+      ->check(CLI::ExistingDirectory);
+}
+
 /// Parses the command line. Returns -1 when the tool should go on, else the code to exit
 /// with: 0 after --help, kExitBadInput after a parse error (CLI11 has printed why).
 inline int ParseCommandLine(CLI::App& app, int argc, char** argv) {

@@ -72,6 +72,9 @@ struct HostConfig {
 /// A member of a run that a host can run: a drone id, the referee or the discovery server.
 inline constexpr int kRefereeMember = -1;
 inline constexpr int kDiscoveryMember = -2;
+/// A member's name in a secured run's PKI (deploy/security/make-pki.sh) and the DDS partition
+/// its writers publish in: "droneK" for drone K, "referee" for kRefereeMember.
+std::string MemberName(int member);
 
 struct FaultEvent {
   enum class Action : std::uint8_t {
@@ -133,6 +136,10 @@ struct Scenario {
   /// (and the discovery server, if used) on exactly one host; see NetworkFor.
   std::vector<HostConfig> hosts;
   LaunchConfig launch;
+  /// DDS Security (README "Security"): every process authenticates with its own certificate,
+  /// may publish only as itself, and every topic is encrypted. Off: plain DDS, where the
+  /// receivers' checks are the only wall.
+  bool security = false;
 
   int num_drones() const { return mission.num_drones(); }
   int evader_id() const { return mission.evader_id(); }

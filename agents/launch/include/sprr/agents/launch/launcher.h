@@ -150,12 +150,23 @@ class Launcher {
 /// from PATH, its output in run_dir/discovery.log), the referee, then drone 0..n (sprr_agent
 /// --id K --role ...), each with the scenario's start delay, its output in run_dir/drone_<K>.log,
 /// and a clock_offset fault as its --clock-offset-ms. With hosts, each command runs inside its
-/// host (hosts->ExecPrefix).
+/// host (hosts->ExecPrefix). With a PKI (a secured run), the referee and every drone get
+/// --pki: the PKI itself on one host, with hosts the bundle of its own host (PreparePki).
 std::vector<Child> PlanChildren(const Scenario& scenario,
                                 const std::filesystem::path& scenario_file,
                                 const std::filesystem::path& bin_dir,
                                 const std::filesystem::path& run_dir, int domain, bool quiet,
-                                const HostNetwork* hosts = nullptr);
+                                const HostNetwork* hosts = nullptr,
+                                const std::filesystem::path& pki = {});
+
+/// The PKI of a secured run: `given` when not empty (an existing one, e.g. for drones on
+/// several machines), else a fresh one made in run_dir/pki by make_pki (make-pki.sh) for the
+/// referee and every drone. With hosts, a bundle per host in <pki>/hosts/<name> holding only
+/// that host's members' keys. Throws std::runtime_error naming the command that failed and
+/// its output.
+std::filesystem::path PreparePki(const Scenario& scenario, const std::filesystem::path& given,
+                                 const std::filesystem::path& run_dir,
+                                 const std::filesystem::path& make_pki, CommandRunner* commands);
 
 /// sprr_launch's command line.
 struct LaunchArgs {
@@ -164,6 +175,9 @@ struct LaunchArgs {
   std::string bin_dir;  ///< default the folder of the running executable
   int domain = -1;      ///< default network.domain_id, else FreshDomain()
   bool quiet = false;
+  /// security: on only: an existing PKI folder (make-pki.sh); default a fresh one in the run
+  /// folder.
+  std::string pki;
 };
 
 /// The whole run: load and check everything the processes will load (a bad map, start or

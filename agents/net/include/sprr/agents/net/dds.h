@@ -19,14 +19,26 @@
 // the node listens on its own well-known port only, not on the multicast group. Without peers
 // (or with shared memory or the builtin transports) Fast DDS's multicast discovery is used.
 //
+// Partitions: a node's writers publish in its partition (DdsOptions::partition: "droneK" for
+// drone K, "referee" for the referee); readers listen on "drone*" and "referee" (and, without
+// security, the default partition, so that a writer in none is heard and refused loudly).
+//
 // An incoming sample passes, in order: (1) it is not the participant's own (dropped silently:
 // Fast DDS delivers a participant's publications to its own matching readers), (2) FromIdl's
-// structural checks (convert.h), (3) the receiver's gate at now = SystemNowNs(), keyed by the
-// writer's GUID (core/intake.h: validation, order per sender, impostors, implausible motion),
-// the same gate the simulator's memory exchange uses. This stops a process on the domain from
-// moving a live drone or ending the mission; it cannot stop one that speaks first for an id
-// nobody holds yet (that needs DDS Security's authentication). A failure is counted by reason
-// and logged through one RateLimitedLog.
+// structural checks (convert.h), (3) its writer's partition (learnt at discovery, before any
+// sample of that writer can arrive) is exactly "droneK" for a sample claiming drone K and
+// "referee" for a mission status (Reject::kUnauthorised otherwise), (4) the receiver's gate at
+// now = SystemNowNs(), keyed by the writer's GUID (core/intake.h: validation, order per sender,
+// impostors, implausible motion, mission authority), the same gate the simulator's memory
+// exchange uses. A failure is counted by reason and logged through one RateLimitedLog.
+//
+// Without security (3) and (4) stop a process on the domain from moving a live drone or ending
+// a started mission, but not one that speaks first for an id nobody holds yet, and anybody can
+// read every topic. With DdsOptions::pki_dir (security.h) every participant authenticates, the
+// permissions let only drone K's certificate write in partition "droneK" and only the
+// referee's write the mission status, and everything is encrypted: (3) then binds a sample's
+// claimed id to the certificate that signed it. A participant refused by authentication is
+// logged once, naming its GUID.
 
 #include <cstdint>
 #include <functional>
@@ -52,6 +64,17 @@ struct DdsOptions {
   /// given the automatic one the same number.
   int participant_id = -1;
   std::string name;  ///< the participant's name and the prefix of every log line
+  /// The DDS partition of this node's writers: MemberName(K) for drone K, "referee" for the
+  /// referee (security.h); empty = the default partition (which no receiver takes samples from).
+  std::string partition;
+  /// DDS Security: the PKI folder (deploy/security/make-pki.sh's layout); empty = off. The node
+  /// then authenticates as `member` (empty: the partition's member); the constructor checks
+  /// the member's credentials first (CheckCredentials) and throws InputError naming the file.
+  std::string pki_dir;
+  std::string member;
+  /// Instances (ids) the state writer can hold; 0 = Fast DDS's default (10). A drone writes one;
+  /// a tool that writes under many ids needs more.
+  int state_writer_instances = 0;
   bool publish_state = false;
   bool publish_region = false;
   bool publish_trajectory = false;

@@ -16,7 +16,13 @@ inline int DroneParticipantId(int drone_id) { return drone_id + 1; }
 inline constexpr int kToolParticipantId = kMaxDrones + 1;
 
 /// DDS options for a process of this scenario; the publish/subscribe flags are left unset.
+/// The partition is the participant's member (the referee's, drone k's; none for a tool);
+/// security is left off (see PkiFor).
 DdsOptions DdsOptionsFor(const Scenario& scenario, int domain_id, int participant_id,
                          const std::string& name);
+
+/// The PKI folder of a drone or referee process: pki_arg (its --pki). Throws InputError when
+/// the scenario's security is on and there is none, or there is one and security is off.
+std::string PkiFor(const Scenario& scenario, const std::string& pki_arg);
 
 }  // namespace sprr::agents
