@@ -174,6 +174,11 @@ FlightResult MissionRunner::Run() {
             {"resumed", config.drone.id, t_now_s, clock.NowNs(), NsToSeconds(behind_ns)});
         agent.ResetAt(now_tick, agent.position());
         tick = now_tick;
+        if (options_.rejoin_network_after_s > 0.0 &&
+            NsToSeconds(behind_ns) > options_.rejoin_network_after_s) {
+          Say("t = %.2f s: rejoining the network (dropped by the peers meanwhile)", t_now_s);
+          exchange_->Rejoin();
+        }
       }
       agent.Tick(tick, epoch);
       const double t_s = static_cast<double>(tick) * config.control_dt_s;

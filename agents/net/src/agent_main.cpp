@@ -44,7 +44,8 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   std::printf("%s (%s): ready at (%.2f, %.2f, %.2f), domain %d\n", name.c_str(), scenario_role,
               p0.x(), p0.y(), p0.z(), domain);
   std::fflush(stdout);
-  const RunnerOptions options = RunnerOptionsFor(scenario.mission, name);
+  RunnerOptions options = RunnerOptionsFor(scenario.mission, name);
+  options.rejoin_network_after_s = scenario.network.participant_lease_s;
   SystemClock clock;
   const FlightResult flight = MissionRunner(&agent, &exchange, &clock, options, logs.get()).Run();
   if (!out.empty()) WriteReport(out + "/" + DroneReportFile(id), nlohmann::json(flight.report));

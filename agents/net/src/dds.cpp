@@ -107,6 +107,9 @@ class TeamIdFilter final : public dds::IContentFilter {
  public:
   TeamIdFilter(int team_size, std::function<void(int id)> refuse)
       : team_size_(team_size), refuse_(std::move(refuse)) {}
+  virtual ~TeamIdFilter() = default;
+  TeamIdFilter(const TeamIdFilter&) = delete;
+  TeamIdFilter& operator=(const TeamIdFilter&) = delete;
   bool evaluate(const SerializedPayload& payload, const FilterSampleInfo& /*info*/,
                 const GUID_t& /*reader*/) const override {
     // Encapsulation (RTPS 10.5): 2 bytes of representation, 2 of options, then the fields.
@@ -139,6 +142,9 @@ class TeamIdFilterFactory final : public dds::IContentFilterFactory {
  public:
   TeamIdFilterFactory(int team_size, std::function<void(const char* topic, int id)> refuse)
       : team_size_(team_size), refuse_(std::move(refuse)) {}
+  virtual ~TeamIdFilterFactory() = default;
+  TeamIdFilterFactory(const TeamIdFilterFactory&) = delete;
+  TeamIdFilterFactory& operator=(const TeamIdFilterFactory&) = delete;
   ReturnCode_t create_content_filter(const char* /*filter_class*/, const char* type_name,
                                      const dds::TopicDataType* /*type*/, const char* /*expression*/,
                                      const ParameterSeq& /*parameters*/,
@@ -805,9 +811,9 @@ DdsOptions DroneOptions(DdsOptions options) {
 }  // namespace
 
 DdsExchange::DdsExchange(const DdsOptions& options, const ValidationLimits& limits)
-    : store_(std::make_unique<Store>()) {
+    : store_(std::make_unique<Store>()), options_(DroneOptions(options)), limits_(limits) {
   Store* store = store_.get();
-  DdsHandlers handlers;
+  DdsHandlers& handlers = handlers_;
   handlers.on_state = [store](const StateMsg& m, std::int64_t /*received_ns*/) {
     std::lock_guard<std::mutex> lock(store->mutex);
     store->peers[static_cast<std::size_t>(m.id)] = m;
@@ -816,7 +822,14 @@ DdsExchange::DdsExchange(const DdsOptions& options, const ValidationLimits& limi
     std::lock_guard<std::mutex> lock(store->mutex);
     store->mission = m;
   };
-  node_ = std::make_unique<DdsNode>(DroneOptions(options), limits, std::move(handlers));
+  node_ = std::make_unique<DdsNode>(options_, limits_, handlers_);
+}
+
+void DdsExchange::Rejoin() {
+  if (options_.pki_dir.empty()) return;
+  retired_.Add(node_->Rejected());
+  node_.reset();  // first: its participant id and ports are the new one's
+  node_ = std::make_unique<DdsNode>(options_, limits_, handlers_);
 }
 
 DdsExchange::~DdsExchange() { node_.reset(); }
@@ -838,6 +851,10 @@ std::optional<MissionMsg> DdsExchange::Mission() {
   return store_->mission;
 }
 
-RejectCounters DdsExchange::Rejected() { return node_->Rejected(); }
+RejectCounters DdsExchange::Rejected() {
+  RejectCounters all = retired_;
+  all.Add(node_->Rejected());
+  return all;
+}
 
 }  // namespace sprr::agents

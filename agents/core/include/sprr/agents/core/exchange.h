@@ -28,6 +28,10 @@ class Exchange {
   virtual std::optional<MissionMsg> Mission() = 0;
   /// Samples dropped so far, by reason.
   virtual RejectCounters Rejected() = 0;
+  /// After the drone was frozen or starved for longer than its peers wait for a participant:
+  /// join the network afresh if the exchange needs to (a secured DDS participant the others
+  /// have dropped is never taken back by them; a new one is). Nothing by default.
+  virtual void Rejoin() {}
 };
 
 }  // namespace sprr::agents

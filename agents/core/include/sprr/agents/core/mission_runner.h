@@ -60,6 +60,9 @@ struct RunnerOptions {
   /// dropped by every peer (its clock ahead) or every peer's by it (behind): it would fly unseen
   /// or blind, so it refuses to fly.
   double clock_tolerance_s = 0.05;
+  /// > 0: a drone that resumes further behind the mission clock than this (its peers have
+  /// dropped it from the network: the participant lease) calls Exchange::Rejoin.
+  double rejoin_network_after_s = 0.0;
   std::FILE* out = stdout;  ///< progress lines; null for none
   /// Polled once per tick and while waiting; a true ends the mission for this drone.
   std::function<bool()> stop = StopRequested;

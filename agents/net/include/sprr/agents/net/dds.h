@@ -142,6 +142,11 @@ class DdsExchange : public Exchange {
   void PeerStates(std::vector<StateMsg>* out) override;
   std::optional<MissionMsg> Mission() override;
   RejectCounters Rejected() override;
+  /// With security on: a new participant (a new GUID, authenticated afresh) in place of the
+  /// old one, which the peers dropped while this process was frozen and would not take back
+  /// (Fast DDS 2.9 never re-authenticates it). Without security: nothing, a resumed participant
+  /// is taken back as it is. Throws as the constructor does.
+  void Rejoin() override;
 
   /// The node underneath (for waits on discovery).
   const DdsNode& node() const { return *node_; }
@@ -149,6 +154,10 @@ class DdsExchange : public Exchange {
  private:
   struct Store;
   std::unique_ptr<Store> store_;  // written by the node's handlers, so it outlives node_
+  DdsOptions options_;
+  ValidationLimits limits_;
+  DdsHandlers handlers_;
+  RejectCounters retired_;  ///< what the nodes replaced by Rejoin rejected
   std::unique_ptr<DdsNode> node_;
 };
 
