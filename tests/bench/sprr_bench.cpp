@@ -7,6 +7,7 @@
 //                                          flight per 80 configurations, at least one)
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -465,20 +466,40 @@ sprr::agents::Scenario EchoScenario() {
   return sc;
 }
 
-sprr::agents::DdsOptions EchoOptions(int self) {
+/// pki: DDS Security's PKI folder, empty = off.
+sprr::agents::DdsOptions EchoOptions(int self, const std::string& pki) {
   auto o = sprr::agents::DdsOptionsFor(EchoScenario(), kBenchDomain,
                                        sprr::agents::DroneParticipantId(self),
                                        "bench " + std::to_string(self));
   o.publish_state = true;
   o.subscribe_state = true;
+  o.pki_dir = pki;
   return o;
+}
+
+/// This binary, for its child processes.
+std::string SelfPath() { return std::filesystem::read_symlink("/proc/self/exe").string(); }
+
+/// Forks this binary with args; the child dies with its parent.
+pid_t StartChild(std::vector<std::string> args) {
+  const pid_t child = fork();
+  if (child == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    std::string self = SelfPath();
+    std::vector<char*> argv = {self.data()};
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(self.c_str(), argv.data());
+    _exit(127);
+  }
+  return child;
 }
 
 /// The echo child gives up after this long without a ping (its parent died, or it was started
 /// by hand): it never waits for ever.
 constexpr std::int64_t kEchoIdleNs = 10'000'000'000;
 
-int RunDdsEcho() {
+int RunDdsEcho(const std::string& pki) {
   using namespace sprr::agents;
   InstallStopHandlers();
   std::unique_ptr<DdsNode> node;
@@ -491,8 +512,8 @@ int RunDdsEcho() {
     echo.role = Role::kEvader;
     if (node) node->Publish(echo);
   };
-  node =
-      std::make_unique<DdsNode>(EchoOptions(1), ValidationLimitsFor(EchoScenario().mission, 1), h);
+  node = std::make_unique<DdsNode>(EchoOptions(1, pki),
+                                   ValidationLimitsFor(EchoScenario().mission, 1), h);
   bool idle = false;
   while (!StopRequested() && !idle) {
     sprr::agents::SystemClock().SleepUntilNs(SystemNowNs() + 10'000'000);
@@ -509,16 +530,13 @@ int RunDdsEcho() {
   return 0;
 }
 
-Stats BenchDdsStateLatency(const Scene&, int configs) {
+/// The state latency (one way, ms) through an echo child, with DDS Security when pki is set.
+Stats StateLatency(int configs, const std::string& pki) {
   using namespace sprr::agents;
   Stats st;
-  const pid_t child = fork();
-  if (child == 0) {
-    prctl(PR_SET_PDEATHSIG, SIGTERM);  // the echo never outlives the benchmark
-    const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
-    execl(self.c_str(), self.c_str(), "--dds-echo", static_cast<char*>(nullptr));
-    _exit(127);
-  }
+  std::vector<std::string> args = {"--dds-echo"};
+  if (!pki.empty()) args.insert(args.end(), {"--pki", pki});
+  const pid_t child = StartChild(args);
   std::mutex mutex;
   std::condition_variable cv;
   std::uint32_t echoed = 0;
@@ -531,7 +549,7 @@ Stats BenchDdsStateLatency(const Scene&, int configs) {
     cv.notify_all();
   };
   {
-    DdsNode node(EchoOptions(0), ValidationLimitsFor(EchoScenario().mission, 0), h);
+    DdsNode node(EchoOptions(0, pki), ValidationLimitsFor(EchoScenario().mission, 0), h);
     const std::int64_t deadline = SystemNowNs() + 10'000'000'000;
     while (node.MatchedPeers() == 0 && SystemNowNs() < deadline)
       sprr::agents::SystemClock().SleepUntilNs(SystemNowNs() + 10'000'000);
@@ -569,6 +587,137 @@ Stats BenchDdsStateLatency(const Scene&, int configs) {
   return st;
 }
 
+Stats BenchDdsStateLatency(const Scene&, int configs) { return StateLatency(configs, ""); }
+
+// dds_security: what DDS Security costs a drone. The state latency as dds_state_latency measures
+// it, and the CPU of a team's traffic: kTrafficDrones processes, each publishing what a drone
+// publishes (state at 50 Hz, region and trajectory at 10 Hz) and reading what a drone reads
+// (every state, the mission), for kTrafficS; both with security off and on, in one run.
+constexpr int kTrafficDomain = 231;
+constexpr int kTrafficDrones = 5;
+constexpr double kTrafficS = 10.0;
+
+sprr::agents::Scenario TrafficScenario() {
+  sprr::agents::Scenario sc;
+  sc.mission.num_pursuers = kTrafficDrones - 1;
+  return sc;
+}
+
+/// One drone's traffic (a child process: --dds-traffic K).
+int RunDdsTraffic(int id, const std::string& pki) {
+  using namespace sprr::agents;
+  InstallStopHandlers();
+  const Scenario sc = TrafficScenario();
+  DdsOptions o =
+      DdsOptionsFor(sc, kTrafficDomain, DroneParticipantId(id), "traffic " + std::to_string(id));
+  o.pki_dir = pki;
+  DdsExchange exchange(o, ValidationLimitsFor(sc.mission, id));
+  const Eigen::Vector3d centre = sprr::Box::DefaultWorld().Center();
+  StateMsg state;
+  state.id = id;
+  state.role = sc.RoleOf(id);
+  state.health = Health::kFlying;
+  state.p = centre + Eigen::Vector3d(id, 0.0, 0.0);
+  RegionMsg region;  // about the size of a region among obstacles
+  region.id = id;
+  region.role = state.role;
+  region.halfspaces.resize(40);
+  for (auto& h : region.halfspaces) {
+    h.normal = Eigen::Vector3d::UnitX();
+    h.offset = 1.0;
+  }
+  TrajectoryMsg trajectory;
+  trajectory.id = id;
+  for (int piece = 0; piece < 6; ++piece)
+    trajectory.trajectory.AddPiece(0.5, sprr::planner::Trajectory::Coeffs::Zero());
+  SystemClock clock;
+  std::vector<StateMsg> peers;
+  const std::int64_t start = clock.NowNs();
+  std::uint32_t tick = 0;
+  for (std::int64_t t = start; t < start + SecondsToNs(kTrafficS) && !StopRequested();
+       t += 20'000'000) {
+    clock.SleepUntilNs(t);
+    ++tick;
+    state.seq = tick;
+    state.stamp_ns = clock.NowNs();
+    for (int k = 0; k < 3; ++k) state.p[k] = centre[k] + (k == 0 ? id : 0.0);
+    exchange.Publish(state);
+    if (tick % 5 == 0) {
+      region.seq = trajectory.seq = tick / 5;
+      region.stamp_ns = trajectory.stamp_ns = state.stamp_ns;
+      exchange.Publish(region);
+      exchange.Publish(trajectory);
+    }
+    exchange.PeerStates(&peers);
+  }
+  return 0;
+}
+
+/// CPU per drone (% of one core, mean over the team) of the team's traffic.
+double TrafficCpuPercent(const std::string& pki) {
+  std::vector<pid_t> children;
+  for (int k = 0; k < kTrafficDrones; ++k) {
+    std::vector<std::string> args = {"--dds-traffic", std::to_string(k)};
+    if (!pki.empty()) args.insert(args.end(), {"--pki", pki});
+    children.push_back(StartChild(args));
+  }
+  double cpu_s = 0.0;
+  for (const pid_t child : children) {
+    int status = 0;
+    rusage usage{};
+    wait4(child, &status, 0, &usage);
+    cpu_s += static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+             1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+  }
+  return 100.0 * cpu_s / (kTrafficDrones * kTrafficS);
+}
+
+/// dds_security's PKI when --pki is given to the benchmark itself (e.g. one with another
+/// governance); empty: a fresh one.
+std::string g_given_pki;  // NOLINT: set once in main before any stage runs
+
+/// A fresh PKI for the benchmark's drones (make-pki.sh next to this binary), removed with it.
+struct BenchPki {
+  std::filesystem::path dir;
+  bool own = true;
+  BenchPki() {
+    if (!g_given_pki.empty()) {
+      dir = g_given_pki;
+      own = false;
+      return;
+    }
+    dir = std::filesystem::temp_directory_path() / ("sprr_bench_pki_" + std::to_string(getpid()));
+    std::filesystem::remove_all(dir);
+    const std::string script =
+        (std::filesystem::path(SelfPath()).parent_path() / "sprr-make-pki.sh").string();
+    const std::string cmd = script + " --out " + dir.string() + " --drones " +
+                            std::to_string(kTrafficDrones) + " > /dev/null";
+    if (std::system(cmd.c_str()) != 0) throw std::runtime_error("sprr_bench: " + cmd + " failed");
+  }
+  ~BenchPki() {
+    if (own) std::filesystem::remove_all(dir);
+  }
+  BenchPki(const BenchPki&) = delete;
+  BenchPki& operator=(const BenchPki&) = delete;
+};
+
+Stats BenchDdsSecurity(const Scene&, int configs) {
+  const BenchPki pki;
+  const Stats open = StateLatency(configs, "");
+  Stats st = StateLatency(configs, pki.dir.string());
+  st.extra["unsecured_p50_ms"] = Percentile(open.ms, 0.50);
+  st.extra["unsecured_p99_ms"] = Percentile(open.ms, 0.99);
+  const double cpu_open = TrafficCpuPercent("");
+  const double cpu_secured = TrafficCpuPercent(pki.dir.string());
+  st.extra["traffic_drones"] = kTrafficDrones;
+  st.extra["traffic_s"] = kTrafficS;
+  st.extra["cpu_percent_per_drone_unsecured"] = cpu_open;
+  st.extra["cpu_percent_per_drone_secured"] = cpu_secured;
+  st.extra["cpu_ratio"] = cpu_open > 0.0 ? cpu_secured / cpu_open : 0.0;
+  st.extra["security"] = "PKI-DH, Access-Permissions, AES-GCM-GMAC (governance of make-pki.sh)";
+  return st;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -581,9 +730,16 @@ int main(int argc, char** argv) {
   app.add_option("--configs", configs, "random configurations per stage")
       ->check(CLI::PositiveNumber);
   bool dds_echo = false;
+  int dds_traffic = -1;
+  std::string pki;
   app.add_flag("--dds-echo", dds_echo, "internal: the echo process of dds_state_latency");
+  app.add_option("--dds-traffic", dds_traffic, "internal: drone K's traffic in dds_security");
+  app.add_option("--pki", pki,
+                 "dds_security: use this PKI (make-pki.sh, drones 0..4) instead of a fresh one");
   if (const int code = sprr::agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
-  if (dds_echo) return RunDdsEcho();
+  if (dds_echo) return RunDdsEcho(pki);
+  if (dds_traffic >= 0) return RunDdsTraffic(dds_traffic, pki);
+  g_given_pki = pki;
 
   const Scene scene;
   using Bench = std::function<Stats(const Scene&, int)>;
@@ -599,6 +755,7 @@ int main(int argc, char** argv) {
       {"replan_cycle_in_flight", BenchReplanCycleInFlight},
       {"dynamics", BenchDynamics},
       {"dds_state_latency", BenchDdsStateLatency},
+      {"dds_security", BenchDdsSecurity},
   };
   for (const auto& wanted : stages) {
     const auto known = [&](const auto& stage) { return stage.first == wanted; };
