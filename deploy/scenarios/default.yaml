@@ -87,6 +87,14 @@ network:
   discovery_server: 127.0.0.1 # server: its address without hosts: (with hosts, its host's)
   discovery_port: 11811       # server: its UDP port, [1024, 65535]
 
+# DDS Security (README, "Security"): on | off. On: every process authenticates with its own
+# certificate (PKI-DH), drone K may publish only as drone K and only the referee the mission
+# status (Access-Permissions), every sample and discovery message is encrypted (AES-GCM-GMAC).
+# sprr_launch makes a fresh PKI in the run folder (or takes --pki DIR); sprr_agent and
+# sprr_referee need --pki DIR (deploy/security/make-pki.sh). Off: plain DDS, where the receivers'
+# checks are the only wall. Costs 1.3x the CPU per drone in this run (8.3 % against 6.6 %).
+security: on
+
 # Where each process runs (README, "Multi-host runs"). Absent: every process on this host, on the
 # network: settings above (the default). Present: a list of hosts, each {name, runs, address}:
 #   name     [a-z0-9_-], 1..12 characters

@@ -12,3 +12,6 @@ hosts:
   - {name: ground, runs: [referee, 0, 1]}
   - {name: relay, runs: [2]}
   - {name: far, runs: [3, 4]}
+
+# DDS Security (README "Security"): a fresh PKI in the run folder, a bundle of keys per host.
+security: on

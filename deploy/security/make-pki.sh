@@ -133,6 +133,13 @@ make_ca() {
     -subj "/O=sprr/CN=sprr $name" -out "$dir/$name.pem"
 }
 
+# Every sample's payload is encrypted and authenticated (AES-GCM with the writer's key), and
+# discovery and liveliness too, so nobody without a member's keys can read a sample, forge one
+# or change what a writer announces (its partition). The submessages around a payload are not
+# signed (metadata NONE): a replayed or reordered payload is the receivers' gate's to refuse
+# (stale stamp or sequence). Signing them too (metadata SIGN) cost 2.6x the CPU of the network
+# traffic instead of 2.0x, and 0.60 ms of state latency instead of 0.50 ms (sprr_bench
+# --stage dds_security).
 make_governance() {
   cat > "$1/governance.xml" <<'EOF'
 <?xml version="1.0" encoding="utf-8"?>
@@ -152,7 +159,7 @@ make_governance() {
           <enable_liveliness_protection>true</enable_liveliness_protection>
           <enable_read_access_control>true</enable_read_access_control>
           <enable_write_access_control>true</enable_write_access_control>
-          <metadata_protection_kind>SIGN</metadata_protection_kind>
+          <metadata_protection_kind>NONE</metadata_protection_kind>
           <data_protection_kind>ENCRYPT</data_protection_kind>
         </topic_rule>
       </topic_access_rules>

@@ -14,10 +14,9 @@
 
 namespace sprr::test {
 
-/// Exit code of the command, 128 + signal if it was killed by one, -2 if it ran longer than
-/// timeout (it is then SIGKILLed: the test never waits for ever).
-inline int RunProcess(const std::vector<std::string>& args, const std::filesystem::path& log,
-                      std::chrono::seconds timeout) {
+/// Starts the command (args[0] a path) with stdout and stderr into log; returns its pid (-1 if
+/// it could not fork). The caller ends and reaps it.
+inline pid_t StartProcess(const std::vector<std::string>& args, const std::filesystem::path& log) {
   const pid_t pid = fork();
   if (pid == 0) {
     std::FILE* f = std::fopen(log.c_str(), "w");
@@ -31,6 +30,15 @@ inline int RunProcess(const std::vector<std::string>& args, const std::filesyste
     execv(argv[0], argv.data());
     _exit(127);
   }
+  return pid;
+}
+
+/// Exit code of the command, 128 + signal if it was killed by one, -2 if it ran longer than
+/// timeout (it is then SIGKILLed: the test never waits for ever).
+inline int RunProcess(const std::vector<std::string>& args, const std::filesystem::path& log,
+                      std::chrono::seconds timeout) {
+  const pid_t pid = StartProcess(args, log);
+  if (pid < 0) return -1;
   int status = 0;
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   while (waitpid(pid, &status, WNOHANG) == 0) {

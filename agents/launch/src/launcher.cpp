@@ -631,7 +631,7 @@ std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenar
                                 bool quiet, const HostNetwork* hosts, const fs::path& pki) {
   const auto inside = [&](int member, std::vector<std::string> argv) {
     if (!pki.empty() && member != kDiscoveryMember) {
-      const HostConfig* host = hosts != nullptr ? HostOf(scenario, member) : nullptr;
+      const HostConfig* host = scenario.hosts.empty() ? nullptr : HostOf(scenario, member);
       argv.insert(argv.end(), {"--pki", host != nullptr ? (pki / "hosts" / host->name).string()
                                                         : pki.string()});
     }

@@ -154,7 +154,7 @@ int RunRogue(const Scenario& scenario, int domain, const RogueOptions& opt) {
   if (opt.attack == Attack::kFloodInstances) options.state_writer_instances = 4 * kMaxDrones;
   options.publish_region = opt.attack == Attack::kMalformed;
   options.publish_mission = opt.attack == Attack::kMissionAbort;
-  options.subscribe_mission = opt.attack == Attack::kMissionAbort;
+  options.subscribe_mission = opt.attack == Attack::kMissionAbort || opt.after_s > 0.0;
   std::mutex heard_mutex;
   std::optional<MissionMsg> heard;  // the referee's newest status, under heard_mutex
   // (the rogue's own statuses never come back: a node drops its own samples)
@@ -179,6 +179,17 @@ int RunRogue(const Scenario& scenario, int domain, const RogueOptions& opt) {
   std::uint32_t seq = 0;
   std::map<std::string, int> sent;
   for (std::int64_t now = start; now < end && !StopRequested(); now = clock.NowNs()) {
+    if (opt.after_s > 0.0) {
+      std::int64_t epoch_ns = 0;
+      {
+        std::lock_guard<std::mutex> lock(heard_mutex);
+        if (heard) epoch_ns = heard->epoch_ns;
+      }
+      if (epoch_ns == 0 || now - epoch_ns < SecondsToNs(opt.after_s)) {
+        clock.SleepUntilNs(now + period_ns);
+        continue;
+      }
+    }
     ++seq;
     switch (opt.attack) {
       case Attack::kMalformed: {

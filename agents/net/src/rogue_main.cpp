@@ -36,6 +36,10 @@ int main(int argc, char** argv) {
   attacks->add_flag("--flood-instances", flood,
                     "states under 4 x 64 ids beyond the team, to fill the keyed readers");
   attacks->require_option(0, 1);
+  app.add_option("--after", opt.after_s,
+                 "attack only from this many seconds after the mission's start (as the referee "
+                 "says it)")
+      ->check(agents::FiniteRange(0.0, 3600.0));
   app.add_option("--partition", opt.partition,
                  "publish in this DDS partition instead of the claimed id's (e.g. drone2 while "
                  "claiming drone 3)");

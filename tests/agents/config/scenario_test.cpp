@@ -103,6 +103,18 @@ TEST_F(ScenarioTest, DefaultFileLoadsWithTheDocumentedValues) {
   EXPECT_EQ(s.RoleOf(4), Role::kEvader);
 }
 
+TEST_F(ScenarioTest, SecurityIsOnInTheShippedScenariosOffByDefaultAndNamedWhenWrong) {
+  // GIVEN the shipped scenarios, a file without the key, and files with each spelling
+  EXPECT_TRUE(LoadScenario(DefaultScenarioPath()).security);
+  EXPECT_TRUE(LoadScenario((RepoRoot() / "deploy/scenarios/hosts3.yaml").string()).security);
+  EXPECT_FALSE(LoadScenario(Write("none.yaml", kMinimal)).security);
+  EXPECT_TRUE(LoadScenario(Write("on.yaml", std::string(kMinimal) + "security: on\n")).security);
+  EXPECT_FALSE(LoadScenario(Write("off.yaml", std::string(kMinimal) + "security: off\n")).security);
+  // THEN anything else names the key and the value
+  const std::string error = LoadError("bad.yaml", std::string(kMinimal) + "security: maybe\n");
+  EXPECT_NE(error.find("security: must be on or off, got 'maybe'"), std::string::npos) << error;
+}
+
 TEST_F(ScenarioTest, DefaultScenarioGivesAValidStart) {
   // GIVEN the default scenario and its generated map
   const Scenario s = LoadScenario(DefaultScenarioPath());

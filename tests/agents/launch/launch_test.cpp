@@ -56,6 +56,9 @@ fs::path WriteScenario(const fs::path& dir, const std::string& start_delays,
   text = std::regex_replace(text, std::regex("start_delay_s: \\{\\}"),
                             "start_delay_s: " + start_delays);
   text = std::regex_replace(text, std::regex("faults: \\[\\]"), "faults: " + faults);
+  // The default scenario is secured; a test's own security line replaces that one.
+  if (extra_yaml.find("security:") != std::string::npos)
+    text = std::regex_replace(text, std::regex("\nsecurity: on"), "\n");
   text += extra_yaml;
   fs::create_directories(dir);
   const fs::path path = dir / "scenario.yaml";
@@ -136,20 +139,7 @@ class Rogues {
                                      "--duration",
                                      "200"};
     argv.insert(argv.end(), args.begin(), args.end());
-    const std::string log = (folder_ / ("rogue_" + name + ".log")).string();
-    const pid_t pid = fork();
-    if (pid == 0) {
-      std::FILE* f = std::fopen(log.c_str(), "w");
-      if (f != nullptr) {
-        dup2(fileno(f), STDOUT_FILENO);
-        dup2(fileno(f), STDERR_FILENO);
-      }
-      std::vector<char*> raw;
-      for (std::string& a : argv) raw.push_back(a.data());
-      raw.push_back(nullptr);
-      execv(raw[0], raw.data());
-      _exit(127);
-    }
+    const pid_t pid = test::StartProcess(argv, folder_ / ("rogue_" + name + ".log"));
     if (pid > 0) pids_.push_back(pid);
   }
 
@@ -237,20 +227,23 @@ TEST(LaunchTest, LateDroneJoinsInFlightAndMalformedSamplesAreDroppedAndCounted) 
   // GIVEN the default scenario whose referee waits only 3 s, with pursuer 2 started 8 s after
   // the others (so after the start), a rogue process publishing malformed samples into the
   // same domain throughout the run, among them samples under drone 0's id, and a second one
-  // that publishes "aborted" with the mission's epoch once the mission has started, and a third
+  // that publishes "aborted" with the mission's epoch 12 s into the mission, and a third
   // that writes under 256 ids beyond the team from before the start, enough to fill every
   // keyed reader (security is off: the receivers' checks are the only wall)
   constexpr int kDomain = 221;
   const fs::path base = FreshFolder("late");
-  const fs::path scenario = WriteScenario(base / "rogue", "{2: 8.0}", "[]", 3.0);
+  const fs::path scenario =
+      WriteScenario(base / "rogue", "{2: 8.0}", "[]", 3.0, 4, 120, "security: off\n");
   Rogues rogues(base, scenario, kDomain);
   rogues.Start("malformed", {"--rate", "20", "--target", "0"});
-  rogues.Start("hijack", {"--mission", "abort", "--rate", "20"});
+  // (From 12 s on, after pursuer 2 joined: a late joiner that hears the hijacker before the
+  // referee takes the hijacker's status, which security off cannot prevent; README, Security.)
+  rogues.Start("hijack", {"--mission", "abort", "--rate", "20", "--after", "12"});
   rogues.Start("flood", {"--flood-instances", "--rate", "200"});
   // WHEN the launcher runs it
   // (A 6 s wait: with 3 s, two of these runs starting at once on 2 cores had the evader ready
   // only after the wait, and the referee aborted; drone 2, 8 s late, still misses the start.)
-  const LaunchRun run = Launch("late", kDomain, "{2: 8.0}", "[]", 6.0);
+  const LaunchRun run = Launch("late", kDomain, "{2: 8.0}", "[]", 6.0, 4, 120, "security: off\n");
   // THEN the mission started without pursuer 2, which joined in flight (heard in spite of the
   // flood); the run stays safe with
   // every process exiting 0 (none obeyed the hijacker's abort); and the malformed samples
@@ -382,10 +375,9 @@ TEST(LaunchTest, FrozenDroneIsDroppedThenRejoinsWhenResumed) {
   const LaunchRun run =
       Launch("freeze", 224, "{}",
              "[{at_s: 6.0, drone: 2, action: stop}, {at_s: 9.0, drone: 2, action: resume}]");
-  // THEN every peer dropped the frozen drone within 1 s and took it back within 1 s of the
-  // thaw; the thawed drone knew it had been away, threw away the samples that went stale
-  // while it slept (counted, not used), and the team still captured safely with every process
-  // exiting 0
+  // THEN every peer dropped the frozen drone within 1 s and took it back within 4 s of the
+  // thaw (it rejoined the network as a new participant); the thawed drone knew it had been
+  // away, and the team still captured safely with every process exiting 0
   const auto& s = run.summary;
   ASSERT_TRUE(s.is_object());
   ExpectSafeCapture(run);
@@ -398,15 +390,20 @@ TEST(LaunchTest, FrozenDroneIsDroppedThenRejoinsWhenResumed) {
       ASSERT_TRUE(noticed.contains(k) && noticed[k].is_number())
           << "drone " << id << " never noticed the " << fault.value("action", "?") << ": "
           << s["faults"].dump();
-      EXPECT_LE(noticed[k].get<double>(), 1.0) << "drone " << id << ", " << fault.dump();
+      // (A resumed drone of a secured run joins afresh: the peers dropped its participant
+      // during the 3 s, and authenticating the new one took 2.5 s here.)
+      const double limit_s = fault.value("action", "") == "resume" ? 4.0 : 1.0;
+      EXPECT_LE(noticed[k].get<double>(), limit_s) << "drone " << id << ", " << fault.dump();
     }
   }
   ASSERT_TRUE(s["drones"].contains("2")) << "no record of the frozen drone: " << s.dump();
+  EXPECT_NE(ReadFile(run.dir / "drone_2.log").find("rejoining the network"), std::string::npos);
   const auto& thawed = s["drones"]["2"];
   bool resumed = false;
   for (const auto& e : thawed["peer_events"]) resumed |= e.value("kind", "") == "resumed";
   EXPECT_TRUE(resumed) << thawed["peer_events"].dump();
-  EXPECT_GT(thawed["rejected_by_reason"].value("stale_stamp", 0), 0) << thawed.dump();
+  // (Samples that went stale while it slept: none with security, as the peers stop sending to
+  // a participant they dropped; any that came are refused as stale, never used.)
   for (const auto& p : s["processes"]) EXPECT_EQ(p.value("exit_code", -1), 0) << p.dump();
 }
 

@@ -389,3 +389,80 @@ TEST(LauncherTest, TheDiscoveryServerStartsFirstAndStopsLastAsAService) {
 
 }  // namespace
 }  // namespace sprr::agents
+
+namespace sprr::agents {
+namespace {
+
+/// Records the commands the launcher runs instead of running them.
+class RecordedCommands final : public CommandRunner {
+ public:
+  int Run(const std::vector<std::string>& argv, std::string* output) override {
+    runs.push_back(argv);
+    *output = fail ? "openssl: no such file" : "";
+    return fail ? 2 : 0;
+  }
+  std::vector<std::vector<std::string>> runs;
+  bool fail = false;
+};
+
+/// The value after `flag` in argv ("" if absent).
+std::string ArgAfter(const std::vector<std::string>& argv, const std::string& flag) {
+  const auto it = std::find(argv.begin(), argv.end(), flag);
+  return it != argv.end() && it + 1 != argv.end() ? *(it + 1) : "";
+}
+
+TEST(SecuredLaunchTest, AFreshPkiPerRunAndEachHostGetsOnlyItsOwnMembersKeys) {
+  // GIVEN a secured scenario of 2 pursuers and the evader on two hosts
+  Scenario s;
+  s.security = true;
+  s.mission.num_pursuers = 2;
+  s.launch.start_delay_s = {0.0, 0.0, 0.0};
+  HostConfig ground{"ground", "10.77.0.1", true, false, {0, 1}};
+  HostConfig far{"far", "10.77.0.2", false, false, {2}};
+  s.hosts = {ground, far};
+  // WHEN the launcher prepares its PKI without --pki
+  RecordedCommands commands;
+  const fs::path pki = PreparePki(s, {}, "/run", "/bin/sprr-make-pki.sh", &commands);
+  // THEN it makes a fresh one in the run folder for every drone, then one bundle per host with
+  // that host's members only
+  EXPECT_EQ(pki, fs::path("/run/pki"));
+  ASSERT_EQ(commands.runs.size(), 3u);
+  EXPECT_EQ(commands.runs[0], (std::vector<std::string>{"/bin/sprr-make-pki.sh", "--out",
+                                                        "/run/pki", "--drones", "3"}));
+  EXPECT_EQ(commands.runs[1],
+            (std::vector<std::string>{"/bin/sprr-make-pki.sh", "--bundle", "/run/pki", "--to",
+                                      "/run/pki/hosts/ground", "referee", "drone0", "drone1"}));
+  EXPECT_EQ(commands.runs[2],
+            (std::vector<std::string>{"/bin/sprr-make-pki.sh", "--bundle", "/run/pki", "--to",
+                                      "/run/pki/hosts/far", "drone2"}));
+  // AND every process is told its own host's bundle
+  const std::vector<Child> children =
+      PlanChildren(s, "/s.yaml", "/bin", "/run", 7, true, nullptr, pki);
+  ASSERT_EQ(children.size(), 4u);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_EQ(ArgAfter(children[static_cast<std::size_t>(i)].argv, "--pki"),
+              "/run/pki/hosts/ground")
+        << children[static_cast<std::size_t>(i)].name;
+  EXPECT_EQ(ArgAfter(children[3].argv, "--pki"), "/run/pki/hosts/far");
+
+  // WHEN an existing PKI is given THEN only the bundles are made from it
+  RecordedCommands given;
+  EXPECT_EQ(PreparePki(s, "/keys", "/run", "/bin/sprr-make-pki.sh", &given), fs::path("/keys"));
+  ASSERT_EQ(given.runs.size(), 2u);
+  EXPECT_EQ(ArgAfter(given.runs[0], "--bundle"), "/keys");
+  // WHEN make-pki.sh fails THEN the error names the command and its output
+  RecordedCommands broken;
+  broken.fail = true;
+  try {
+    PreparePki(s, {}, "/run", "/bin/sprr-make-pki.sh", &broken);
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("'/bin/sprr-make-pki.sh --out /run/pki --drones 3' "
+                                         "failed: openssl: no such file"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace sprr::agents

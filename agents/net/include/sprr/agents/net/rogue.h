@@ -8,7 +8,7 @@
 //                  fake capture if the referee believed them)
 //   kFakeEvader    the evader's states, hovering at its start while the real one flees
 //   kMissionAbort  the mission status "aborted", with the epoch it heard from the referee
-//                  (silent until the mission has started)
+//                  (silent until the mission has started; --after: that long after it)
 //   kFloodInstances states under 4 kMaxDrones different ids, to exhaust the keyed readers
 // It publishes in the partition of the id it claims (so that only the receivers' checks and
 // DDS Security stop it), or in --partition; with --pki it authenticates as --as MEMBER (an
@@ -30,6 +30,8 @@ struct RogueOptions {
   std::string partition;     ///< empty: the claimed id's partition
   std::string pki_dir;       ///< DDS Security credentials (a PKI folder), empty = none
   std::string member;        ///< with pki_dir: whose keys ("drone2", "referee")
+  /// > 0: attack only from this long after the mission's start (heard from the referee)
+  double after_s = 0.0;
 };
 
 /// Publishes for opt.duration_s (or until a stop signal), then prints how many samples it sent
