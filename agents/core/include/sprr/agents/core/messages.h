@@ -123,7 +123,7 @@ enum class Reject : std::uint8_t {
   kStaleStamp,    ///< older than the stale limit, or older than the sender's last sample
   kUnknownRole,   ///< a role or enum value outside its range
   kBadId,         ///< an id outside 0..kMaxDrones-1 or not in the scenario
-  kSpoofedId,     ///< a sample that claims the receiver's own id
+  kSpoofedId,     ///< claims the receiver's own id, or a live sender's from another writer
   kRoleMismatch,  ///< a role that contradicts the scenario's role for that id
   kMalformed,     ///< anything else structurally wrong (e.g. a non-positive piece duration)
   kMotion,        ///< moved farther since the sender's previous state than its speed allows

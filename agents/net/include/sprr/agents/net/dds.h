@@ -23,6 +23,10 @@
 // drone K, "referee" for the referee); readers listen on "drone*" and "referee" (and, without
 // security, the default partition, so that a writer in none is heard and refused loudly).
 //
+// The keyed readers (state, region, trajectory) take only the team's ids: a content filter that
+// Fast DDS runs before a sample gets an instance, so a flood of ids cannot fill the readers;
+// the rest are counted as kBadId.
+//
 // An incoming sample passes, in order: (1) it is not the participant's own (dropped silently:
 // Fast DDS delivers a participant's publications to its own matching readers), (2) FromIdl's
 // structural checks (convert.h), (3) its writer's partition (learnt at discovery, before any
@@ -65,7 +69,7 @@ struct DdsOptions {
   int participant_id = -1;
   std::string name;  ///< the participant's name and the prefix of every log line
   /// The DDS partition of this node's writers: MemberName(K) for drone K, "referee" for the
-  /// referee (security.h); empty = the default partition (which no receiver takes samples from).
+  /// referee (config/scenario.h); empty = the default partition (which no receiver takes samples from).
   std::string partition;
   /// DDS Security: the PKI folder (deploy/security/make-pki.sh's layout); empty = off. The node
   /// then authenticates as `member` (empty: the partition's member); the constructor checks
