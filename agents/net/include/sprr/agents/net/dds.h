@@ -69,7 +69,8 @@ struct DdsOptions {
   int participant_id = -1;
   std::string name;  ///< the participant's name and the prefix of every log line
   /// The DDS partition of this node's writers: MemberName(K) for drone K, "referee" for the
-  /// referee (config/scenario.h); empty = the default partition (which no receiver takes samples from).
+  /// referee (config/scenario.h); empty = the default partition (which no receiver takes samples
+  /// from).
   std::string partition;
   /// DDS Security: the PKI folder (deploy/security/make-pki.sh's layout); empty = off. The node
   /// then authenticates as `member` (empty: the partition's member); the constructor checks
