@@ -82,6 +82,8 @@ constexpr int kPeerParticipantIds = kMaxDrones + 4;
 /// Keyed readers hold one sample per drone; room for twice the drones keeps a few rogue ids
 /// from crowding out real ones.
 constexpr int kMaxReaderInstances = 2 * kMaxDrones;
+/// Participants refused by authentication that get a log line of their own.
+constexpr std::size_t kMaxLoggedRefusals = 256;
 /// Reliable mission writer: heartbeat period, so a lost status is repaired quickly.
 constexpr double kMissionHeartbeatPeriodS = 0.5;
 
@@ -710,8 +712,12 @@ void DdsNode::Impl::OnAuthentication(const rtps::ParticipantAuthenticationInfo& 
   if (info.status != rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT) return;
   const std::string who = Str(info.guid.guidPrefix);
   {
+    // One line per participant, for the first kMaxLoggedRefusals (an attacker making new
+    // participants does not grow the set for ever).
     std::lock_guard<std::mutex> lock(writers_mutex);
-    if (!refused_participants.insert(who).second) return;  // one line per participant
+    if (refused_participants.size() >= kMaxLoggedRefusals ||
+        !refused_participants.insert(who).second)
+      return;
   }
   std::fprintf(stderr,
                "%s: refused participant %s: authentication failed (no valid certificate of "
