@@ -45,7 +45,9 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
               p0.x(), p0.y(), p0.z(), domain);
   std::fflush(stdout);
   RunnerOptions options = RunnerOptionsFor(scenario.mission, name);
-  options.rejoin_network_after_s = scenario.network.participant_lease_s;
+  // Half the lease: the peers may drop it a little before a full lease (announcements come
+  // every announcement_period_s), and a rejoin it did not need costs only a new handshake.
+  options.rejoin_network_after_s = 0.5 * scenario.network.participant_lease_s;
   SystemClock clock;
   const FlightResult flight = MissionRunner(&agent, &exchange, &clock, options, logs.get()).Run();
   if (!out.empty()) WriteReport(out + "/" + DroneReportFile(id), nlohmann::json(flight.report));
