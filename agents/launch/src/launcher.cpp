@@ -702,11 +702,14 @@ fs::path PreparePki(const Scenario& scenario, const fs::path& given, const fs::p
          std::to_string(scenario.num_drones())});
   }
   for (const HostConfig& h : scenario.hosts) {
+    std::vector<std::string> members;
+    if (h.referee) members.push_back(MemberName(kRefereeMember));
+    for (const int drone : h.drones) members.push_back(MemberName(drone));
+    if (members.empty()) continue;  // a host of the discovery server alone holds no keys
     std::vector<std::string> argv = {make_pki.string(), "--bundle", pki.string(), "--to",
                                      (pki / "hosts" / h.name).string()};
-    if (h.referee) argv.push_back(MemberName(kRefereeMember));
-    for (const int drone : h.drones) argv.push_back(MemberName(drone));
-    if (argv.size() > 5) run(argv);
+    argv.insert(argv.end(), members.begin(), members.end());
+    run(argv);
   }
   return pki;
 }
