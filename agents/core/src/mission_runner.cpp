@@ -9,6 +9,10 @@ namespace sprr::agents {
 namespace {
 
 constexpr double kWaitPublishPeriodS = 0.02;
+// Statuses a drone whose clock looks ahead of the referee's waits for before it refuses: the
+// smallest delay over five (four of them a status period apart) is a network's, not a lossy
+// link's repair.
+constexpr int kClockJudgeStatuses = 5;
 
 const char* RoleName(Role r) { return r == Role::kEvader ? "evader" : "pursuer"; }
 
@@ -105,9 +109,13 @@ FlightResult MissionRunner::Run() {
       ++statuses;
       offset_ns = std::min(offset_ns.value_or(now - mission->stamp_ns), now - mission->stamp_ns);
     }
-    if (mission && mission->phase != MissionPhase::kWaiting &&
-        (statuses >= 2 || Ended(mission->phase)))
-      break;
+    if (mission && Ended(mission->phase)) break;
+    if (mission && mission->phase != MissionPhase::kWaiting && statuses >= 2) {
+      // A status that arrives late (a lossy link repairs it) makes this clock look ahead, so a
+      // drone that looks ahead is judged on more statuses; one that looks behind is behind.
+      const bool ahead = NsToSeconds(*offset_ns) > options_.clock_tolerance_s;
+      if (!ahead || statuses >= kClockJudgeStatuses) break;
+    }
     if (now - wait_start_ns > wait_limit_ns) break;
     agent.PublishWaiting(now);
     clock.SleepUntilNs(now + wait_period_ns);

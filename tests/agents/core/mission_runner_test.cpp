@@ -210,6 +210,27 @@ TEST(MissionRunnerTest, RefusesToFlyWhenItsClockIsOffTheReferees) {
   }
 }
 
+TEST(MissionRunnerTest, StatusesALossyLinkDeliversLateDoNotMakeItRefuse) {
+  // GIVEN a synchronised clock, but the first statuses (the start among them) arrive 0.3 s late,
+  // as a repaired sample does on a lossy link; then one a second arrives on time
+  Drone d;
+  const std::int64_t epoch = kT0_ns + 3 * kNsPerS;
+  std::int64_t last_ns = kT0_ns;
+  d.clock.on_advance = [&](std::int64_t now) {
+    if (now - last_ns < kNsPerS) return;
+    last_ns = now;
+    const std::int64_t late_ns = now < kT0_ns + 2 * kNsPerS ? SecondsToNs(0.3) : 0;
+    const MissionPhase phase =
+        now >= epoch + 3 * kNsPerS ? MissionPhase::kCaptured : MissionPhase::kRunning;
+    d.exchange.mission = Status(phase, epoch, now - late_ns);
+  };
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns - SecondsToNs(0.3));
+  const FlightResult r = d.Fly();
+  // THEN it waits for a status that came on time and flies
+  EXPECT_EQ(r.exit_code, kExitMissionOver) << r.report.exit_reason;
+  EXPECT_EQ(r.report.exit_reason, "mission captured");
+}
+
 TEST(MissionRunnerTest, AStopRequestEndsTheFlight) {
   Drone d;
   const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
