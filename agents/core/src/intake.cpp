@@ -1,5 +1,6 @@
 #include "sprr/agents/core/intake.h"
 
+#include <cstdio>
 #include <type_traits>
 #include <utility>
 
@@ -25,39 +26,62 @@ WriterId MemoryWriterId(int endpoint) {
   return id;
 }
 
-SampleGate::SampleGate(const ValidationLimits& limits, std::string log_prefix)
-    : validator_(limits), log_(std::move(log_prefix)) {}
+SampleGate::SampleGate(const ValidationLimits& limits, std::string log_prefix, std::FILE* out)
+    : validator_(limits),
+      log_prefix_(log_prefix),
+      log_out_(out),
+      log_(std::move(log_prefix), 1.0, out) {}
 
 Reject SampleGate::Order(const LastTaken& last, const WriterId& writer, std::uint32_t seq,
-                         std::int64_t stamp_ns, std::int64_t now_ns, bool by_seq_only) const {
+                         std::int64_t stamp_ns, std::int64_t now_ns, bool by_seq_only,
+                         std::string* why) const {
   if (!last.valid) return Reject::kNone;
-  if (last.writer == writer) return SeqNewer(seq, last.seq) ? Reject::kNone : Reject::kStaleStamp;
-  if (last.owned) return Reject::kSpoofedId;
-  if (now_ns - last.taken_ns < SecondsToNs(kTakeoverSilenceS)) return Reject::kSpoofedId;
-  if (by_seq_only) return Reject::kNone;
-  return stamp_ns > last.stamp_ns ? Reject::kNone : Reject::kStaleStamp;
+  if (last.writer == writer) {
+    if (SeqNewer(seq, last.seq)) return Reject::kNone;
+    *why = "seq: " + std::to_string(seq) + " is not newer than this writer's last, " +
+           std::to_string(last.seq);
+    return Reject::kStaleStamp;
+  }
+  if (last.owned) {
+    *why = "another writer started the mission and owns it";
+    return Reject::kSpoofedId;
+  }
+  if (now_ns - last.taken_ns < SecondsToNs(kTakeoverSilenceS)) {
+    char text[128];
+    std::snprintf(text, sizeof(text),
+                  "id: another writer holds it, heard %.2f s ago (it passes on after %.1f s of "
+                  "silence)",
+                  NsToSeconds(now_ns - last.taken_ns), kTakeoverSilenceS);
+    *why = text;
+    return Reject::kSpoofedId;
+  }
+  if (by_seq_only || stamp_ns > last.stamp_ns) return Reject::kNone;
+  *why = "stamp_ns: not newer than the id's last sample from another writer";
+  return Reject::kStaleStamp;
 }
 
 template <typename Msg>
 Reject SampleGate::AdmitLocked(const Msg& m, int slot, Slots* slots, const WriterId& writer,
                                std::int64_t now_ns, const char* what, bool by_seq_only) {
-  Reject reason = validator_.Check(m, now_ns);
+  std::string& why = why_;
+  why.clear();
+  Reject reason = validator_.Check(m, now_ns, &why);
   LastTaken* last = nullptr;
   if (reason == Reject::kNone) {
     last = &(*slots)[static_cast<std::size_t>(slot)];
-    reason = Order(*last, writer, m.seq, m.stamp_ns, now_ns, by_seq_only);
+    reason = Order(*last, writer, m.seq, m.stamp_ns, now_ns, by_seq_only, &why);
     if constexpr (std::is_same_v<Msg, StateMsg>) {
       if (reason == Reject::kNone && last->valid && last->writer == writer)
-        reason = validator_.CheckMotion(last->position, last->stamp_ns, m);
+        reason = validator_.CheckMotion(last->position, last->stamp_ns, m, &why);
     }
   }
+  int sender = -1;
+  if constexpr (!std::is_same_v<Msg, MissionMsg>) sender = m.id;
   if (reason != Reject::kNone) {
-    int sender = -1;
-    if constexpr (!std::is_same_v<Msg, MissionMsg>) sender = m.id;
-    rejected_.Count(reason);
-    log_.Dropped(reason, what, sender, now_ns);
+    RefuseLocked(reason, what, sender, now_ns, why.c_str(), &writer);
     return reason;
   }
+  Tally(writer, what, sender, Reject::kNone, nullptr);
   last->valid = true;
   last->writer = writer;
   last->seq = m.seq;
@@ -68,6 +92,47 @@ Reject SampleGate::AdmitLocked(const Msg& m, int slot, Slots* slots, const Write
     if (m.phase != MissionPhase::kWaiting) last->owned = true;
   }
   return Reject::kNone;
+}
+
+void SampleGate::RefuseLocked(Reject reason, const char* what, int sender_id, std::int64_t now_ns,
+                              const char* detail, const WriterId* writer) {
+  rejected_.Count(reason);
+  log_.Dropped(reason, what, sender_id, now_ns, detail);
+  if (writer != nullptr) Tally(*writer, what, sender_id, reason, detail);
+}
+
+void SampleGate::Tally(const WriterId& writer, const char* what, int sender_id, Reject reason,
+                       const char* detail) {
+  auto it = writers_.find(writer);
+  if (it == writers_.end()) {
+    if (writers_.size() >= kMaxTrackedWriters) return;
+    it = writers_.emplace(writer, WriterTally{}).first;
+  }
+  WriterTally& t = it->second;
+  if (reason == Reject::kNone) {
+    ++t.taken;
+    return;
+  }
+  if (++t.refused != kSilencedAfterSamples || t.taken > 0 || log_out_ == nullptr) return;
+  const std::string who = describe_writer_ ? describe_writer_(writer) : WriterText(writer);
+  std::fprintf(log_out_,
+               "%s: every sample of %s on sprr/%s (claiming drone %d) has been dropped, %d of "
+               "%d: it is not heard. The last: %s%s%s%s\n",
+               log_prefix_.c_str(), who.c_str(), what, sender_id, kSilencedAfterSamples,
+               kSilencedAfterSamples, ToString(reason), detail != nullptr && *detail ? " (" : "",
+               detail != nullptr ? detail : "", detail != nullptr && *detail ? ")" : "");
+  std::fflush(log_out_);
+}
+
+std::string WriterText(const WriterId& writer) {
+  static const char* kHex = "0123456789abcdef";
+  std::string out = "writer ";
+  for (std::size_t i = 0; i < writer.size(); ++i) {
+    if (i > 0) out += i == 12 ? '|' : '.';
+    out += kHex[writer[i] >> 4];
+    out += kHex[writer[i] & 15];
+  }
+  return out;
 }
 
 Reject SampleGate::Admit(const StateMsg& m, const WriterId& writer, std::int64_t now_ns) {
@@ -91,10 +156,14 @@ Reject SampleGate::Admit(const MissionMsg& m, const WriterId& writer, std::int64
 }
 
 void SampleGate::Refuse(Reject reason, const char* what, int sender_id, std::int64_t now_ns,
-                        const char* detail) {
+                        const char* detail, const WriterId* writer) {
   std::lock_guard<std::mutex> lock(mutex_);
-  rejected_.Count(reason);
-  log_.Dropped(reason, what, sender_id, now_ns, detail);
+  RefuseLocked(reason, what, sender_id, now_ns, detail, writer);
+}
+
+void SampleGate::DescribeWritersWith(std::function<std::string(const WriterId&)> describe) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  describe_writer_ = std::move(describe);
 }
 
 RejectCounters SampleGate::rejected() const {

@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <cinttypes>
 #include <cmath>
+#include <cstdarg>
+#include <initializer_list>
 #include <limits>
 #include <utility>
 
@@ -21,10 +23,6 @@ namespace {
 using planner::SprrStatus;
 using planner::Trajectory;
 
-/// How far a received attitude quaternion's norm may be from 1.
-constexpr double kQuaternionNormTolerance = 1e-3;
-/// How far a received halfspace normal's length may be from 1.
-constexpr double kNormalLengthTolerance = 1e-6;
 /// Instants, evenly spaced over [0, T] and including both ends, at which a received
 /// trajectory's speed is sampled.
 constexpr int kTrajectorySpeedSamples = 20;
@@ -96,24 +94,58 @@ bool Known(MissionPhase p) {
   return false;
 }
 
+/// Returns r; when why is given, it says which field broke which rule (printf format).
+__attribute__((format(printf, 3, 4))) Reject Fail(std::string* why, Reject r, const char* fmt,
+                                                  ...) {
+  if (why == nullptr) return r;
+  char text[192];
+  va_list args;
+  va_start(args, fmt);
+  std::vsnprintf(text, sizeof(text), fmt, args);
+  va_end(args);
+  *why = text;
+  return r;
+}
+
+/// The name of the first non-finite vector among (name, vector) pairs, or null.
+const char* NonFinite(std::initializer_list<std::pair<const char*, const Eigen::Vector3d*>> vs) {
+  for (const auto& [name, v] : vs)
+    if (!v->allFinite()) return name;
+  return nullptr;
+}
+
 // The id step, shared by the messages that carry a sender id.
-Reject CheckId(const ValidationLimits& limits, int id) {
+Reject CheckId(const ValidationLimits& limits, int id, std::string* why) {
   if (id < 0 || id >= kMaxDrones || id >= static_cast<int>(limits.roles.size())) {
-    return Reject::kBadId;
+    return Fail(why, Reject::kBadId, "id: %d is not a drone of this team of %zu", id,
+                limits.roles.size());
   }
-  if (id == limits.self_id) return Reject::kSpoofedId;
+  if (id == limits.self_id)
+    return Fail(why, Reject::kSpoofedId, "id: %d is the receiver's own", id);
   return Reject::kNone;
 }
 
 // The role step; id has passed CheckId.
-Reject CheckRole(const ValidationLimits& limits, int id, Role role) {
-  if (!Known(role)) return Reject::kUnknownRole;
-  if (limits.roles[static_cast<std::size_t>(id)] != role) return Reject::kRoleMismatch;
+Reject CheckRole(const ValidationLimits& limits, int id, Role role, std::string* why) {
+  if (!Known(role))
+    return Fail(why, Reject::kUnknownRole, "role: %d (0 pursuer, 1 evader)",
+                static_cast<int>(role));
+  const Role expected = limits.roles[static_cast<std::size_t>(id)];
+  if (expected != role)
+    return Fail(why, Reject::kRoleMismatch, "role: %d, but drone %d is %s in the scenario",
+                static_cast<int>(role), id, expected == Role::kEvader ? "the evader" : "a pursuer");
   return Reject::kNone;
 }
 
 bool InsideQ(const ValidationLimits& limits, const Eigen::Vector3d& p) {
   return limits.world.Contains(p, limits.outside_tolerance_m);
+}
+
+Reject CheckInsideQ(const ValidationLimits& limits, const char* field, const Eigen::Vector3d& p,
+                    std::string* why) {
+  if (InsideQ(limits, p)) return Reject::kNone;
+  return Fail(why, Reject::kOutsideWorld, "%s: (%.2f, %.2f, %.2f) m is more than %.2f m outside Q",
+              field, p.x(), p.y(), p.z(), limits.outside_tolerance_m);
 }
 
 // x <= limit, and false for NaN, which every comparison fails.
@@ -122,86 +154,115 @@ bool Within(double x, double limit) { return x <= limit; }
 // The stamp step: not beyond the clock tolerance in the future, not older than the stale limit,
 // and positive. Only the receiver's own now_ns enters arithmetic.
 Reject CheckStamp(const ValidationLimits& limits, std::int64_t stamp_ns, std::int64_t now_ns,
-                  double future_tolerance_s) {
-  if (stamp_ns > now_ns + LimitNs(future_tolerance_s)) return Reject::kFutureStamp;
-  if (stamp_ns <= 0 || stamp_ns < now_ns - LimitNs(limits.stale_after_s)) {
-    return Reject::kStaleStamp;
+                  double future_tolerance_s, std::string* why) {
+  if (stamp_ns > now_ns + LimitNs(future_tolerance_s)) {
+    return Fail(why, Reject::kFutureStamp,
+                "stamp_ns: %.3f s ahead of the receiver's clock (at most %.3f s)",
+                NsToSeconds(stamp_ns - now_ns), future_tolerance_s);
+  }
+  if (stamp_ns <= 0) return Fail(why, Reject::kStaleStamp, "stamp_ns: %" PRId64, stamp_ns);
+  if (stamp_ns < now_ns - LimitNs(limits.stale_after_s)) {
+    return Fail(why, Reject::kStaleStamp, "stamp_ns: %.3f s old (at most %.3f s)",
+                NsToSeconds(now_ns) - NsToSeconds(stamp_ns), limits.stale_after_s);
   }
   return Reject::kNone;
 }
 
 bool Finite(const Eigen::Quaterniond& q) { return q.coeffs().allFinite(); }
 
-bool UnitQuaternion(const Eigen::Quaterniond& q) {
-  return std::abs(q.norm() - 1.0) <= kQuaternionNormTolerance;
-}
-
 }  // namespace
 
 Validator::Validator(const ValidationLimits& limits) : limits_(limits) {}
 
-Reject Validator::Check(const StateMsg& m, std::int64_t now_ns) const {
-  if (const Reject r = CheckId(limits_, m.id); r != Reject::kNone) return r;
-  if (const Reject r = CheckRole(limits_, m.id, m.role); r != Reject::kNone) return r;
-  if (!Known(m.health)) return Reject::kUnknownRole;
+Reject Validator::Check(const StateMsg& m, std::int64_t now_ns, std::string* why) const {
+  if (const Reject r = CheckId(limits_, m.id, why); r != Reject::kNone) return r;
+  if (const Reject r = CheckRole(limits_, m.id, m.role, why); r != Reject::kNone) return r;
+  if (!Known(m.health))
+    return Fail(why, Reject::kUnknownRole, "health: %d (0 starting .. 6 done)",
+                static_cast<int>(m.health));
 
-  if (!m.p.allFinite() || !m.v.allFinite() || !m.a.allFinite() || !Finite(m.q)) {
-    return Reject::kNonFinite;
+  if (const char* field = NonFinite({{"p", &m.p}, {"v", &m.v}, {"a", &m.a}}))
+    return Fail(why, Reject::kNonFinite, "%s: not finite", field);
+  if (!Finite(m.q)) return Fail(why, Reject::kNonFinite, "q: not finite");
+  if (std::abs(m.q.norm() - 1.0) > kQuaternionNormTolerance) {
+    return Fail(why, Reject::kMalformed,
+                "q: (w %.3g, x %.3g, y %.3g, z %.3g) is not a unit quaternion (norm %.4f, "
+                "allowed 1 +- %g; identity is w 1)",
+                m.q.w(), m.q.x(), m.q.y(), m.q.z(), m.q.norm(), kQuaternionNormTolerance);
   }
-  if (!UnitQuaternion(m.q)) return Reject::kMalformed;
 
-  if (!InsideQ(limits_, m.p)) return Reject::kOutsideWorld;
+  if (const Reject r = CheckInsideQ(limits_, "p", m.p, why); r != Reject::kNone) return r;
 
-  if (!Within(m.v.norm(), limits_.max_speed_mps) || !Within(m.a.norm(), limits_.max_accel_mps2)) {
-    return Reject::kSpeed;
+  if (!Within(m.v.norm(), limits_.max_speed_mps)) {
+    return Fail(why, Reject::kSpeed, "v: %.2f m/s is above the plausible %.2f m/s", m.v.norm(),
+                limits_.max_speed_mps);
+  }
+  if (!Within(m.a.norm(), limits_.max_accel_mps2)) {
+    return Fail(why, Reject::kSpeed, "a: %.2f m/s^2 is above the plausible %.2f m/s^2", m.a.norm(),
+                limits_.max_accel_mps2);
   }
 
-  return CheckStamp(limits_, m.stamp_ns, now_ns, limits_.future_tolerance_s);
+  return CheckStamp(limits_, m.stamp_ns, now_ns, limits_.future_tolerance_s, why);
 }
 
-Reject Validator::Check(const RegionMsg& m, std::int64_t now_ns) const {
-  if (const Reject r = CheckId(limits_, m.id); r != Reject::kNone) return r;
-  if (const Reject r = CheckRole(limits_, m.id, m.role); r != Reject::kNone) return r;
-  if (!Known(m.status)) return Reject::kUnknownRole;
-  for (const Halfspace& h : m.halfspaces) {
-    if (!Known(h.label.kind)) return Reject::kUnknownRole;
+Reject Validator::Check(const RegionMsg& m, std::int64_t now_ns, std::string* why) const {
+  if (const Reject r = CheckId(limits_, m.id, why); r != Reject::kNone) return r;
+  if (const Reject r = CheckRole(limits_, m.id, m.role, why); r != Reject::kNone) return r;
+  if (!Known(m.status))
+    return Fail(why, Reject::kUnknownRole, "status: %d (0 ok .. 7)", static_cast<int>(m.status));
+  for (std::size_t i = 0; i < m.halfspaces.size(); ++i) {
+    if (!Known(m.halfspaces[i].label.kind))
+      return Fail(why, Reject::kUnknownRole, "halfspaces[%zu].face_kind: %d (0..3)", i,
+                  static_cast<int>(m.halfspaces[i].label.kind));
   }
 
-  for (const Halfspace& h : m.halfspaces) {
-    if (!h.normal.allFinite() || !std::isfinite(h.offset)) return Reject::kNonFinite;
+  for (std::size_t i = 0; i < m.halfspaces.size(); ++i) {
+    const Halfspace& h = m.halfspaces[i];
+    if (!h.normal.allFinite() || !std::isfinite(h.offset))
+      return Fail(why, Reject::kNonFinite, "halfspaces[%zu]: not finite", i);
   }
-  if (!std::isfinite(m.volume_m3) || !std::isfinite(m.shared_face_area_m2) ||
-      !m.shared_face_centroid.allFinite() || !std::isfinite(m.evader_volume_m3) ||
-      !m.goal.allFinite()) {
-    return Reject::kNonFinite;
-  }
-  for (const Halfspace& h : m.halfspaces) {
-    if (std::abs(h.normal.norm() - 1.0) > kNormalLengthTolerance) return Reject::kMalformed;
+  if (!std::isfinite(m.volume_m3)) return Fail(why, Reject::kNonFinite, "volume_m3: not finite");
+  if (!std::isfinite(m.shared_face_area_m2))
+    return Fail(why, Reject::kNonFinite, "shared_face_area_m2: not finite");
+  if (!std::isfinite(m.evader_volume_m3))
+    return Fail(why, Reject::kNonFinite, "evader_volume_m3: not finite");
+  if (const char* field =
+          NonFinite({{"shared_face_centroid", &m.shared_face_centroid}, {"goal", &m.goal}}))
+    return Fail(why, Reject::kNonFinite, "%s: not finite", field);
+  for (std::size_t i = 0; i < m.halfspaces.size(); ++i) {
+    const double length = m.halfspaces[i].normal.norm();
+    if (std::abs(length - 1.0) > kNormalLengthTolerance)
+      return Fail(why, Reject::kMalformed, "halfspaces[%zu].normal: length %.6f, not 1", i, length);
   }
 
   if (m.halfspaces.size() > static_cast<std::size_t>(kMaxRegionHalfspaces)) {
-    return Reject::kOversized;
+    return Fail(why, Reject::kOversized, "halfspaces: %zu (at most %d)", m.halfspaces.size(),
+                kMaxRegionHalfspaces);
   }
 
-  if (m.has_shared_face && !InsideQ(limits_, m.shared_face_centroid)) {
-    return Reject::kOutsideWorld;
+  if (m.has_shared_face) {
+    if (const Reject r = CheckInsideQ(limits_, "shared_face_centroid", m.shared_face_centroid, why);
+        r != Reject::kNone)
+      return r;
   }
-  if (!InsideQ(limits_, m.goal)) return Reject::kOutsideWorld;
+  if (const Reject r = CheckInsideQ(limits_, "goal", m.goal, why); r != Reject::kNone) return r;
 
-  return CheckStamp(limits_, m.stamp_ns, now_ns, limits_.future_tolerance_s);
+  return CheckStamp(limits_, m.stamp_ns, now_ns, limits_.future_tolerance_s, why);
 }
 
-Reject Validator::Check(const TrajectoryMsg& m, std::int64_t now_ns) const {
-  if (const Reject r = CheckId(limits_, m.id); r != Reject::kNone) return r;
+Reject Validator::Check(const TrajectoryMsg& m, std::int64_t now_ns, std::string* why) const {
+  if (const Reject r = CheckId(limits_, m.id, why); r != Reject::kNone) return r;
 
   const Trajectory& traj = m.trajectory;
   const int pieces = traj.num_pieces();
   // Ahead of its place in the order: the loops below index fixed arrays by piece.
-  if (pieces > kMaxTrajectoryPieces) return Reject::kOversized;
+  if (pieces > kMaxTrajectoryPieces)
+    return Fail(why, Reject::kOversized, "durations_s: %d pieces (at most %d)", pieces,
+                kMaxTrajectoryPieces);
 
   for (int i = 0; i < pieces; ++i) {
     if (!std::isfinite(traj.PieceDuration(i)) || !traj.PieceCoeffs(i).allFinite()) {
-      return Reject::kNonFinite;
+      return Fail(why, Reject::kNonFinite, "piece %d: not finite", i);
     }
   }
   const double duration_s = traj.Duration();
@@ -209,54 +270,76 @@ Reject Validator::Check(const TrajectoryMsg& m, std::int64_t now_ns) const {
   const Eigen::Vector3d end = traj.Position(duration_s);
   // Finite coefficients may still overflow when evaluated over a long piece.
   if (!std::isfinite(duration_s) || !start.allFinite() || !end.allFinite()) {
-    return Reject::kNonFinite;
+    return Fail(why, Reject::kNonFinite, "coeffs: the trajectory overflows over %g s", duration_s);
   }
-  if (pieces == 0) return Reject::kMalformed;
+  if (pieces == 0) return Fail(why, Reject::kMalformed, "durations_s: no pieces");
   for (int i = 0; i < pieces; ++i) {
-    if (!(traj.PieceDuration(i) > 0.0)) return Reject::kMalformed;
+    if (!(traj.PieceDuration(i) > 0.0))
+      return Fail(why, Reject::kMalformed, "durations_s[%d]: %g s, must be > 0", i,
+                  traj.PieceDuration(i));
   }
 
-  if (!InsideQ(limits_, start) || !InsideQ(limits_, end)) return Reject::kOutsideWorld;
+  if (const Reject r = CheckInsideQ(limits_, "start", start, why); r != Reject::kNone) return r;
+  if (const Reject r = CheckInsideQ(limits_, "end", end, why); r != Reject::kNone) return r;
 
   for (int k = 0; k < kTrajectorySpeedSamples; ++k) {
     const double t_s = duration_s * k / (kTrajectorySpeedSamples - 1);
-    if (!Within(traj.Velocity(t_s).norm(), limits_.max_speed_mps)) return Reject::kSpeed;
+    const double speed = traj.Velocity(t_s).norm();
+    if (!Within(speed, limits_.max_speed_mps))
+      return Fail(why, Reject::kSpeed, "coeffs: %.2f m/s at t = %.2f s, above the plausible %.2f",
+                  speed, t_s, limits_.max_speed_mps);
   }
 
-  return CheckStamp(limits_, m.stamp_ns, now_ns, limits_.future_tolerance_s);
+  return CheckStamp(limits_, m.stamp_ns, now_ns, limits_.future_tolerance_s, why);
 }
 
-Reject Validator::Check(const MissionMsg& m, std::int64_t now_ns) const {
-  if (!Known(m.phase)) return Reject::kUnknownRole;
+Reject Validator::Check(const MissionMsg& m, std::int64_t now_ns, std::string* why) const {
+  if (!Known(m.phase))
+    return Fail(why, Reject::kUnknownRole, "phase: %d (0 waiting .. 4 aborted)",
+                static_cast<int>(m.phase));
 
-  if (!std::isfinite(m.t_s) || !std::isfinite(m.capture_distance_m) ||
-      !std::isfinite(m.evader_volume_m3)) {
-    return Reject::kNonFinite;
-  }
+  if (!std::isfinite(m.t_s)) return Fail(why, Reject::kNonFinite, "t_s: not finite");
+  if (!std::isfinite(m.capture_distance_m))
+    return Fail(why, Reject::kNonFinite, "capture_distance_m: not finite");
+  if (!std::isfinite(m.evader_volume_m3))
+    return Fail(why, Reject::kNonFinite, "evader_volume_m3: not finite");
 
-  if (m.reason.size() > static_cast<std::size_t>(kMaxReasonLength)) return Reject::kOversized;
+  if (m.reason.size() > static_cast<std::size_t>(kMaxReasonLength))
+    return Fail(why, Reject::kOversized, "reason: %zu bytes (at most %d)", m.reason.size(),
+                kMaxReasonLength);
 
-  if (const Reject r = CheckStamp(limits_, m.stamp_ns, now_ns, limits_.mission_future_tolerance_s);
+  if (const Reject r =
+          CheckStamp(limits_, m.stamp_ns, now_ns, limits_.mission_future_tolerance_s, why);
       r != Reject::kNone)
     return r;
-  if (m.phase != MissionPhase::kWaiting && m.epoch_ns <= 0) return Reject::kMalformed;
+  if (m.phase != MissionPhase::kWaiting && m.epoch_ns <= 0)
+    return Fail(why, Reject::kMalformed, "epoch_ns: %" PRId64 " in phase %s", m.epoch_ns,
+                ToString(m.phase));
   // Mission time zero lies at most the start lead ahead of the status, and no further back
   // than the longest mission (a far-future epoch would keep a drone waiting for ever).
   const std::int64_t max_lead_ns = SecondsToNs(2 * kStartLeadS);
   constexpr std::int64_t kMaxMissionNs = 4'200'000'000'000;  // t_limit <= 3600 s, + waits
   if (m.epoch_ns > 0 &&
       (m.epoch_ns > m.stamp_ns + max_lead_ns || m.epoch_ns < m.stamp_ns - kMaxMissionNs))
-    return Reject::kMalformed;
-  if (m.captured_by < -1 || m.captured_by >= kMaxDrones) return Reject::kMalformed;
+    return Fail(why, Reject::kMalformed,
+                "epoch_ns: %.3f s from stamp_ns (at most %.1f s ahead, %.0f s back)",
+                NsToSeconds(m.epoch_ns) - NsToSeconds(m.stamp_ns), 2 * kStartLeadS,
+                NsToSeconds(kMaxMissionNs));
+  if (m.captured_by < -1 || m.captured_by >= kMaxDrones)
+    return Fail(why, Reject::kMalformed, "captured_by: %d (-1 or a drone id)", m.captured_by);
   return Reject::kNone;
 }
 
 Reject Validator::CheckMotion(const Eigen::Vector3d& prev_p, std::int64_t prev_stamp_ns,
-                              const StateMsg& next) const {
+                              const StateMsg& next, std::string* why) const {
   // Both stamps passed CheckStamp, so their difference is within a few seconds.
   const double elapsed_s = std::max(0.0, NsToSeconds(next.stamp_ns - prev_stamp_ns));
   const double reach_m = limits_.max_speed_mps * elapsed_s + limits_.motion_tolerance_m;
-  return Within((next.p - prev_p).norm(), reach_m) ? Reject::kNone : Reject::kMotion;
+  const double moved_m = (next.p - prev_p).norm();
+  if (Within(moved_m, reach_m)) return Reject::kNone;
+  return Fail(why, Reject::kMotion,
+              "p: moved %.2f m in %.3f s since the previous state (at most %.2f m)", moved_m,
+              elapsed_s, reach_m);
 }
 
 std::uint64_t RejectCounters::total() const {

@@ -23,6 +23,15 @@ Eigen::Vector3d FromVec3(const msgs::Vec3& v) { return Eigen::Vector3d(v.x(), v.
 
 bool ValidId(std::int32_t id) { return id >= 0 && id < kMaxDrones; }
 
+const std::string kIdRange = "0.." + std::to_string(kMaxDrones - 1);
+
+/// Returns r; when why is given, names the field, its value and what it must be.
+Reject Say(std::string* why, Reject r, const char* field, long long value,
+           const std::string& valid) {
+  if (why != nullptr) *why = std::string(field) + ": " + std::to_string(value) + " (" + valid + ")";
+  return r;
+}
+
 template <typename Enum>
 std::uint8_t ToOctet(Enum e) {
   return static_cast<std::uint8_t>(e);
@@ -105,9 +114,11 @@ void ToIdl(const MissionMsg& in, msgs::MissionStatus* out) {
   out->reason(in.reason);
 }
 
-Reject FromIdl(const msgs::AgentState& in, StateMsg* out) {
-  if (!ValidId(in.id())) return Reject::kBadId;
-  if (in.role() >= kNumRoles || in.health() >= kNumHealth) return Reject::kUnknownRole;
+Reject FromIdl(const msgs::AgentState& in, StateMsg* out, std::string* why) {
+  if (!ValidId(in.id())) return Say(why, Reject::kBadId, "id", in.id(), kIdRange);
+  if (in.role() >= kNumRoles) return Say(why, Reject::kUnknownRole, "role", in.role(), "0..1");
+  if (in.health() >= kNumHealth)
+    return Say(why, Reject::kUnknownRole, "health", in.health(), "0..6");
   out->id = in.id();
   out->role = static_cast<Role>(in.role());
   out->seq = in.seq();
@@ -120,13 +131,18 @@ Reject FromIdl(const msgs::AgentState& in, StateMsg* out) {
   return Reject::kNone;
 }
 
-Reject FromIdl(const msgs::Region& in, RegionMsg* out) {
-  if (!ValidId(in.id())) return Reject::kBadId;
-  if (in.role() >= kNumRoles || in.status() >= kNumSprrStatus) return Reject::kUnknownRole;
+Reject FromIdl(const msgs::Region& in, RegionMsg* out, std::string* why) {
+  if (!ValidId(in.id())) return Say(why, Reject::kBadId, "id", in.id(), kIdRange);
+  if (in.role() >= kNumRoles) return Say(why, Reject::kUnknownRole, "role", in.role(), "0..1");
+  if (in.status() >= kNumSprrStatus)
+    return Say(why, Reject::kUnknownRole, "status", in.status(), "0..7");
   const std::vector<msgs::Halfspace>& hs = in.halfspaces();
-  if (hs.size() > static_cast<std::size_t>(kMaxRegionHalfspaces)) return Reject::kOversized;
+  if (hs.size() > static_cast<std::size_t>(kMaxRegionHalfspaces))
+    return Say(why, Reject::kOversized, "halfspaces (count)", static_cast<long long>(hs.size()),
+               "at most " + std::to_string(kMaxRegionHalfspaces));
   for (const msgs::Halfspace& h : hs) {
-    if (h.face_kind() >= kNumFaceKinds) return Reject::kUnknownRole;
+    if (h.face_kind() >= kNumFaceKinds)
+      return Say(why, Reject::kUnknownRole, "halfspaces[].face_kind", h.face_kind(), "0..3");
   }
   out->id = in.id();
   out->role = static_cast<Role>(in.role());
@@ -150,15 +166,18 @@ Reject FromIdl(const msgs::Region& in, RegionMsg* out) {
   return Reject::kNone;
 }
 
-Reject FromIdl(const msgs::Trajectory& in, TrajectoryMsg* out) {
-  if (!ValidId(in.id())) return Reject::kBadId;
+Reject FromIdl(const msgs::Trajectory& in, TrajectoryMsg* out, std::string* why) {
+  if (!ValidId(in.id())) return Say(why, Reject::kBadId, "id", in.id(), kIdRange);
   const std::vector<double>& durations = in.durations_s();
   const std::vector<double>& coeffs = in.coeffs();
   if (durations.size() > static_cast<std::size_t>(kMaxTrajectoryPieces)) {
-    return Reject::kOversized;
+    return Say(why, Reject::kOversized, "durations_s (count)",
+               static_cast<long long>(durations.size()),
+               "at most " + std::to_string(kMaxTrajectoryPieces));
   }
   if (coeffs.size() != static_cast<std::size_t>(kCoeffsPerPiece) * durations.size()) {
-    return Reject::kMalformed;
+    return Say(why, Reject::kMalformed, "coeffs (count)", static_cast<long long>(coeffs.size()),
+               std::to_string(kCoeffsPerPiece) + " per piece");
   }
   out->id = in.id();
   out->seq = in.seq();
@@ -172,14 +191,20 @@ Reject FromIdl(const msgs::Trajectory& in, TrajectoryMsg* out) {
                          static_cast<std::size_t>(planner::Trajectory::kNumCoeffs * r + k)];
       }
     }
-    if (!out->trajectory.AddPiece(durations[i], c)) return Reject::kMalformed;
+    if (!out->trajectory.AddPiece(durations[i], c))
+      return Say(why, Reject::kMalformed, "durations_s[i] or coeffs of piece",
+                 static_cast<long long>(i), "finite, duration > 0");
   }
   return Reject::kNone;
 }
 
-Reject FromIdl(const msgs::MissionStatus& in, MissionMsg* out) {
-  if (in.phase() >= kNumMissionPhases) return Reject::kUnknownRole;
-  if (in.reason().size() > static_cast<std::size_t>(kMaxReasonLength)) return Reject::kOversized;
+Reject FromIdl(const msgs::MissionStatus& in, MissionMsg* out, std::string* why) {
+  if (in.phase() >= kNumMissionPhases)
+    return Say(why, Reject::kUnknownRole, "phase", in.phase(), "0..4");
+  if (in.reason().size() > static_cast<std::size_t>(kMaxReasonLength))
+    return Say(why, Reject::kOversized, "reason (bytes)",
+               static_cast<long long>(in.reason().size()),
+               "at most " + std::to_string(kMaxReasonLength));
   out->seq = in.seq();
   out->stamp_ns = in.stamp_ns();
   out->phase = static_cast<MissionPhase>(in.phase());

@@ -646,6 +646,38 @@ TEST(ValidatorTest, FirstFailingCheckNamesTheReasonForATrajectoryAndAMission) {
   EXPECT_EQ(validator.Check(m, kNow_ns), Reject::kNone);
 }
 
+TEST(ValidatorTest, EveryRejectionNamesTheFieldItsValueAndTheLimit) {
+  // GIVEN a pursuer's validator and samples each broken in one field
+  const Validator validator(Limits());
+  const auto why = [&](auto m, auto change) {
+    change(m);
+    std::string text;
+    EXPECT_NE(validator.Check(m, kNow_ns, &text), Reject::kNone);
+    return text;
+  };
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {why(ValidState(), [](StateMsg& m) { m.q = Eigen::Quaterniond(0, 0, 0, 0); }),
+       "q: (w 0, x 0, y 0, z 0) is not a unit quaternion (norm 0.0000"},
+      {why(ValidState(), [](StateMsg& m) { m.v = Eigen::Vector3d(9, 0, 0); }),
+       "v: 9.00 m/s is above the plausible"},
+      {why(ValidState(), [](StateMsg& m) { m.a.z() = std::nan(""); }), "a: not finite"},
+      {why(ValidState(), [](StateMsg& m) { m.p.x() = -3.0; }), "p: (-3.00"},
+      {why(ValidState(), [](StateMsg& m) { m.stamp_ns = kNow_ns + kS_ns; }),
+       "stamp_ns: 1.000 s ahead of the receiver's clock (at most 0.050 s)"},
+      {why(ValidState(), [](StateMsg& m) { m.role = Role::kEvader; }),
+       "role: 1, but drone 2 is a pursuer in the scenario"},
+      {why(ValidState(), [](StateMsg& m) { m.id = 40; }), "id: 40 is not a drone of this team"},
+      {why(ValidRegion(), [](RegionMsg& m) { m.halfspaces[1].normal *= 2.0; }),
+       "halfspaces[1].normal: length 2.000000, not 1"},
+      {why(ValidMission(), [](MissionMsg& m) { m.captured_by = 99; }),
+       "captured_by: 99 (-1 or a drone id)"},
+  };
+  // THEN each says which field broke which rule
+  for (const auto& [text, expected] : cases)
+    EXPECT_NE(text.find(expected), std::string::npos)
+        << "'" << text << "' lacks '" << expected << "'";
+}
+
 TEST(ValidatorTest, MissionEpochMustLieNearItsStatus) {
   // GIVEN a running mission whose epoch lies far ahead of (or behind) its stamp
   const Validator validator(Limits());

@@ -17,6 +17,9 @@
 
 #include <array>
 #include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <map>
 #include <mutex>
 #include <string>
 
@@ -34,10 +37,17 @@ WriterId MemoryWriterId(int endpoint);
 /// than any peer-lost limit a scenario allows (<= 1 s).
 inline constexpr double kTakeoverSilenceS = 1.0;
 
+/// "writer 01.0f.2a...|00.00.01.03": a WriterId for log lines (prefix | entity id).
+std::string WriterText(const WriterId& writer);
+
+/// A writer whose first this many samples were all dropped gets a log line of its own: it is
+/// discovered and sending, and nobody hears it (a client that leaves a field at its IDL default).
+inline constexpr int kSilencedAfterSamples = 25;
+
 class SampleGate {
  public:
-  /// log_prefix starts every log line (the node's name).
-  SampleGate(const ValidationLimits& limits, std::string log_prefix);
+  /// log_prefix starts every log line (the node's name); lines go to out (none if null).
+  SampleGate(const ValidationLimits& limits, std::string log_prefix, std::FILE* out = stderr);
 
   /// kNone if the sample may be used at receiver time now_ns (it is then remembered as the
   /// sender's last); otherwise the reason, counted and logged.
@@ -48,7 +58,10 @@ class SampleGate {
   /// Counts and logs a sample refused before the gate (by the IDL conversion, or because its
   /// writer may not speak for the id it claims); detail goes into the log line.
   void Refuse(Reject reason, const char* what, int sender_id, std::int64_t now_ns,
-              const char* detail = nullptr);
+              const char* detail = nullptr, const WriterId* writer = nullptr);
+  /// How log lines name a writer (DdsNode: its GUID and its participant's name); WriterText
+  /// until set.
+  void DescribeWritersWith(std::function<std::string(const WriterId&)> describe);
 
   RejectCounters rejected() const;
   const ValidationLimits& limits() const { return validator_.limits(); }
@@ -64,17 +77,35 @@ class SampleGate {
     Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< states: where it was
   };
   using Slots = std::array<LastTaken, kMaxDrones>;
+  /// Per writer: samples taken and dropped (for the "every sample dropped" line).
+  struct WriterTally {
+    std::uint64_t taken = 0;
+    int refused = 0;
+  };
+  /// Writers tallied at most (a process making writers by the thousand does not grow the map).
+  static constexpr std::size_t kMaxTrackedWriters = 512;
+
   Reject Order(const LastTaken& last, const WriterId& writer, std::uint32_t seq,
-               std::int64_t stamp_ns, std::int64_t now_ns, bool by_seq_only) const;
+               std::int64_t stamp_ns, std::int64_t now_ns, bool by_seq_only,
+               std::string* why) const;
   template <typename Msg>
   Reject AdmitLocked(const Msg& m, int slot, Slots* slots, const WriterId& writer,
                      std::int64_t now_ns, const char* what, bool by_seq_only);
+  void RefuseLocked(Reject reason, const char* what, int sender_id, std::int64_t now_ns,
+                    const char* detail, const WriterId* writer);
+  void Tally(const WriterId& writer, const char* what, int sender_id, Reject reason,
+             const char* detail);
 
   Validator validator_;
+  std::string log_prefix_;
+  std::FILE* log_out_;
   mutable std::mutex mutex_;
   Slots state_, region_, trajectory_, mission_;
   RejectCounters rejected_;
   RateLimitedLog log_;
+  std::string why_;  ///< the last refusal's detail (reused buffer)
+  std::map<WriterId, WriterTally> writers_;
+  std::function<std::string(const WriterId&)> describe_writer_;
 };
 
 }  // namespace sprr::agents

@@ -14,6 +14,11 @@
 
 namespace sprr::agents {
 
+/// How far a received attitude quaternion's norm may be from 1.
+inline constexpr double kQuaternionNormTolerance = 1e-3;
+/// How far a received halfspace normal's length may be from 1.
+inline constexpr double kNormalLengthTolerance = 1e-6;
+
 struct ValidationLimits {
   Box world = Box::DefaultWorld();
   double outside_tolerance_m = 0.5;  ///< positions may stray this far outside Q
@@ -38,14 +43,16 @@ class Validator {
   explicit Validator(const ValidationLimits& limits);
   const ValidationLimits& limits() const { return limits_; }
 
-  /// kNone if the sample may be used at receiver time now_ns; otherwise the first reason found.
-  /// Checks in order: id (kBadId, kSpoofedId), role (kRoleMismatch), finiteness, sizes, Q,
-  /// speed, stamps. Ordering (kStaleStamp for seq/stamp going backwards) is per sender and
-  /// kept by the caller, who knows what it already took.
-  Reject Check(const StateMsg& m, std::int64_t now_ns) const;
-  Reject Check(const RegionMsg& m, std::int64_t now_ns) const;
-  Reject Check(const TrajectoryMsg& m, std::int64_t now_ns) const;
-  Reject Check(const MissionMsg& m, std::int64_t now_ns) const;
+  /// kNone if the sample may be used at receiver time now_ns; otherwise the first reason found,
+  /// and in *why (when given) the field that broke the rule, its value and the limit, e.g.
+  /// "q: (w 0, x 0, y 0, z 0) is not a unit quaternion (...)". Checks in order: id (kBadId,
+  /// kSpoofedId), role (kRoleMismatch), finiteness, sizes, Q, speed, stamps. Ordering
+  /// (kStaleStamp for seq/stamp going backwards) is per sender and kept by the caller, who
+  /// knows what it already took.
+  Reject Check(const StateMsg& m, std::int64_t now_ns, std::string* why = nullptr) const;
+  Reject Check(const RegionMsg& m, std::int64_t now_ns, std::string* why = nullptr) const;
+  Reject Check(const TrajectoryMsg& m, std::int64_t now_ns, std::string* why = nullptr) const;
+  Reject Check(const MissionMsg& m, std::int64_t now_ns, std::string* why = nullptr) const;
 
   /// Motion plausibility between a sender's consecutive state samples: kMotion when `next`
   /// lies farther from prev_p (the position of the previous sample taken from the same writer,
@@ -55,7 +62,7 @@ class Validator {
   /// (100 m/s implied) while reporting 1 m/s. Both samples must have passed Check; the caller
   /// keeps prev (and skips the check when the writer changed: a restarted sender starts anew).
   Reject CheckMotion(const Eigen::Vector3d& prev_p, std::int64_t prev_stamp_ns,
-                     const StateMsg& next) const;
+                     const StateMsg& next, std::string* why = nullptr) const;
 
  private:
   ValidationLimits limits_;

@@ -14,6 +14,7 @@
 #include <sprr_msgs.h>
 
 #include <cstdint>
+#include <string>
 
 #include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/messages.h"
@@ -36,9 +37,10 @@ void ToIdl(const MissionMsg& in, msgs::MissionStatus* out);
 ///                 kMaxReasonLength reason bytes;
 ///   kMalformed    coeffs.size() != 18 * pieces, or a piece planner::Trajectory::AddPiece
 ///                 refuses (non-positive or non-finite duration, non-finite coefficients).
-Reject FromIdl(const msgs::AgentState& in, StateMsg* out);
-Reject FromIdl(const msgs::Region& in, RegionMsg* out);
-Reject FromIdl(const msgs::Trajectory& in, TrajectoryMsg* out);
-Reject FromIdl(const msgs::MissionStatus& in, MissionMsg* out);
+/// *why (when given) names the field, its value and its valid range.
+Reject FromIdl(const msgs::AgentState& in, StateMsg* out, std::string* why = nullptr);
+Reject FromIdl(const msgs::Region& in, RegionMsg* out, std::string* why = nullptr);
+Reject FromIdl(const msgs::Trajectory& in, TrajectoryMsg* out, std::string* why = nullptr);
+Reject FromIdl(const msgs::MissionStatus& in, MissionMsg* out, std::string* why = nullptr);
 
 }  // namespace sprr::agents
