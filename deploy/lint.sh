@@ -7,8 +7,9 @@
 #        core   <- nothing of agents/
 #        config <- core
 #        sim, net, launch <- core, config (never each other)
-#   2. only agents/net (its tests, the benchmark's DDS stage and the wire fuzzer) includes Fast DDS
-#      or the generated IDL types;
+#   2. only agents/net (its tests, the benchmark's DDS stage, the wire fuzzer, and
+#      tests/outside_drone, which is another team's program) includes Fast DDS or the generated
+#      IDL types;
 #   3. clang-tidy with the checks of .clang-tidy on every library and main source (not the
 #      tests: they are compiled with the same -Werror warnings, and linting them would double
 #      the time), using BUILD_DIR/compile_commands.json (default build/).
@@ -47,7 +48,7 @@ while IFS= read -r hit; do
 done < <(grep -rnE '#include [<"](fastdds|fastrtps|fastcdr)/|#include [<"]sprr_msgs' \
            agents perception planner dynamics tests \
            --include=*.h --include=*.cpp |
-         grep -vE '^(agents/net|tests/agents/net|tests/bench|tests/fuzz)/' || true)
+         grep -vE '^(agents/net|tests/agents/net|tests/bench|tests/fuzz|tests/outside_drone)/' || true)
 
 command -v clang-tidy >/dev/null || { echo "lint: clang-tidy not found (deploy/install-deps.sh installs it)" >&2; exit 2; }
 [[ -f "$build/compile_commands.json" ]] || { echo "lint: $build/compile_commands.json missing: build first" >&2; exit 2; }

@@ -38,6 +38,7 @@ target_link_libraries(sprr_msgs PUBLIC fastrtps fastcdr)
 add_library(sprr_agents_net
   src/convert.cpp
   src/dds.cpp
+  src/multicast_watch.cpp
   src/net_config.cpp
   src/rogue.cpp
   src/security.cpp

@@ -20,6 +20,9 @@ team:
   evader_policy: mcp          # evader policy (case-insensitive): gp (or greedy) |
                               #   mcp (or centroid) | pfp (or potential) | lookahead (or la) |
                               #   cover (look-ahead evaders: README, "Evaders that plan")
+  external: []                # drones flown by outside programs (idl/CONTRACT.md), ids in
+                              #   [0, team.pursuers]: sprr_launch starts the others, prints how to
+                              #   join and writes RUN/external.json; not with hosts:, no faults
 
 world:
   min_m: [0.0, 0.0, 0.0]      # corner of Q, [x, y, z] in m (world frame, z up)

@@ -30,7 +30,6 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr int kMinPursuers = 1;
-constexpr int kMaxPursuers = 16;
 constexpr double kMaxWorldSideM = 1000.0;
 constexpr double kMinResolutionM = 0.01;
 constexpr double kMaxResolutionM = 1.0;
@@ -362,8 +361,11 @@ bool IntegerMultiple(double big, double small) {
   return std::abs(ratio - std::round(ratio)) <= kRatioTolerance * ratio;
 }
 
+int DroneId(const Reader& r, const YAML::Node& node, const std::string& key, const Scenario& s);
+
 void ReadTeam(const Reader& r, const YAML::Node& root, Scenario* s) {
-  const YAML::Node team = r.Section(root, "", "team", {"pursuers", "method", "evader_policy"});
+  const YAML::Node team =
+      r.Section(root, "", "team", {"pursuers", "method", "evader_policy", "external"});
   if (!Reader::Present(team, "pursuers"))
     r.Fail("team.pursuers", "missing required key (number of pursuers, " +
                                 std::to_string(kMinPursuers) + ".." + std::to_string(kMaxPursuers) +
@@ -379,6 +381,19 @@ void ReadTeam(const Reader& r, const YAML::Node& root, Scenario* s) {
     if (!planner::Parse(text, &s->mission.policy))
       r.Fail("team.evader_policy",
              "unknown policy '" + Cut(text) + "' (expected gp, mcp, pfp, lookahead or cover)");
+  }
+  if (Reader::Present(team, "external")) {
+    const YAML::Node ids = team["external"];
+    if (!ids.IsSequence())
+      r.Fail("team.external", "must be a list of drone ids, e.g. [" +
+                                  std::to_string(s->num_drones() - 1) + "], got " + Quoted(ids));
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      const std::string key = Indexed("team.external", i);
+      const int id = DroneId(r, ids[i], key, *s);
+      if (s->IsExternal(id)) r.Fail(key, "duplicate drone id " + std::to_string(id));
+      s->external.push_back(id);
+    }
+    std::sort(s->external.begin(), s->external.end());
   }
 }
 
@@ -858,6 +873,27 @@ void CheckStartGeometry(const Reader& r, const Scenario& s) {
   }
 }
 
+/// What the launcher cannot do to a drone it does not start (team.external).
+void CheckExternal(const Reader& r, const Scenario& s) {
+  if (s.external.empty()) return;
+  if (!s.hosts.empty())
+    r.Fail("team.external", "not with hosts: (an external drone joins on this host's loopback)");
+  if (static_cast<int>(s.external.size()) == s.num_drones())
+    r.Fail("team.external", "lists every drone; the launcher must start at least one");
+  for (const int id : s.external) {
+    if (s.launch.start_delay_s[static_cast<std::size_t>(id)] > 0.0)
+      r.Fail("launch.start_delay_s." + std::to_string(id),
+             "drone " + std::to_string(id) + " is external (team.external): its start is its own");
+  }
+  for (std::size_t i = 0; i < s.launch.faults.size(); ++i) {
+    const FaultEvent& f = s.launch.faults[i];
+    if (!f.IsNetwork() && s.IsExternal(f.drone))
+      r.Fail(Join(Indexed("launch.faults", i), "drone"),
+             "drone " + std::to_string(f.drone) +
+                 " is external (team.external): the launcher has no process to fault");
+  }
+}
+
 Scenario ReadScenario(const std::string& path) {
   const YAML::Node root = ParseFile(path);
   const Reader r(path);
@@ -893,6 +929,7 @@ Scenario ReadScenario(const std::string& path) {
     else
       r.Fail("security", "must be on or off, got '" + Cut(text) + "'");
   }
+  CheckExternal(r, s);
   s.mission.world = s.world.bounds;
   return s;
 }

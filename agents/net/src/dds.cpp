@@ -1,6 +1,8 @@
 #include "sprr/agents/net/dds.h"
 
 #include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <fastdds/rtps/builtin/data/ParticipantProxyData.h>
+#include <fastdds/rtps/builtin/data/WriterProxyData.h>
 #include <fastdds/rtps/common/InstanceHandle.h>
 #include <fastdds/rtps/participant/ParticipantDiscoveryInfo.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
@@ -8,6 +10,7 @@
 #include <fastdds/rtps/writer/WriterDiscoveryInfo.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
+#include <fnmatch.h>
 #include <sprr_msgsPubSubTypes.h>
 
 #include <algorithm>
@@ -33,6 +36,7 @@
 #include <fastdds/dds/topic/IContentFilterFactory.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <set>
@@ -44,6 +48,7 @@
 #include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/intake.h"
 #include "sprr/agents/net/convert.h"
+#include "sprr/agents/net/multicast_watch.h"
 #include "sprr/agents/net/security.h"
 
 namespace sprr::agents {
@@ -66,24 +71,17 @@ namespace dds = eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
 using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
 
-/// RTPS well-known ports (RTPS 2.x section 9.6.1.1): metatraffic unicast port of participant
-/// pid on domain d is kPortBase + kDomainGain d + kMetaUnicastOffset + kParticipantGain pid.
-constexpr std::uint32_t kPortBase = 7400;
-constexpr std::uint32_t kDomainGain = 250;
-constexpr std::uint32_t kParticipantGain = 2;
-constexpr std::uint32_t kMetaUnicastOffset = 10;
 constexpr std::uint32_t kMaxPort = 65535;
 /// The GUID prefix of fast-discovery-server -i 0 (Fast DDS's well-known server prefix with id 0).
 constexpr const char* kDiscoveryServerGuidPrefix = "44.53.00.5f.45.50.52.4f.53.49.4d.41";
 
-/// Initial peers are tried at participant ids 0..kMaxDrones+3: every drone plus the referee,
-/// the launcher and a spare or two.
-constexpr int kPeerParticipantIds = kMaxDrones + 4;
 /// Keyed readers hold one sample per drone; room for twice the drones keeps a few rogue ids
 /// from crowding out real ones.
 constexpr int kMaxReaderInstances = 2 * kMaxDrones;
-/// Participants refused by authentication that get a log line of their own.
+/// Participants refused by authentication, and writers that can never be heard, that get a
+/// log line of their own; participants whose names are remembered.
 constexpr std::size_t kMaxLoggedRefusals = 256;
+constexpr std::size_t kMaxKnownParticipants = 512;
 /// Reliable mission writer: heartbeat period, so a lost status is repaired quickly.
 constexpr double kMissionHeartbeatPeriodS = 0.5;
 
@@ -176,9 +174,16 @@ constexpr const char* kTeamIdFilter = "SPRR_TEAM_ID";
 /// Forwards the participant's discovery and authentication events to the node.
 class ParticipantListener : public dds::DomainParticipantListener {
  public:
-  ParticipantListener(std::function<void(const rtps::WriterDiscoveryInfo&)> on_writer,
+  ParticipantListener(std::function<void(const rtps::ParticipantDiscoveryInfo&)> on_participant,
+                      std::function<void(const rtps::WriterDiscoveryInfo&)> on_writer,
                       std::function<void(const rtps::ParticipantAuthenticationInfo&)> on_auth)
-      : on_writer_(std::move(on_writer)), on_auth_(std::move(on_auth)) {}
+      : on_participant_(std::move(on_participant)),
+        on_writer_(std::move(on_writer)),
+        on_auth_(std::move(on_auth)) {}
+  void on_participant_discovery(dds::DomainParticipant* /*participant*/,
+                                rtps::ParticipantDiscoveryInfo&& info) override {
+    on_participant_(info);
+  }
   void on_publisher_discovery(dds::DomainParticipant* /*participant*/,
                               rtps::WriterDiscoveryInfo&& info) override {
     on_writer_(info);
@@ -189,6 +194,7 @@ class ParticipantListener : public dds::DomainParticipantListener {
   }
 
  private:
+  std::function<void(const rtps::ParticipantDiscoveryInfo&)> on_participant_;
   std::function<void(const rtps::WriterDiscoveryInfo&)> on_writer_;
   std::function<void(const rtps::ParticipantAuthenticationInfo&)> on_auth_;
 };
@@ -217,6 +223,7 @@ struct Inbox {
   std::mutex mutex;
   Idl idl;
   Plain plain;
+  std::string why;  ///< a refused sample's detail
 };
 
 /// One published topic's writer and its send buffer.
@@ -258,19 +265,13 @@ WriterId WriterIdOf(const rtps::GUID_t& guid) {
   return id;
 }
 
-/// The RTPS well-known metatraffic unicast port of a participant.
-std::uint32_t MetatrafficUnicastPort(int domain_id, int participant_id) {
-  return kPortBase + kDomainGain * static_cast<std::uint32_t>(domain_id) + kMetaUnicastOffset +
-         kParticipantGain * static_cast<std::uint32_t>(participant_id);
-}
-
 void AddInitialPeers(const NetworkConfig& network, int domain_id, dds::DomainParticipantQos* qos) {
   for (const std::string& address : network.initial_peers) {
     if (!rtps::IPLocator::isIPv4(address)) {
       throw std::runtime_error("DDS: initial peer '" + address + "' is not an IPv4 address");
     }
     for (int pid = 0; pid < kPeerParticipantIds; ++pid) {
-      const std::uint32_t port = MetatrafficUnicastPort(domain_id, pid);
+      const auto port = static_cast<std::uint32_t>(MetatrafficUnicastPort(domain_id, pid));
       if (port > kMaxPort) break;
       rtps::Locator_t locator;
       rtps::IPLocator::setIPv4(locator, address);
@@ -365,6 +366,109 @@ dds::DataReaderQos MissionReaderQos() {
   return qos;
 }
 
+/// Discovery by initial peers or a server only (no multicast): how ParticipantQos sets it up.
+bool UnicastDiscovery(const NetworkConfig& net) {
+  return net.transport == NetworkConfig::Transport::kUdp &&
+         (net.discovery == NetworkConfig::Discovery::kServer || !net.initial_peers.empty());
+}
+
+/// The contract's topic a reader's topic description reads ("sprr/state/team" -> "sprr/state").
+std::string ContractTopic(const std::string& name) {
+  const std::string suffix = "/team";
+  if (name.size() > suffix.size() &&
+      name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
+    return name.substr(0, name.size() - suffix.size());
+  return name;
+}
+
+/// What one of this node's readers takes: its QoS and its type's name.
+struct ReaderNeeds {
+  dds::DataReaderQos qos;
+  std::string type;
+};
+
+double DurationS(const eprosima::fastrtps::Duration_t& d) {
+  if (d == eprosima::fastrtps::c_TimeInfinite) return std::numeric_limits<double>::infinity();
+  return static_cast<double>(d.seconds) + 1e-9 * static_cast<double>(d.nanosec);
+}
+
+const char* LivelinessName(dds::LivelinessQosPolicyKind k) {
+  switch (k) {
+    case dds::AUTOMATIC_LIVELINESS_QOS:
+      return "AUTOMATIC";
+    case dds::MANUAL_BY_PARTICIPANT_LIVELINESS_QOS:
+      return "MANUAL_BY_PARTICIPANT";
+    case dds::MANUAL_BY_TOPIC_LIVELINESS_QOS:
+      return "MANUAL_BY_TOPIC";
+  }
+  return "?";
+}
+
+const char* DurabilityName(dds::DurabilityQosPolicyKind k) {
+  switch (k) {
+    case dds::VOLATILE_DURABILITY_QOS:
+      return "VOLATILE";
+    case dds::TRANSIENT_LOCAL_DURABILITY_QOS:
+      return "TRANSIENT_LOCAL";
+    case dds::TRANSIENT_DURABILITY_QOS:
+      return "TRANSIENT";
+    case dds::PERSISTENT_DURABILITY_QOS:
+      return "PERSISTENT";
+  }
+  return "?";
+}
+
+std::string Quoted(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "'" : ", '") + n + "'";
+  return out.empty() ? "the default partition" : out;
+}
+
+/// Why a remote writer can never be matched by a reader that needs `need` and listens on
+/// `partitions`; empty when it can (DDS 1.4 2.2.3, request vs offered: reliability, durability,
+/// liveliness, deadline, ownership; then type and partition, which fail as silently).
+std::string WhyUnmatched(const rtps::WriterProxyData& w, const ReaderNeeds& need,
+                         const std::vector<std::string>& partitions) {
+  const dds::WriterQos& offered = w.m_qos;
+  const dds::DataReaderQos& asked = need.qos;
+  char text[256];
+  if (asked.reliability().kind == dds::RELIABLE_RELIABILITY_QOS &&
+      offered.m_reliability.kind != dds::RELIABLE_RELIABILITY_QOS)
+    return "reliability BEST_EFFORT; the readers need RELIABLE";
+  if (offered.m_durability.kind < asked.durability().kind)
+    return std::string("durability ") + DurabilityName(offered.m_durability.kind) +
+           "; the readers need " + DurabilityName(asked.durability().kind) + " or stronger";
+  const double offered_lease = DurationS(offered.m_liveliness.lease_duration);
+  const double asked_lease = DurationS(asked.liveliness().lease_duration);
+  if (offered.m_liveliness.kind < asked.liveliness().kind || offered_lease > asked_lease) {
+    std::snprintf(text, sizeof(text),
+                  "liveliness %s with lease %.3g s; the readers need %s with a lease <= %.3g s",
+                  LivelinessName(offered.m_liveliness.kind), offered_lease,
+                  LivelinessName(asked.liveliness().kind), asked_lease);
+    return text;
+  }
+  if (DurationS(offered.m_deadline.period) > DurationS(asked.deadline().period)) {
+    std::snprintf(text, sizeof(text), "deadline %.3g s; the readers need <= %.3g s",
+                  DurationS(offered.m_deadline.period), DurationS(asked.deadline().period));
+    return text;
+  }
+  if (offered.m_ownership.kind != asked.ownership().kind)
+    return offered.m_ownership.kind == dds::EXCLUSIVE_OWNERSHIP_QOS
+               ? "ownership EXCLUSIVE; the readers are SHARED"
+               : "ownership SHARED; the readers are EXCLUSIVE";
+  if (w.typeName().to_string() != need.type)
+    return "type '" + w.typeName().to_string() + "'; the topic's is '" + need.type + "'";
+  std::vector<std::string> names = offered.m_partition.getNames();
+  if (names.empty()) names.push_back("");
+  for (const std::string& theirs : names)
+    for (const std::string& ours : partitions)
+      if (theirs == ours || fnmatch(ours.c_str(), theirs.c_str(), 0) == 0 ||
+          fnmatch(theirs.c_str(), ours.c_str(), 0) == 0)
+        return "";
+  return "partition " + Quoted(offered.m_partition.getNames()) +
+         ", where no reader listens (they listen on " + Quoted(partitions) + ")";
+}
+
 }  // namespace
 
 struct DdsNode::Impl {
@@ -391,6 +495,13 @@ struct DdsNode::Impl {
   mutable std::mutex writers_mutex;
   std::map<rtps::GUID_t, std::vector<std::string>> writer_partitions;  // under writers_mutex
   std::set<std::string> refused_participants;                          // under writers_mutex
+  std::map<rtps::GuidPrefix_t, std::string> participant_names;         // under writers_mutex
+  std::set<rtps::GUID_t> unheard_writers;  // logged as never heard; under writers_mutex
+  std::set<rtps::GuidPrefix_t> unreachable_participants;  // logged; under writers_mutex
+  /// What this node's readers ask for, by topic (for the writers that can never match).
+  std::map<std::string, ReaderNeeds> readers;  // under writers_mutex
+  std::vector<std::string> reader_partitions;  // the subscriber's; set before any reader
+  std::unique_ptr<MulticastWatch> multicast_watch;
 
   Outbox<msgs::AgentState> state_out;
   Outbox<msgs::Region> region_out;
@@ -418,7 +529,11 @@ struct DdsNode::Impl {
   void Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const char* what,
              const Handler& handler);
   void OnStateMatched(const dds::SubscriptionMatchedStatus& info);
+  void OnParticipantDiscovery(const rtps::ParticipantDiscoveryInfo& info);
   void OnWriterDiscovery(const rtps::WriterDiscoveryInfo& info);
+  /// "writer G of participant 'name'", for log lines.
+  std::string DescribeWriter(const rtps::GUID_t& writer) const;
+  void ReportUnheard(const rtps::WriterProxyData& writer, const std::string& why);
   void OnAuthentication(const rtps::ParticipantAuthenticationInfo& info);
   /// Empty if `writer` may speak in `partition`; otherwise what it publishes in instead.
   std::string PartitionRefusal(const rtps::GUID_t& writer, const std::string& partition) const;
@@ -482,15 +597,15 @@ dds::DomainParticipantQos DdsNode::Impl::ParticipantQos() const {
   } else {
     AddInitialPeers(net, options.domain_id, &qos);
   }
-  if (net.transport == NetworkConfig::Transport::kUdp && (server || !net.initial_peers.empty())) {
+  if (UnicastDiscovery(net)) {
     // Unicast discovery only: an explicit metatraffic unicast locator keeps Fast DDS from
     // listening on (and announcing to) the multicast group, so the peers list is the whole
     // truth and a cut link really cuts discovery too.
     rtps::Locator_t locator;
     rtps::IPLocator::setIPv4(locator, net.interface.empty() ? "0.0.0.0" : net.interface);
-    locator.port = options.participant_id >= 0
-                       ? MetatrafficUnicastPort(options.domain_id, options.participant_id)
-                       : 0;
+    locator.port = options.participant_id >= 0 ? static_cast<std::uint32_t>(MetatrafficUnicastPort(
+                                                     options.domain_id, options.participant_id))
+                                               : 0;
     qos.wire_protocol().builtin.metatrafficUnicastLocatorList.push_back(locator);
   }
   return qos;
@@ -571,6 +686,10 @@ void DdsNode::Impl::MakeReader(dds::TopicDescription* topic, const dds::DataRead
   listeners.push_back(std::make_unique<ReaderListener>(
       [this, box, what, handler](dds::DataReader* reader) { Drain(reader, box, what, *handler); },
       std::move(on_match)));
+  {
+    std::lock_guard<std::mutex> lock(writers_mutex);
+    readers[ContractTopic(topic->get_name())] = ReaderNeeds{qos, topic->get_type_name()};
+  }
   dds::DataReader* reader = subscriber->create_datareader(
       topic, qos, listeners.back().get(),
       dds::StatusMask::data_available() << dds::StatusMask::subscription_matched());
@@ -587,7 +706,8 @@ void DdsNode::Impl::Create() {
                              std::to_string(kMaxDomainId));
   }
   if (options.participant_id >= 0 &&
-      MetatrafficUnicastPort(domain, options.participant_id) + 1 > kMaxPort) {
+      static_cast<std::uint32_t>(MetatrafficUnicastPort(domain, options.participant_id)) + 1 >
+          kMaxPort) {
     throw std::runtime_error("DDS: participant id " + std::to_string(options.participant_id) +
                              " on domain " + std::to_string(domain) +
                              " is beyond the UDP port range");
@@ -602,11 +722,18 @@ void DdsNode::Impl::Create() {
   }
   DisableIntraprocessDelivery();
   participant_listener = std::make_unique<ParticipantListener>(
+      [this](const rtps::ParticipantDiscoveryInfo& info) { OnParticipantDiscovery(info); },
       [this](const rtps::WriterDiscoveryInfo& info) { OnWriterDiscovery(info); },
       [this](const rtps::ParticipantAuthenticationInfo& info) { OnAuthentication(info); });
   participant = dds::DomainParticipantFactory::get_instance()->create_participant(
       static_cast<dds::DomainId_t>(domain), participant_qos, participant_listener.get(),
       dds::StatusMask::none());
+  gate.DescribeWritersWith([this](const WriterId& id) {
+    rtps::GUID_t guid;
+    std::memcpy(guid.guidPrefix.value, id.data(), 12);
+    std::memcpy(guid.entityId.value, id.data() + 12, 4);
+    return DescribeWriter(guid);
+  });
   if (participant == nullptr) {
     std::string what = "DDS: cannot create participant";
     if (!options.pki_dir.empty()) what = "DDS Security refused the credentials: " + what;
@@ -632,6 +759,7 @@ void DdsNode::Impl::Create() {
   // Without security a writer in the default partition is heard too, and refused loudly
   // (kUnauthorised) rather than never matched in silence; with it, every writer is a member.
   if (options.pki_dir.empty()) subscriber_qos.partition().push_back("");
+  reader_partitions = subscriber_qos.partition().getNames();
   publisher = participant->create_publisher(publisher_qos, nullptr);
   subscriber = participant->create_subscriber(subscriber_qos, nullptr);
   if (publisher == nullptr || subscriber == nullptr) {
@@ -671,10 +799,19 @@ void DdsNode::Impl::Create() {
   if (options.subscribe_mission) {
     MakeReader(mission, MissionReaderQos(), &mission_in, "mission", &handlers.on_mission, &unused);
   }
+  if (options.watch_multicast && UnicastDiscovery(net)) {
+    try {
+      multicast_watch = std::make_unique<MulticastWatch>(domain, net.interface, options.name);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%s: %s (participants left at multicast discovery go unreported)\n",
+                   options.name.c_str(), e.what());
+    }
+  }
 }
 
 void DdsNode::Impl::Destroy() {
   closing = true;
+  multicast_watch.reset();
   if (reserved_id) {
     ExplicitIds::Release(options.participant_id);
     reserved_id = false;
@@ -698,14 +835,108 @@ void DdsNode::Impl::OnStateMatched(const dds::SubscriptionMatchedStatus& info) {
   }
 }
 
+void DdsNode::Impl::OnParticipantDiscovery(const rtps::ParticipantDiscoveryInfo& info) {
+  const rtps::GuidPrefix_t prefix = info.info.m_guid.guidPrefix;
+  if (prefix == own_prefix) return;
+  const std::string name = info.info.m_participantName.to_string();
+  if (info.status == rtps::ParticipantDiscoveryInfo::REMOVED_PARTICIPANT ||
+      info.status == rtps::ParticipantDiscoveryInfo::DROPPED_PARTICIPANT) {
+    std::lock_guard<std::mutex> lock(writers_mutex);
+    participant_names.erase(prefix);
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(writers_mutex);
+    if (participant_names.size() < kMaxKnownParticipants || participant_names.count(prefix) > 0)
+      participant_names[prefix] = name;
+  }
+  // A participant this node heard but cannot answer: none of its unicast UDPv4 locators is at
+  // an address this node reaches (the initial peers, through the one interface it may use).
+  // Left at Fast DDS's defaults, a participant announces shared memory and its external
+  // address only, never 127.0.0.1.
+  const NetworkConfig& net = options.network;
+  if (info.status != rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT ||
+      net.transport != NetworkConfig::Transport::kUdp || net.interface.empty() ||
+      net.initial_peers.empty() || net.discovery == NetworkConfig::Discovery::kServer)
+    return;
+  std::string announced;
+  for (const rtps::Locator_t& l : info.info.metatraffic_locators.unicast) {
+    if (l.kind != LOCATOR_KIND_UDPv4) {
+      announced +=
+          (announced.empty() ? "" : ", ") +
+          std::string(l.kind == LOCATOR_KIND_SHM ? "shared memory" : "a non-UDPv4 locator");
+      continue;
+    }
+    const std::string address = rtps::IPLocator::toIPv4string(l);
+    if (std::find(net.initial_peers.begin(), net.initial_peers.end(), address) !=
+        net.initial_peers.end())
+      return;
+    announced += (announced.empty() ? "" : ", ") + address + ":" + std::to_string(l.port);
+  }
+  {
+    std::lock_guard<std::mutex> lock(writers_mutex);
+    if (unreachable_participants.size() >= kMaxLoggedRefusals ||
+        !unreachable_participants.insert(prefix).second)
+      return;
+  }
+  std::string peers;
+  for (const std::string& a : net.initial_peers) peers += (peers.empty() ? "" : ", ") + a;
+  // Fast DDS has already left out the locators no transport of this node can use (shared
+  // memory, addresses outside the interface's reach): what is left is all it could try.
+  std::fprintf(stderr,
+               "%s: participant %s ('%s') is heard but cannot be answered: none of its locators "
+               "is UDPv4 at %s (%s%s); this team talks UDPv4 only, on those addresses (a UDPv4 "
+               "transport on that address, no shared memory; idl/CONTRACT.md, \"Discovery\")\n",
+               options.name.c_str(), Str(prefix).c_str(), name.c_str(), peers.c_str(),
+               announced.empty() ? "it has shared memory or other addresses only" : "it announces ",
+               announced.c_str());
+  std::fflush(stderr);
+}
+
 void DdsNode::Impl::OnWriterDiscovery(const rtps::WriterDiscoveryInfo& info) {
   const rtps::GUID_t guid = info.info.guid();
-  std::lock_guard<std::mutex> lock(writers_mutex);
-  if (info.status == rtps::WriterDiscoveryInfo::REMOVED_WRITER) {
-    writer_partitions.erase(guid);
-  } else {
+  if (guid.guidPrefix == own_prefix) return;
+  std::string unheard;
+  {
+    std::lock_guard<std::mutex> lock(writers_mutex);
+    if (info.status == rtps::WriterDiscoveryInfo::REMOVED_WRITER) {
+      writer_partitions.erase(guid);
+      return;
+    }
     writer_partitions[guid] = info.info.m_qos.m_partition.getNames();
+    const std::string topic = info.info.topicName().to_string();
+    const auto reader = readers.find(topic);
+    if (reader != readers.end()) {
+      unheard = WhyUnmatched(info.info, reader->second, reader_partitions);
+    } else if (topic.rfind("sprr", 0) == 0 && topic != kStateTopic && topic != kRegionTopic &&
+               topic != kTrajectoryTopic && topic != kMissionTopic) {
+      unheard =
+          "no such topic in the contract (sprr/state, sprr/region, sprr/trajectory, "
+          "sprr/mission)";
+    }
   }
+  if (!unheard.empty()) ReportUnheard(info.info, unheard);
+}
+
+std::string DdsNode::Impl::DescribeWriter(const rtps::GUID_t& writer) const {
+  std::lock_guard<std::mutex> lock(writers_mutex);
+  const auto it = participant_names.find(writer.guidPrefix);
+  std::string out = "writer " + Str(writer);
+  if (it != participant_names.end()) out += " of participant '" + it->second + "'";
+  return out;
+}
+
+void DdsNode::Impl::ReportUnheard(const rtps::WriterProxyData& writer, const std::string& why) {
+  {
+    std::lock_guard<std::mutex> lock(writers_mutex);
+    if (unheard_writers.size() >= kMaxLoggedRefusals ||
+        !unheard_writers.insert(writer.guid()).second)
+      return;
+  }
+  std::fprintf(stderr, "%s: %s on %s is never heard: %s (idl/CONTRACT.md, \"QoS\")\n",
+               options.name.c_str(), DescribeWriter(writer.guid()).c_str(),
+               writer.topicName().c_str(), why.c_str());
+  std::fflush(stderr);
 }
 
 void DdsNode::Impl::OnAuthentication(const rtps::ParticipantAuthenticationInfo& info) {
@@ -749,17 +980,19 @@ void DdsNode::Impl::Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const
     const rtps::GUID_t writer = rtps::iHandle2GUID(info.publication_handle);
     if (writer.guidPrefix == own_prefix) continue;
     const std::int64_t now_ns = SystemNowNs();
-    const Reject converted = FromIdl(box->idl, &box->plain);
+    const WriterId writer_id = WriterIdOf(writer);
+    const Reject converted = FromIdl(box->idl, &box->plain, &box->why);
     if (converted != Reject::kNone) {
-      gate.Refuse(converted, what, SenderOf(box->idl), now_ns);
+      gate.Refuse(converted, what, SenderOf(box->idl), now_ns, box->why.c_str(), &writer_id);
       continue;
     }
     const std::string refusal = PartitionRefusal(writer, PartitionFor(box->idl));
     if (!refusal.empty()) {
-      gate.Refuse(Reject::kUnauthorised, what, SenderOf(box->idl), now_ns, refusal.c_str());
+      gate.Refuse(Reject::kUnauthorised, what, SenderOf(box->idl), now_ns, refusal.c_str(),
+                  &writer_id);
       continue;
     }
-    if (gate.Admit(box->plain, WriterIdOf(writer), now_ns) != Reject::kNone) continue;
+    if (gate.Admit(box->plain, writer_id, now_ns) != Reject::kNone) continue;
     if (handler) handler(box->plain, now_ns);
   }
 }

@@ -49,6 +49,8 @@ int Run(const std::string& scenario_path, int domain_arg, const std::string& out
   // Regions are checked and counted like every sample on the wire, but their content is not
   // used: the referee builds the evader's region itself (referee.h).
   dds.subscribe_region = true;
+  // A participant left at multicast discovery never reaches the team; the referee says so.
+  dds.watch_multicast = true;
   DdsHandlers handlers;
   handlers.on_state = [&referee](const StateMsg& m, std::int64_t) { referee.OnState(m); };
   DdsNode node(dds, ValidationLimitsFor(scenario.mission, -1), handlers);

@@ -115,6 +115,36 @@ TEST_F(ScenarioTest, SecurityIsOnInTheShippedScenariosOffByDefaultAndNamedWhenWr
   EXPECT_NE(error.find("security: must be on or off, got 'maybe'"), std::string::npos) << error;
 }
 
+TEST_F(ScenarioTest, ExternalDronesAreListedAndWhatTheLauncherCannotDoToThemIsRefused) {
+  // GIVEN a team of 4 pursuers that leaves the evader (4) and pursuer 1 to outside programs
+  const Scenario s = LoadScenario(
+      Write("ok.yaml", "team: {pursuers: 4, external: [4, 1]}\nworld: {map: {seed: 1}}\n"));
+  // THEN they are listed, sorted, and nobody else is external
+  EXPECT_EQ(s.external, (std::vector<int>{1, 4}));
+  EXPECT_TRUE(s.IsExternal(4));
+  EXPECT_FALSE(s.IsExternal(0));
+  EXPECT_TRUE(LoadScenario(DefaultScenarioPath()).external.empty());
+  // AND each thing the launcher could not do names its key
+  const std::string team = "team: {pursuers: 2, external: [2]}\nworld: {map: {seed: 1}}\n";
+  for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
+           {"team: {pursuers: 2, external: 2}\nworld: {map: {seed: 1}}\n",
+            "team.external: must be a list of drone ids"},
+           {"team: {pursuers: 2, external: [3]}\nworld: {map: {seed: 1}}\n", "team.external[0]"},
+           {"team: {pursuers: 2, external: [2, 2]}\nworld: {map: {seed: 1}}\n",
+            "team.external[1]: duplicate drone id 2"},
+           {"team: {pursuers: 1, external: [0, 1]}\nworld: {map: {seed: 1}}\n",
+            "team.external: lists every drone"},
+           {team + "launch: {start_delay_s: {2: 5}}\n",
+            "launch.start_delay_s.2: drone 2 is external"},
+           {team + "launch: {faults: [{at_s: 3, drone: 2, action: kill}]}\n",
+            "launch.faults[0].drone: drone 2 is external (team.external): the launcher has no "
+            "process to fault"},
+       }) {
+    const std::string error = LoadError("bad.yaml", text);
+    EXPECT_NE(error.find(key), std::string::npos) << text << " -> " << error;
+  }
+}
+
 TEST_F(ScenarioTest, DefaultScenarioGivesAValidStart) {
   // GIVEN the default scenario and its generated map
   const Scenario s = LoadScenario(DefaultScenarioPath());

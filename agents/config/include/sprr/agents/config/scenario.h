@@ -8,6 +8,7 @@
 // ScenarioKeyTable(): its unit, range and default (the default is the struct's initialiser).
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -31,6 +32,25 @@ class ScenarioError : public std::runtime_error {
 
 /// The largest DDS domain id whose RTPS ports (default port mapping) fit in 16 bits.
 inline constexpr int kMaxDomainId = 232;
+
+/// The most pursuers a scenario may have (team.pursuers).
+inline constexpr int kMaxPursuers = 16;
+
+/// Initial peers are tried at participant ids 0..kPeerParticipantIds-1: every drone plus the
+/// referee, the launcher and a spare or two (idl/CONTRACT.md, "Discovery").
+inline constexpr int kPeerParticipantIds = kMaxDrones + 4;
+
+/// DDS participant ids: the referee 0, drone k takes k + 1 (so that processes sharing an
+/// address find each other through initial peers), tools above every drone.
+inline constexpr int kRefereeParticipantId = 0;
+inline constexpr int DroneParticipantId(int drone_id) { return drone_id + 1; }
+inline constexpr int kToolParticipantId = kMaxDrones + 1;
+
+/// The RTPS well-known port (RTPS 2.x section 9.6.1.1, default mapping) where participant pid
+/// of domain d listens for discovery (metatraffic unicast); its user traffic is the next port.
+inline constexpr int MetatrafficUnicastPort(int domain_id, int participant_id) {
+  return 7400 + 250 * domain_id + 10 + 2 * participant_id;
+}
 
 struct NetworkConfig {
   enum class Transport : std::uint8_t {
@@ -141,7 +161,14 @@ struct Scenario {
   /// receivers' checks are the only wall.
   bool security = false;
 
+  /// Drones flown by outside processes (team.external): the launcher starts everything else,
+  /// tells how to join (external.json) and the referee judges them like the others. Sorted.
+  std::vector<int> external;
+
   int num_drones() const { return mission.num_drones(); }
+  bool IsExternal(int id) const {
+    return std::find(external.begin(), external.end(), id) != external.end();
+  }
   int evader_id() const { return mission.evader_id(); }
   Role RoleOf(int id) const { return mission.RoleOf(id); }
 };

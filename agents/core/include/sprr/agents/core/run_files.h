@@ -27,6 +27,9 @@ inline constexpr const char* kMapPointsFile = "map_points.csv";
 inline constexpr const char* kLaunchEventsFile = "launch_events.csv";
 inline constexpr const char* kSummaryFile = "summary.json";
 inline constexpr const char* kScenarioCopyFile = "scenario.yaml";
+/// How outside programs join a run with team.external (sprr_launch writes it; launcher.h).
+inline constexpr const char* kExternalFile = "external.json";
+inline constexpr const char* kExternalMapFile = "map.pcd";  ///< the map, for outside programs
 std::string DroneName(int id);        ///< "drone_<K>"
 std::string DroneReportFile(int id);  ///< "drone_<K>.json"
 std::string DroneStateFile(int id);   ///< "drone_<K>.csv"

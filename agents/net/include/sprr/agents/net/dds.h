@@ -43,6 +43,12 @@
 // referee's write the mission status, and everything is encrypted: (3) then binds a sample's
 // claimed id to the certificate that signed it. A participant refused by authentication is
 // logged once, naming its GUID.
+//
+// Silence is an error: a remote writer on one of the four topics that can never be heard (QoS
+// this node's reader cannot match, a partition no reader listens on, another type, a topic
+// name that is not the contract's), a participant whose locators this node cannot reach, and
+// a writer whose first kSilencedAfterSamples samples were all dropped each get one log line at
+// the receiver naming the writer, its participant, the topic and the reason.
 
 #include <cstdint>
 #include <functional>
@@ -88,6 +94,9 @@ struct DdsOptions {
   bool subscribe_region = false;
   bool subscribe_trajectory = false;
   bool subscribe_mission = false;
+  /// Listen on the domain's multicast discovery port and log every participant announcing
+  /// itself there (multicast_watch.h): one this unicast team never hears. The referee's.
+  bool watch_multicast = false;
 };
 
 /// What a node does with the samples that passed every check. Each handler runs on a Fast DDS

@@ -9,12 +9,6 @@
 
 namespace sprr::agents {
 
-/// DDS participant ids: the referee 0, drone k takes k + 1 (so that processes sharing an
-/// address find each other through initial peers), tools above every drone.
-inline constexpr int kRefereeParticipantId = 0;
-inline int DroneParticipantId(int drone_id) { return drone_id + 1; }
-inline constexpr int kToolParticipantId = kMaxDrones + 1;
-
 /// DDS options for a process of this scenario; the publish/subscribe flags are left unset.
 /// The partition is the participant's member (the referee's, drone k's; none for a tool);
 /// security is left off (see PkiFor).
