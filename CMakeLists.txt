@@ -31,6 +31,14 @@ add_subdirectory(planner)
 add_subdirectory(dynamics)
 add_subdirectory(agents)
 
+# `cmake --install build --prefix P`: the processes and tools in P/bin, and what a program of
+# another team needs to join a run (the IDL and the wire contract) with the scenarios and
+# airframes in P/share/sprr (tests/outside_drone builds against this tree).
+install(TARGETS sprr_launch sprr_agent sprr_referee sprr_rogue sprr_sim RUNTIME DESTINATION bin)
+install(PROGRAMS deploy/security/make-pki.sh DESTINATION bin RENAME sprr-make-pki.sh)
+install(FILES idl/sprr_msgs.idl idl/CONTRACT.md idl/README.md DESTINATION share/sprr/idl)
+install(DIRECTORY deploy/scenarios deploy/airframes DESTINATION share/sprr)
+
 if(SPRR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

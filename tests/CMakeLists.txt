@@ -63,3 +63,12 @@ set_tests_properties(faults_short_campaign PROPERTIES LABELS "multihost;faults;s
                      SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)
 
 add_subdirectory(bench)
+
+# Another team's evader (tests/outside_drone, built from the installed IDL and contract only)
+# flies a real run through team.external. Real time, several processes: -L slow skips it.
+add_test(NAME outside_drone_mission
+         COMMAND ${SPRR_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tests/outside_drone/run_mission.py
+                 --build-dir ${CMAKE_BINARY_DIR}
+                 --work ${CMAKE_CURRENT_BINARY_DIR}/outside_drone)
+set_tests_properties(outside_drone_mission PROPERTIES LABELS outside_drone_slow TIMEOUT 900
+                     RUN_SERIAL TRUE)

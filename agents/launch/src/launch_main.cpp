@@ -23,6 +23,8 @@ constexpr const char* kDescription =
     "Ctrl-C once: SIGINT to every process; twice: SIGKILL to every process.\n"
     "With security: on, every process authenticates with its own keys from --pki (default a\n"
     "fresh PKI in DIR/pki; with hosts, each host gets a bundle of only its own members' keys).\n"
+    "Drones in team.external are left to outside programs (idl/CONTRACT.md): for each, one\n"
+    "line says how to join, and DIR/external.json (with DIR/map.pcd) holds it all.\n"
     "Writes DIR/scenario.yaml, DIR/launch_events.csv and DIR/summary.json, and prints a table.";
 
 constexpr const char* kFooter =
@@ -35,7 +37,9 @@ constexpr const char* kFooter =
     "     in summary.json's without_verdict), died by a signal nobody scheduled, or outlived the\n"
     "     shutdown grace and needed the launcher's SIGTERM/SIGKILL\n"
     "Domain: --domain, else network.domain_id of the scenario, else a fresh one in [1, 200]\n"
-    "derived from the launcher's pid and the time: 1 + (pid * 7919 + unix_seconds) mod 200.";
+    "derived from the launcher's pid and the time: 1 + (pid * 7919 + unix_seconds) mod 200,\n"
+    "or the next after it that no process on this host holds a port of (a busy domain given by\n"
+    "hand is used with a warning).";
 
 }  // namespace
 

@@ -1,7 +1,10 @@
 #include "sprr/agents/launch/launcher.h"
 
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
 #include <sys/prctl.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -26,6 +29,7 @@
 #include "sprr/agents/config/cli.h"
 #include "sprr/agents/core/run_files.h"
 #include "sprr/perception/kdtree.h"
+#include "sprr/perception/map_io.h"
 #include "sprr/perception/world.h"
 
 namespace sprr::agents {
@@ -666,6 +670,7 @@ std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenar
   if (quiet) referee.output_path = (run_dir / "referee.log").string();
   children.push_back(referee);
   for (int k = 0; k < scenario.num_drones(); ++k) {
+    if (scenario.IsExternal(k)) continue;  // an outside process flies it (external.json)
     Child drone;
     drone.drone = k;
     drone.name = DroneName(k);
@@ -720,6 +725,97 @@ int FreshDomain() {
   return kMinFreshDomain + static_cast<int>((pid * 7919u + seconds) % kFreshDomainCount);
 }
 
+std::optional<int> BusyDomainPort(int domain_id) {
+  for (int pid = 0; pid < kPeerParticipantIds; ++pid) {
+    for (int offset = 0; offset < 2; ++offset) {  // discovery, then user traffic
+      const int port = MetatrafficUnicastPort(domain_id, pid) + offset;
+      const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+      if (fd < 0) return std::nullopt;  // cannot tell; the run will say if it hears strangers
+      sockaddr_in address{};
+      address.sin_family = AF_INET;
+      address.sin_port = htons(static_cast<std::uint16_t>(port));
+      address.sin_addr.s_addr = htonl(INADDR_ANY);
+      const bool taken =
+          bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)) != 0 &&
+          errno == EADDRINUSE;
+      close(fd);
+      if (taken) return port;
+    }
+  }
+  return std::nullopt;
+}
+
+int QuietDomain(int first, const std::function<std::optional<int>(int)>& busy_port) {
+  for (int i = 0; i < kFreshDomainCount; ++i) {
+    const int domain = kMinFreshDomain + (first - kMinFreshDomain + i) % kFreshDomainCount;
+    if (!busy_port(domain)) return domain;
+  }
+  throw std::runtime_error("every DDS domain in " + std::to_string(kMinFreshDomain) + ".." +
+                           std::to_string(kMinFreshDomain + kFreshDomainCount - 1) +
+                           " is in use on this host; pass --domain");
+}
+
+void WriteExternalFile(const Scenario& scenario, const StartConfig& start,
+                       const perception::World& world, int domain_id, const fs::path& run_dir,
+                       const fs::path& pki) {
+  using nlohmann::json;
+  const auto point = [](const Eigen::Vector3d& p) { return json::array({p.x(), p.y(), p.z()}); };
+  const MissionConfig& m = scenario.mission;
+  const NetworkConfig& net = scenario.network;
+  // A map without obstacles has no points, and a PCD file must hold one: then there is none.
+  const fs::path map = run_dir / kExternalMapFile;
+  if (!world.points.empty()) perception::SavePcd(map.string(), world.points);
+  json team = json::array();
+  json drones = json::array();
+  for (int k = 0; k < scenario.num_drones(); ++k) {
+    const bool evader = k == scenario.evader_id();
+    team.push_back(
+        {{"id", k}, {"role", evader ? "evader" : "pursuer"}, {"external", scenario.IsExternal(k)}});
+    if (!scenario.IsExternal(k)) continue;
+    json d = {
+        {"id", k},
+        {"role", evader ? "evader" : "pursuer"},
+        {"role_octet", evader ? 1 : 0},
+        {"participant_id", DroneParticipantId(k)},
+        {"partition", MemberName(k)},
+        {"start_m", point(evader ? start.evader : start.pursuers[static_cast<std::size_t>(k)])}};
+    if (scenario.security) d["security"] = {{"pki_dir", pki.string()}, {"member", MemberName(k)}};
+    drones.push_back(d);
+  }
+  const json doc = {{"contract", "idl/CONTRACT.md"},
+                    {"scenario", scenario.name},
+                    {"domain_id", domain_id},
+                    {"network",
+                     {{"transport", "UDPv4 only (no shared memory)"},
+                      {"interface", net.interface},
+                      {"initial_peers", net.initial_peers},
+                      {"peer_participant_ids", json::array({0, kPeerParticipantIds - 1})},
+                      {"metatraffic_unicast_port", "7400 + 250 domain_id + 10 + 2 participant_id"},
+                      {"participant_lease_s", net.participant_lease_s},
+                      {"announcement_period_s", net.announcement_period_s},
+                      {"state_liveliness", "MANUAL_BY_TOPIC"},
+                      {"state_liveliness_lease_s", net.liveliness_lease_s}}},
+                    {"security", scenario.security},
+                    {"world",
+                     {{"min_m", point(scenario.world.bounds.min)},
+                      {"max_m", point(scenario.world.bounds.max)},
+                      {"map_pcd", world.points.empty() ? json(nullptr) : json(map.string())}}},
+                    {"limits",
+                     {{"v_max_mps", m.v_max_mps},
+                      {"a_max_mps2", m.a_max_mps2},
+                      {"r_capture_m", m.r_capture_m},
+                      {"r_safe_m", m.r_safe_m},
+                      {"t_limit_s", m.t_limit_s}}},
+                    {"rates", {{"state_hz", m.state_rate_hz}}},
+                    {"peers", {{"wait_s", m.peer_wait_s}, {"lost_after_s", m.peer_lost_after_s}}},
+                    {"team", team},
+                    {"external", drones}};
+  const fs::path path = run_dir / kExternalFile;
+  std::ofstream file(path);
+  file << doc.dump(2) << "\n";
+  if (!file) throw std::runtime_error(path.string() + ": cannot write");
+}
+
 int LaunchRun(const LaunchArgs& args) {
   Scenario scenario;
   try {
@@ -734,10 +830,12 @@ int LaunchRun(const LaunchArgs& args) {
   // Everything the processes will load, loaded and checked once before any starts: a bad map,
   // start or airframe is then one line and exit 2, not processes crashing one by one with the
   // reason only in a drone's log.
+  perception::World world;
+  StartConfig start;
   try {
-    const perception::World world = LoadScenarioMap(scenario);
+    world = LoadScenarioMap(scenario);
     const perception::KdTree tree(world.points);
-    ScenarioStart(scenario, world, tree);
+    start = ScenarioStart(scenario, world, tree);
   } catch (const std::exception& e) {
     std::cerr << "sprr_launch: " << e.what() << "\n";
     return kExitBadInput;
@@ -755,9 +853,22 @@ int LaunchRun(const LaunchArgs& args) {
     }
   }
 
-  const int domain = args.domain >= 0                  ? args.domain
-                     : scenario.network.domain_id >= 0 ? scenario.network.domain_id
-                                                       : FreshDomain();
+  // A domain of our choosing is one nobody on this host uses; one the user chose is theirs, but
+  // a busy one is said (another run's samples would be dropped by the hundred).
+  int domain = args.domain >= 0 ? args.domain : scenario.network.domain_id;
+  if (domain < 0) {
+    try {
+      domain = QuietDomain(FreshDomain(), BusyDomainPort);
+    } catch (const std::exception& e) {
+      std::cerr << "sprr_launch: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+  } else if (const std::optional<int> port = BusyDomainPort(domain)) {
+    std::cerr << "sprr_launch: warning: DDS domain " << domain
+              << " is in use on this host (UDP port " << *port
+              << " is bound): another run's samples will arrive and be dropped; use "
+                 "network.domain_id: auto or another --domain\n";
+  }
   const fs::path scenario_file = fs::absolute(args.scenario).lexically_normal();
   fs::path run_dir;
   try {
@@ -819,6 +930,26 @@ int LaunchRun(const LaunchArgs& args) {
   for (Child& c : PlanChildren(scenario, scenario_file, bin_dir, run_dir, domain, args.quiet,
                                hosts ? &*hosts : nullptr, pki))
     launcher->Add(std::move(c));
+  if (!scenario.external.empty()) {
+    try {
+      WriteExternalFile(scenario, start, world, domain, run_dir, pki);
+    } catch (const std::exception& e) {
+      std::cerr << "sprr_launch: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+    for (const int k : scenario.external) {
+      const Eigen::Vector3d p =
+          k == scenario.evader_id() ? start.evader : start.pursuers[static_cast<std::size_t>(k)];
+      // Always said, --quiet or not: the outside program cannot join without it.
+      std::cerr << "sprr_launch: drone " << k << " ("
+                << (k == scenario.evader_id() ? "evader" : "pursuer")
+                << ") is external: join within " << Fixed(scenario.mission.peer_wait_s, 0, " s")
+                << " on DDS domain " << domain << " as participant " << DroneParticipantId(k)
+                << ", partition " << MemberName(k) << ", from (" << Fixed(p.x(), 3) << ", "
+                << Fixed(p.y(), 3) << ", " << Fixed(p.z(), 3) << ") m; everything in "
+                << (run_dir / kExternalFile).string() << " (idl/CONTRACT.md)\n";
+    }
+  }
   if (!args.quiet)
     std::cerr << "sprr_launch: scenario " << scenario.name << ", " << scenario.num_drones()
               << " drones, domain " << domain << ", run folder " << out_text << "\n";

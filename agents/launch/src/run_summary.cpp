@@ -302,6 +302,11 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
   view.cpu_percent_by_drone.assign(static_cast<std::size_t>(num_drones), kNaN);
   for (int k = 0; k < num_drones; ++k) {
     const std::string key = std::to_string(k);
+    // An outside process flew it (team.external): the referee judged it, it left no files here.
+    if (scenario.IsExternal(k)) {
+      drones[key] = "external";
+      continue;
+    }
     const std::string report_name = DroneReportFile(k);
     DroneReport& report = reports[static_cast<std::size_t>(k)];
     json report_json;

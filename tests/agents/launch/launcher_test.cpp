@@ -3,8 +3,12 @@
 // end is judged.
 #include "sprr/agents/launch/launcher.h"
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <csignal>
@@ -12,10 +16,13 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "sprr/agents/core/run_files.h"
+#include "sprr/perception/map_io.h"
 
 namespace sprr::agents {
 namespace {
@@ -462,6 +469,70 @@ TEST(SecuredLaunchTest, AFreshPkiPerRunAndEachHostGetsOnlyItsOwnMembersKeys) {
               std::string::npos)
         << e.what();
   }
+}
+
+TEST(ExternalLaunchTest, TheLauncherLeavesExternalDronesOutAndWritesHowToJoin) {
+  // GIVEN 2 pursuers and the evader, the evader left to an outside program, on a small map
+  Scenario s;
+  s.mission.num_pursuers = 2;
+  s.launch.start_delay_s = {0.0, 0.0, 0.0};
+  s.external = {2};
+  StartConfig start;
+  start.pursuers = {Eigen::Vector3d(1, 2, 1.5), Eigen::Vector3d(3, 2, 1.5)};
+  start.evader = Eigen::Vector3d(20, 21.5, 2.25);
+  perception::World world;
+  world.bounds = s.world.bounds;
+  world.points = {Eigen::Vector3f(5, 5, 1), Eigen::Vector3f(6, 5, 1)};
+  // WHEN the children are planned THEN the referee and the pursuers only
+  const std::vector<Child> children = PlanChildren(s, "/s.yaml", "/bin", "/run", 7, true);
+  ASSERT_EQ(children.size(), 3u);
+  EXPECT_EQ(children[1].drone, 0);
+  EXPECT_EQ(children[2].drone, 1);
+  // WHEN the external file is written
+  const fs::path dir = fs::path(::testing::TempDir()) / "sprr_external_launch";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  WriteExternalFile(s, start, world, 37, dir, {});
+  std::ifstream in(dir / kExternalFile);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  // THEN it says the domain, where to start, as whom, and the map is next to it
+  EXPECT_EQ(j["domain_id"], 37);
+  ASSERT_EQ(j["external"].size(), 1u);
+  const nlohmann::json& me = j["external"][0];
+  EXPECT_EQ(me["id"], 2);
+  EXPECT_EQ(me["role"], "evader");
+  EXPECT_EQ(me["role_octet"], 1);
+  EXPECT_EQ(me["participant_id"], DroneParticipantId(2));
+  EXPECT_EQ(me["partition"], "drone2");
+  EXPECT_EQ(me["start_m"], nlohmann::json::array({20.0, 21.5, 2.25}));
+  EXPECT_EQ(j["team"].size(), 3u);
+  EXPECT_EQ(j["network"]["state_liveliness_lease_s"], s.network.liveliness_lease_s);
+  EXPECT_EQ(j["limits"]["v_max_mps"], s.mission.v_max_mps);
+  EXPECT_EQ(j["security"], false);
+  EXPECT_EQ(perception::LoadPcd((dir / kExternalMapFile).string(), s.world.bounds).size(), 2u);
+}
+
+TEST(ExternalLaunchTest, AChosenDomainIsOneNobodyOnThisHostUses) {
+  // GIVEN domains 5 and 6 in use
+  const auto busy = [](int d) {
+    return d == 5 || d == 6 ? std::optional<int>(7000) : std::nullopt;
+  };
+  // THEN the first quiet one from 5 on is 7, and the search wraps within the fresh range
+  EXPECT_EQ(QuietDomain(5, busy), 7);
+  EXPECT_EQ(QuietDomain(200, [](int d) { return d == 200 ? std::optional<int>(1) : std::nullopt; }),
+            1);
+  EXPECT_THROW(QuietDomain(3, [](int) { return std::optional<int>(1); }), std::runtime_error);
+  // AND a real participant's port (bound here as Fast DDS would) makes its domain busy
+  const int domain = 17;  // its ports lie below the ephemeral range (32768 on)
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(MetatrafficUnicastPort(domain, 3) + 1));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)), 0);
+  EXPECT_EQ(BusyDomainPort(domain), MetatrafficUnicastPort(domain, 3) + 1);
+  close(fd);
+  EXPECT_EQ(BusyDomainPort(domain), std::nullopt);
 }
 
 }  // namespace

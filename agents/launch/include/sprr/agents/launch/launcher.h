@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -191,5 +192,24 @@ int LaunchRun(const LaunchArgs& args);
 /// A fresh DDS domain in [1, 200]: 1 + (pid * 7919 + unix_seconds) mod 200, so that two runs
 /// started on one host at different times or by different launchers rarely share a domain.
 int FreshDomain();
+
+/// A port of domain_id's participants (the well-known unicast ports of participant ids
+/// 0..kPeerParticipantIds-1, discovery and user traffic) that some process on this host has
+/// bound already, or nothing: the domain is quiet. A participant of another run, a rogue or a
+/// forgotten test holds one as long as it lives.
+std::optional<int> BusyDomainPort(int domain_id);
+
+/// The first domain from `first` on (wrapping within FreshDomain's range) for which busy_port
+/// finds nothing; throws std::runtime_error when every one is busy.
+int QuietDomain(int first, const std::function<std::optional<int>(int)>& busy_port);
+
+/// The file an outside program reads to fly drones the scenario leaves to it (team.external),
+/// written to run_dir/external.json: the domain, the network settings and QoS a participant
+/// must use (idl/CONTRACT.md), Q and the limits, the map (run_dir/map.pcd, written too), the
+/// whole team's ids and roles, and per external drone its id, role, participant id,
+/// partition, start position and, with security, its PKI member and folder.
+void WriteExternalFile(const Scenario& scenario, const StartConfig& start,
+                       const perception::World& world, int domain_id,
+                       const std::filesystem::path& run_dir, const std::filesystem::path& pki);
 
 }  // namespace sprr::agents
