@@ -5,6 +5,8 @@
 #include <cstdarg>
 #include <optional>
 
+#include "sprr/agents/core/percentile.h"
+
 namespace sprr::agents {
 namespace {
 
@@ -77,6 +79,21 @@ void MissionRunner::Say(const char* fmt, ...) const {
   va_end(args);
   std::fputc('\n', options_.out);
   std::fflush(options_.out);
+}
+
+void DeadlineMeter::Record(double late_s) {
+  late_ms_.push_back(1e3 * late_s);
+  if (late_s > period_s_) ++missed_;
+}
+
+DeadlineReport DeadlineMeter::Report() const {
+  DeadlineReport r;
+  r.runs = late_ms_.size();
+  r.missed = missed_;
+  if (late_ms_.empty()) return r;
+  r.p99_late_ms = Percentile(late_ms_, 99.0);
+  r.max_late_ms = *std::max_element(late_ms_.begin(), late_ms_.end());
+  return r;
 }
 
 FlightResult MissionRunner::Run() {
@@ -163,6 +180,9 @@ FlightResult MissionRunner::Run() {
     const double silence_limit_s = kRefereeSilenceS + options_.peer_rejoin_s;
     const double t_end_s = options_.t_limit_s + 2 * silence_limit_s;
     const std::int64_t lost_ns = SecondsToNs(options_.peer_lost_after_s);
+    DeadlineMeter control_deadlines(config.control_dt_s);
+    DeadlineMeter state_deadlines(config.state_every_ticks * config.control_dt_s);
+    DeadlineMeter replan_deadlines(config.replan_every_ticks * config.control_dt_s);
     while (true) {
       if (stop()) {
         report.exit_reason = "interrupted";
@@ -172,7 +192,9 @@ FlightResult MissionRunner::Run() {
       // A process frozen (SIGSTOP) or starved for longer than the lost limit does not replay
       // the ticks it missed: its peers have dropped it meanwhile. It resumes at the current
       // tick, hovering where it was, and says so.
-      const std::int64_t behind_ns = clock.NowNs() - (epoch + tick * dt_ns);
+      const std::int64_t due_ns = epoch + tick * dt_ns;
+      const std::int64_t behind_ns = clock.NowNs() - due_ns;
+      control_deadlines.Record(NsToSeconds(behind_ns));
       if (behind_ns > lost_ns) {
         const std::int64_t now_tick = (clock.NowNs() - epoch) / dt_ns;
         const double t_now_s = static_cast<double>(now_tick) * config.control_dt_s;
@@ -188,7 +210,13 @@ FlightResult MissionRunner::Run() {
           exchange_->Rejoin();
         }
       }
+      const std::size_t replans_before = agent.timing().size();
       agent.Tick(tick, epoch);
+      // After a resume the tick is the current one: what is late is this tick's own work.
+      const double done_late_s =
+          NsToSeconds(clock.NowNs() - std::max(due_ns, epoch + tick * dt_ns));
+      if (agent.published_state()) state_deadlines.Record(done_late_s);
+      if (agent.timing().size() > replans_before) replan_deadlines.Record(done_late_s);
       const double t_s = static_cast<double>(tick) * config.control_dt_s;
       if (agent.published_state()) {
         if (logs_ != nullptr) logs_->State(agent, t_s);
@@ -218,6 +246,8 @@ FlightResult MissionRunner::Run() {
     }
     flight_s = NsToSeconds(clock.NowNs() - wall0);
     cpu_s = ProcessCpuSeconds() - cpu0;
+    report.deadlines = {control_deadlines.Report(), state_deadlines.Report(),
+                        replan_deadlines.Report()};
   }
 
   // Say goodbye so the referee stops waiting for this drone.

@@ -71,6 +71,27 @@ void to_json(json& j, const PeerEventRecord& e) {
   j = {{"kind", e.kind}, {"id", e.id}, {"t_s", e.t_s}, {"wall_ns", e.wall_ns}, {"age_s", e.age_s}};
 }
 
+void to_json(json& j, const DeadlineReport& d) {
+  j = {{"runs", d.runs},
+       {"missed", d.missed},
+       {"p99_late_ms", d.p99_late_ms},
+       {"max_late_ms", d.max_late_ms}};
+}
+
+void to_json(json& j, const DeadlineReports& d) {
+  j = {{"control", d.control}, {"state", d.state}, {"replan", d.replan}};
+}
+
+bool FromJson(const json& j, DeadlineReport* d) {
+  if (!j.is_object()) return false;
+  std::set<std::string> missing;
+  Take(j, "runs", &d->runs, &missing);
+  Take(j, "missed", &d->missed, &missing);
+  Take(j, "p99_late_ms", &d->p99_late_ms, &missing);
+  Take(j, "max_late_ms", &d->max_late_ms, &missing);
+  return missing.empty();
+}
+
 void to_json(json& j, const DroneReport& r) {
   j = json::object();
   j["id"] = r.id;
@@ -88,6 +109,7 @@ void to_json(json& j, const DroneReport& r) {
   j["min_obstacle_clearance_m"] = r.min_obstacle_clearance_m;
   j["rejected_messages"] = r.rejected.total;
   j["rejected_by_reason"] = r.rejected;
+  j["deadlines"] = r.deadlines;
   j["peer_events"] = r.peer_events;
 }
 
@@ -150,6 +172,12 @@ bool FromJson(const json& j, DroneReport* r) {
   Take(j, "vehicle_faults", &r->vehicle_faults, a);
   Take(j, "min_obstacle_clearance_m", &r->min_obstacle_clearance_m, a);
   TakeRejects(j, &r->rejected, a);
+  const auto deadlines = j.find("deadlines");
+  if (deadlines == j.end() || !deadlines->is_object() ||
+      !FromJson(deadlines->value("control", json()), &r->deadlines.control) ||
+      !FromJson(deadlines->value("state", json()), &r->deadlines.state) ||
+      !FromJson(deadlines->value("replan", json()), &r->deadlines.replan))
+    a->insert("deadlines");
   const auto events = j.find("peer_events");
   if (events == j.end() || !events->is_array()) {
     a->insert("peer_events");

@@ -176,6 +176,9 @@ void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::pat
   out << "  rejected messages       " << v.rejected_messages << "\n";
   out << "  replan_cycle            p50 " << Fixed(v.replan_p50_ms, 2, " ms") << ", p99 "
       << Fixed(v.replan_p99_ms, 2, " ms") << "\n";
+  out << "  missed deadlines        control " << v.missed_control << ", state " << v.missed_state
+      << ", replan " << v.missed_replan << " (control p99 late "
+      << Fixed(v.control_p99_late_ms, 2, " ms") << ")\n";
   out << "  CPU per drone           mean " << Fixed(v.mean_cpu_percent, 1, " %") << " (";
   for (std::size_t k = 0; k < v.cpu_percent_by_drone.size(); ++k)
     out << (k == 0 ? "" : ", ") << k << ": " << Fixed(v.cpu_percent_by_drone[k], 1);

@@ -298,6 +298,10 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
   StageSamples all_stages;
   json timing_by_drone = json::object();
   json cpu_by_drone = json::object();
+  json deadlines_by_drone = json::object();
+  // Per loop, over the drones: runs and misses summed, lateness the worst drone's.
+  std::map<std::string, DeadlineReport> deadlines = {
+      {"control", {}}, {"state", {}}, {"replan", {}}};
   std::vector<double> cpu_values;
   view.cpu_percent_by_drone.assign(static_cast<std::size_t>(num_drones), kNaN);
   for (int k = 0; k < num_drones; ++k) {
@@ -323,6 +327,18 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
       const std::uint64_t n = AddRejects(report.rejected, rejected_by_reason);
       rejected += n;
       rejected_by_process[DroneName(k)] = n;
+      if (report.Has("deadlines")) {
+        deadlines_by_drone[key] = report_json["deadlines"];
+        for (auto& [loop, total] : deadlines) {
+          const DeadlineReport& d = loop == "control" ? report.deadlines.control
+                                    : loop == "state" ? report.deadlines.state
+                                                      : report.deadlines.replan;
+          total.runs += d.runs;
+          total.missed += d.missed;
+          total.p99_late_ms = std::max(total.p99_late_ms, d.p99_late_ms);
+          total.max_late_ms = std::max(total.max_late_ms, d.max_late_ms);
+        }
+      }
       if (report.Has("cpu_percent")) {
         cpu_by_drone[key] = report.cpu_percent;
         cpu_values.push_back(report.cpu_percent);
@@ -397,6 +413,18 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
   for (const auto& [stage, samples] : all_stages) timing[stage] = StageStats(samples);
   s["timing_ms"] = timing;
   s["timing_ms_by_drone"] = timing_by_drone;
+  json deadline_totals = json::object();
+  for (const auto& [loop, total] : deadlines)
+    deadline_totals[loop] = {{"runs", total.runs},
+                             {"missed", total.missed},
+                             {"p99_late_ms_max", total.p99_late_ms},
+                             {"max_late_ms", total.max_late_ms}};
+  s["deadlines"] = deadline_totals;
+  s["deadlines_by_drone"] = deadlines_by_drone;
+  view.missed_control = deadlines["control"].missed;
+  view.missed_state = deadlines["state"].missed;
+  view.missed_replan = deadlines["replan"].missed;
+  view.control_p99_late_ms = deadlines["control"].p99_late_ms;
   if (timing.contains("replan_cycle")) {
     view.replan_p50_ms = timing["replan_cycle"]["p50"].is_number()
                              ? timing["replan_cycle"]["p50"].get<double>()

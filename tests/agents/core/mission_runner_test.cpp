@@ -101,6 +101,36 @@ TEST(MissionRunnerTest, SaysItIsReadyUntilTheStartThenFliesOnTheGridUntilTheEnd)
   EXPECT_EQ(d.exchange.states.back().health, Health::kDone);
 }
 
+TEST(MissionRunnerTest, CountsTheControlTicksThatRanLaterThanAPeriod) {
+  // GIVEN a mission of 30 s on a clock that loses 2.5 control periods once, 1 s in (a replan
+  // that held the loop), and is otherwise punctual
+  Drone d;
+  const double dt_s = 1.0 / d.mission.control_rate_hz;
+  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+  bool stalled = false;
+  d.clock.on_advance = [&](std::int64_t now) {
+    d.exchange.mission = Status(
+        now >= epoch + 30 * kNsPerS ? MissionPhase::kCaptured : MissionPhase::kRunning, epoch, now);
+    if (!stalled && now >= epoch + kNsPerS) {
+      stalled = true;
+      d.clock.AdvanceS(2.5 * dt_s);
+    }
+  };
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  const FlightResult r = d.Fly();
+  ASSERT_EQ(r.report.exit_reason, "mission captured");
+  // THEN two ticks missed their deadline (2.5 and 1.5 periods late), the third (0.5) did not
+  const DeadlineReport& control = r.report.deadlines.control;
+  EXPECT_EQ(control.missed, 2u);
+  EXPECT_NEAR(control.max_late_ms, 2.5e3 * dt_s, 1e-6);
+  EXPECT_NEAR(static_cast<double>(control.runs), 30.0 / dt_s, 2.0);
+  EXPECT_LT(control.p99_late_ms, 1e3 * dt_s);  // 3 late ticks of 300
+  // AND every loop ran, the replans at their rate
+  EXPECT_EQ(r.report.deadlines.replan.runs, static_cast<std::uint64_t>(r.report.replans));
+  EXPECT_GT(r.report.deadlines.state.runs, 0u);
+  EXPECT_LE(r.report.deadlines.state.missed, control.missed);
+}
+
 TEST(MissionRunnerTest, JoinsAMissionAlreadyRunning) {
   // GIVEN a mission that began 5 s before the drone came up
   Drone d;

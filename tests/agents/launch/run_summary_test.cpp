@@ -91,6 +91,13 @@ ProcessOutcome Signalled(const std::string& name, int drone, int sig, bool expec
 
 /// The run folder of a 2-pursuer run in which the evader (drone 2) was SIGKILLed by the fault
 /// schedule: its report is absent and its timing CSV ends in a cut-off line.
+/// A drone report's deadlines: every loop alike.
+json Deadlines(int runs, int missed, double p99_ms, double max_ms) {
+  const json loop = {
+      {"runs", runs}, {"missed", missed}, {"p99_late_ms", p99_ms}, {"max_late_ms", max_ms}};
+  return {{"control", loop}, {"state", loop}, {"replan", loop}};
+}
+
 class RunSummaryTest : public ::testing::Test {
  protected:
   RunSummaryTest() : dir_("full") {
@@ -121,6 +128,7 @@ class RunSummaryTest : public ::testing::Test {
                                     {"role", "pursuer"},
                                     {"exit_reason", "mission_over"},
                                     {"cpu_percent", 20.0},
+                                    {"deadlines", Deadlines(5000, 0, 0.2, 1.0)},
                                     {"replans", 10},
                                     {"min_obstacle_clearance_m", 0.45},
                                     {"rejected_messages", 1},
@@ -135,6 +143,7 @@ class RunSummaryTest : public ::testing::Test {
                                     {"role", "pursuer"},
                                     {"exit_reason", "mission_over"},
                                     {"cpu_percent", 30.0},
+                                    {"deadlines", Deadlines(4000, 3, 0.4, 27.0)},
                                     {"replans", 10},
                                     {"min_obstacle_clearance_m", 0.35},
                                     {"rejected_messages", 2},
@@ -288,6 +297,22 @@ TEST_F(RunSummaryTest, TimingPercentilesAreNearestRankOverCompleteRows) {
   }
   EXPECT_EQ(view.replan_p50_ms, 11.0);
   EXPECT_EQ(view.replan_p99_ms, 200.0);
+}
+
+TEST_F(RunSummaryTest, MissedDeadlinesAreSummedAndTheWorstLatenessKept) {
+  // GIVEN drone 0 without a missed deadline and drone 1 with 3 missed control ticks
+  const RunSummaryView view = Write();
+  const json s = ReadSummary(dir_.path());
+  // THEN the run counts every drone's runs and misses, and keeps the worst lateness
+  EXPECT_EQ(s["deadlines"]["control"]["runs"], 9000);
+  EXPECT_EQ(s["deadlines"]["control"]["missed"], 3);
+  EXPECT_DOUBLE_EQ(s["deadlines"]["control"]["p99_late_ms_max"].get<double>(), 0.4);
+  EXPECT_DOUBLE_EQ(s["deadlines"]["control"]["max_late_ms"].get<double>(), 27.0);
+  EXPECT_EQ(s["deadlines"]["replan"]["missed"], 3);
+  EXPECT_EQ(s["deadlines_by_drone"]["1"]["control"]["missed"], 3);
+  EXPECT_FALSE(s["deadlines_by_drone"].contains("2"));
+  EXPECT_EQ(view.missed_control, 3u);
+  EXPECT_DOUBLE_EQ(view.control_p99_late_ms, 0.4);
 }
 
 TEST_F(RunSummaryTest, CpuIsAveragedOverTheDronesThatReported) {

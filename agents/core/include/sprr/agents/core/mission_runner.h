@@ -14,6 +14,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "sprr/agents/core/agent.h"
 #include "sprr/agents/core/clock.h"
@@ -70,6 +71,22 @@ struct RunnerOptions {
 
 /// The options of drone `name` in a mission (its waits and limits), the rest default.
 RunnerOptions RunnerOptionsFor(const MissionConfig& mission, std::string name);
+
+/// The deadlines of one of a drone's loops. Each run is recorded with how late it was, in s
+/// after its due instant: the control tick when it starts; the state and the replan when the
+/// tick that published or replanned is done (so a replan's own duration counts). A run later
+/// than the loop's period is missed: the next one was due before it went out.
+class DeadlineMeter {
+ public:
+  explicit DeadlineMeter(double period_s) : period_s_(period_s) {}
+  void Record(double late_s);
+  DeadlineReport Report() const;
+
+ private:
+  double period_s_;
+  std::vector<double> late_ms_;
+  std::uint64_t missed_ = 0;
+};
 
 struct FlightResult {
   int exit_code = kExitMissionOver;

@@ -30,11 +30,11 @@ inline constexpr const char* kScenarioCopyFile = "scenario.yaml";
 /// How outside programs join a run with team.external (sprr_launch writes it; launcher.h).
 inline constexpr const char* kExternalFile = "external.json";
 inline constexpr const char* kExternalMapFile = "map.pcd";  ///< the map, for outside programs
-std::string DroneName(int id);        ///< "drone_<K>"
-std::string DroneReportFile(int id);  ///< "drone_<K>.json"
-std::string DroneStateFile(int id);   ///< "drone_<K>.csv"
-std::string DroneTimingFile(int id);  ///< "drone_<K>_timing.csv"
-std::string DroneLogFile(int id);     ///< "drone_<K>.log"
+std::string DroneName(int id);                              ///< "drone_<K>"
+std::string DroneReportFile(int id);                        ///< "drone_<K>.json"
+std::string DroneStateFile(int id);                         ///< "drone_<K>.csv"
+std::string DroneTimingFile(int id);                        ///< "drone_<K>_timing.csv"
+std::string DroneLogFile(int id);                           ///< "drone_<K>.log"
 
 /// Dropped samples: the total and the count per reason (by ToString(Reject)).
 struct RejectReport {
@@ -53,6 +53,22 @@ struct PeerEventRecord {
 };
 
 /// drone_<K>.json: how a drone's process ended and what it counted.
+/// One loop's deadlines over a flight: how often it ran, how often it ran too late, and how
+/// late it started (ms after its due instant) at the 99th percentile and at worst.
+struct DeadlineReport {
+  std::uint64_t runs = 0;
+  std::uint64_t missed = 0;
+  double p99_late_ms = 0.0;
+  double max_late_ms = 0.0;
+};
+
+/// A drone's three loops (DeadlineMeter in mission_runner.h says what "missed" is).
+struct DeadlineReports {
+  DeadlineReport control;
+  DeadlineReport state;
+  DeadlineReport replan;
+};
+
 struct DroneReport {
   int id = 0;
   std::string role;  ///< "pursuer" or "evader"
@@ -68,6 +84,7 @@ struct DroneReport {
   int vehicle_faults = 0;
   double min_obstacle_clearance_m = 0.0;
   RejectReport rejected;
+  DeadlineReports deadlines;
   std::vector<PeerEventRecord> peer_events;
   /// Keys that were absent or unreadable when read back (never written).
   std::set<std::string> absent;

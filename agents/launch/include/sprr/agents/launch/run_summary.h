@@ -91,6 +91,12 @@ struct RunSummaryView {
   double replan_p50_ms = 0.0;  ///< replan_cycle over all drones together
   double replan_p99_ms = 0.0;
   double mean_cpu_percent = 0.0;  ///< mean over the drones that reported it
+  /// Missed deadlines summed over the drones (DeadlineMeter), and the worst drone's p99
+  /// lateness of its control ticks.
+  std::uint64_t missed_control = 0;
+  std::uint64_t missed_state = 0;
+  std::uint64_t missed_replan = 0;
+  double control_p99_late_ms = 0.0;
   /// By drone id 0..n (NaN for a drone that did not report).
   std::vector<double> cpu_percent_by_drone;
   std::vector<std::string> missing_files;
@@ -106,7 +112,9 @@ struct RunSummaryView {
 /// clearance_breaches}, rejected_messages, rejected_by_reason, rejected_by_process,
 /// crashed_processes [{name, ending, exit_code, signal}], without_verdict [name], processes
 /// [{..., ending}], timing_ms {stage: {p50, p99, max,
-/// count}}, timing_ms_by_drone, cpu_percent {mean, max, by_drone}, drones, faults [{wall_ns,
+/// count}}, timing_ms_by_drone, deadlines {control|state|replan: {runs, missed,
+/// p99_late_ms_max, max_late_ms}}, deadlines_by_drone, cpu_percent {mean, max, by_drone},
+/// drones, faults [{wall_ns,
 /// drone, action, noticed_by {K: s}, not_noticed_because {K: text}}], lost_drones,
 /// missing_at_start, missing_files, truncated_files.
 ///
