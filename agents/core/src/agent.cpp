@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
+#include <thread>
 
 #include "sprr/agents/core/clock.h"
 #include "sprr/planner/stopwatch.h"
@@ -43,6 +46,7 @@ Agent::Agent(const AgentConfig& config, const PlanningMap* map, Exchange* exchan
   state_msg_.id = config_.drone.id;
   state_msg_.role = config_.drone.role;
   Reset(0);
+  if (config_.plan_in_background) background_ = std::make_unique<BackgroundPlanner>(this);
 }
 
 void Agent::Reset(std::int64_t tick) { ResetAt(tick, config_.start); }
@@ -60,6 +64,7 @@ void Agent::ResetAt(std::int64_t tick, const Eigen::Vector3d& position) {
   last_v_.setZero();
   accel_.setZero();
   health_ = Health::kReady;
+  ++generation_;  // a replan still running started from the old state: it is dropped
   const double clearance_m = MeasureClearance(position);
   if (tick == 0) stats_ = {};
   stats_.min_obstacle_clearance_m =
@@ -114,105 +119,221 @@ void Agent::UpdatePeers(double t_s, std::int64_t now_ns) {
   peers_.Update(peer_states_, t_s, now_ns, &self, config_.drone.sprr.r_plan_m);
 }
 
-void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
+void Agent::TakeReplanInput(std::int64_t tick, std::int64_t epoch_ns, ReplanInput* in) {
+  in->tick = tick;
+  in->t_s = static_cast<double>(tick) * config_.control_dt_s;
+  in->now_ns = StampNs(epoch_ns, in->t_s);
+  in->generation = generation_;
+  UpdatePeers(in->t_s, in->now_ns);
+  in->live = peers_.live();
+  in->out_of_sight = peers_.out_of_sight();
+  const dynamics::QuadrotorState& s = vehicle_->state();
+  in->p = s.p_world;
+  in->v = s.v_world;
+  // Replan from the reference being flown (a smooth reference for the controller), from the
+  // measured state when tracking has drifted from it.
+  const dynamics::Reference ref = ReferenceAt(in->t_s);
+  const bool on_track =
+      !flying_.empty() && (ref.p_world - s.p_world).norm() <= config_.replan_from_measured_m;
+  in->start_p = on_track ? ref.p_world : s.p_world;
+  in->start_v = on_track ? ref.v_world : s.v_world;
+  in->start_a = flying_.empty() ? Eigen::Vector3d::Zero() : ref.a_world;
+}
+
+void Agent::ComputeReplan(const ReplanInput& in, ReplanOutput* out) {
   const auto t0 = Stopwatch::now();
-  const double t_s = static_cast<double>(tick) * config_.control_dt_s;
-  const std::int64_t now_ns = StampNs(epoch_ns, t_s);
-  UpdatePeers(t_s, now_ns);
-  const Decision& d = logic_.Decide(position(), peers_.live(), velocity(), &peers_.out_of_sight());
+  const Decision& d = logic_.Decide(in.p, in.live, in.v, &in.out_of_sight);
   const planner::Region& region = logic_.motion_region();
   const planner::Region& sprr = logic_.own_region();
-  ++stats_.replans;
-
-  ReplanTiming timing;
-  timing.t_s = t_s;
-  timing.own_region_ms = d.timing.own_region_ms;
-  timing.evader_region_ms = d.timing.evader_region_ms;
-  timing.strategy_ms = d.timing.strategy_ms;
-  timing.route_ms = d.timing.route_ms;
-
-  region_volume_m3_ = sprr.polytope.empty() ? 0.0 : sprr.polytope.Volume();
-  bool new_trajectory = false;
-  if (!region.usable()) {
-    ++stats_.unusable_regions;
-    health_ = Health::kHolding;  // the last checked trajectory ends at rest in its region
-    kinematic_next_ = position();
+  out->decision = d;
+  out->usable = region.usable();
+  out->sprr_status = sprr.status;
+  out->halfspaces.assign(
+      sprr.halfspaces.begin(),
+      sprr.halfspaces.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(
+                                    sprr.halfspaces.size(), kMaxRegionHalfspaces)));
+  out->volume_m3 = sprr.polytope.empty() ? 0.0 : sprr.polytope.Volume();
+  out->has_shared_face = false;
+  if (config_.drone.role == Role::kPursuer && d.goal.kind == planner::GoalKind::kSharedFace) {
+    const planner::Polytope& evader = logic_.evader_region().polytope;
+    const int face = evader.FindFace({FaceKind::kPeer, config_.drone.id});
+    if (face >= 0) {
+      out->has_shared_face = true;
+      out->shared_face_area_m2 = evader.FaceArea(face);
+      out->shared_face_centroid = evader.FaceCentroid(face);
+    }
+  }
+  out->planned = false;
+  out->plan_status = planner::LocalPlanStatus::kFailed;
+  out->front_end_ms = out->back_end_ms = 0.0;
+  if (!out->usable) {
+    out->kinematic_next = in.p;
   } else if (kinematic()) {
     // Paper eq. 1: toward the goal at v_max, projected into the region. A region is convex
     // and holds both ends of the step, so the whole step is safe; the projection never
     // lengthens it.
     const double step_m =
         config_.v_max_mps * config_.control_dt_s * static_cast<double>(config_.replan_every_ticks);
-    const Eigen::Vector3d& p = position();
-    const Eigen::Vector3d delta = d.goal.point - p;
+    const Eigen::Vector3d delta = d.goal.point - in.p;
     const double dist = delta.norm();
     const Eigen::Vector3d wanted =
-        dist > step_m ? Eigen::Vector3d(p + delta * (step_m / dist)) : d.goal.point;
-    kinematic_next_ = region.polytope.ClosestPoint(wanted);
-    health_ = Health::kFlying;
+        dist > step_m ? Eigen::Vector3d(in.p + delta * (step_m / dist)) : d.goal.point;
+    out->kinematic_next = region.polytope.ClosestPoint(wanted);
   } else {
-    const dynamics::QuadrotorState& s = vehicle_->state();
-    // Replan from the reference being flown (a smooth reference for the controller), from the
-    // measured state when tracking has drifted from it.
-    const dynamics::Reference ref = ReferenceAt(t_s);
-    const bool on_track =
-        !flying_.empty() && (ref.p_world - s.p_world).norm() <= config_.replan_from_measured_m;
-    const Eigen::Vector3d start_p = on_track ? ref.p_world : s.p_world;
-    const Eigen::Vector3d start_v = on_track ? ref.v_world : s.v_world;
-    const Eigen::Vector3d start_a = flying_.empty() ? Eigen::Vector3d::Zero() : ref.a_world;
-    const planner::LocalPlan& plan = planner_.Plan(start_p, start_v, start_a, d.goal.point, region);
-    timing.front_end_ms = plan.front_end_ms;
-    timing.back_end_ms = plan.back_end_ms;
-    if (plan.status == planner::LocalPlanStatus::kFailed) {
-      ++stats_.failed_plans;
-      health_ = Health::kHolding;
-    } else {
-      if (plan.status == planner::LocalPlanStatus::kBraking) ++stats_.braking_plans;
-      health_ =
-          plan.status == planner::LocalPlanStatus::kBraking ? Health::kBraking : Health::kFlying;
-      flying_ = plan.trajectory;
-      flying_since_s_ = t_s;
-      new_trajectory = true;
-    }
+    const planner::LocalPlan& plan =
+        planner_.Plan(in.start_p, in.start_v, in.start_a, d.goal.point, region);
+    out->front_end_ms = plan.front_end_ms;
+    out->back_end_ms = plan.back_end_ms;
+    out->plan_status = plan.status;
+    out->planned = true;
+    if (plan.status != planner::LocalPlanStatus::kFailed) out->trajectory = plan.trajectory;
+  }
+  out->compute_ms = MsSince(t0);
+}
+
+void Agent::AdoptReplan(const ReplanInput& in, const ReplanOutput& out, double before_ms) {
+  const auto t0 = Stopwatch::now();
+  const Decision& d = out.decision;
+  decision_ = d;
+  ++stats_.replans;
+
+  ReplanTiming timing;
+  timing.t_s = in.t_s;
+  timing.own_region_ms = d.timing.own_region_ms;
+  timing.evader_region_ms = d.timing.evader_region_ms;
+  timing.strategy_ms = d.timing.strategy_ms;
+  timing.route_ms = d.timing.route_ms;
+  timing.front_end_ms = out.front_end_ms;
+  timing.back_end_ms = out.back_end_ms;
+
+  region_volume_m3_ = out.volume_m3;
+  bool new_trajectory = false;
+  if (!out.usable) {
+    ++stats_.unusable_regions;
+    health_ = Health::kHolding;  // the last checked trajectory ends at rest in its region
+    kinematic_next_ = out.kinematic_next;
+  } else if (kinematic()) {
+    kinematic_next_ = out.kinematic_next;
+    health_ = Health::kFlying;
+  } else if (out.plan_status == planner::LocalPlanStatus::kFailed) {
+    ++stats_.failed_plans;
+    health_ = Health::kHolding;
+  } else {
+    if (out.plan_status == planner::LocalPlanStatus::kBraking) ++stats_.braking_plans;
+    health_ =
+        out.plan_status == planner::LocalPlanStatus::kBraking ? Health::kBraking : Health::kFlying;
+    // The trajectory starts at the replan's own instant, whenever it was adopted: the model
+    // flew the previous one meanwhile from the same start.
+    flying_ = out.trajectory;
+    flying_since_s_ = in.t_s;
+    new_trajectory = true;
   }
 
   region_msg_.id = config_.drone.id;
   region_msg_.role = config_.drone.role;
   region_msg_.seq++;
-  region_msg_.stamp_ns = now_ns;
-  region_msg_.status = sprr.status;
-  region_msg_.halfspaces.assign(
-      sprr.halfspaces.begin(),
-      sprr.halfspaces.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(
-                                    sprr.halfspaces.size(), kMaxRegionHalfspaces)));
+  region_msg_.stamp_ns = in.now_ns;
+  region_msg_.status = out.sprr_status;
+  region_msg_.halfspaces = out.halfspaces;
   region_msg_.volume_m3 = region_volume_m3_;
   region_msg_.evader_volume_m3 = d.evader_volume_m3;
   // Eq. 13's lookahead may point beyond Q; the planner clamps it into the region anyway.
   const Box& q = config_.drone.sprr.world;
   region_msg_.goal = d.goal.point.cwiseMax(q.min).cwiseMin(q.max);
-  region_msg_.has_shared_face = false;
-  region_msg_.shared_face_area_m2 = 0.0;
-  region_msg_.shared_face_centroid.setZero();
-  if (config_.drone.role == Role::kPursuer && d.goal.kind == planner::GoalKind::kSharedFace) {
-    const planner::Polytope& evader = logic_.evader_region().polytope;
-    const int face = evader.FindFace({FaceKind::kPeer, config_.drone.id});
-    if (face >= 0) {
-      region_msg_.has_shared_face = true;
-      region_msg_.shared_face_area_m2 = evader.FaceArea(face);
-      region_msg_.shared_face_centroid = evader.FaceCentroid(face);
-    }
-  }
+  region_msg_.has_shared_face = out.has_shared_face;
+  region_msg_.shared_face_area_m2 = out.has_shared_face ? out.shared_face_area_m2 : 0.0;
+  region_msg_.shared_face_centroid =
+      out.has_shared_face ? out.shared_face_centroid : Eigen::Vector3d::Zero();
   exchange_->Publish(region_msg_);
   if (new_trajectory) {
     trajectory_msg_.id = config_.drone.id;
     trajectory_msg_.seq++;
-    trajectory_msg_.stamp_ns = now_ns;
+    trajectory_msg_.stamp_ns = in.now_ns;
     trajectory_msg_.trajectory = flying_;
     exchange_->Publish(trajectory_msg_);
   }
-  timing.replan_cycle_ms = MsSince(t0);
+  timing.replan_cycle_ms = before_ms + out.compute_ms + MsSince(t0);
   timing_.push_back(timing);
 }
+
+void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
+  const auto t0 = Stopwatch::now();
+  TakeReplanInput(tick, epoch_ns, &input_);
+  const double take_ms = MsSince(t0);
+  ComputeReplan(input_, &output_);
+  AdoptReplan(input_, output_, take_ms);
+}
+
+/// The planner thread of a drone (AgentConfig::plan_in_background): one replan at a time,
+/// handed over whole in each direction under one mutex.
+class Agent::BackgroundPlanner {
+ public:
+  explicit BackgroundPlanner(Agent* agent) : agent_(agent), thread_([this] { Loop(); }) {}
+  ~BackgroundPlanner() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+  BackgroundPlanner(const BackgroundPlanner&) = delete;
+  BackgroundPlanner& operator=(const BackgroundPlanner&) = delete;
+
+  /// Whether a replan is queued or running (its result not yet taken).
+  bool busy() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return pending_ || done_;
+  }
+  /// Starts a replan from *in (swapped out: the caller gets a spare buffer back).
+  void Submit(ReplanInput* in, double take_ms) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      std::swap(input_, *in);
+      take_ms_ = take_ms;
+      pending_ = true;
+    }
+    wake_.notify_one();
+  }
+  /// The finished replan, if one is: its input and output swapped into *in and *out.
+  bool Take(ReplanInput* in, ReplanOutput* out, double* take_ms) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!done_) return false;
+    std::swap(input_, *in);
+    std::swap(output_, *out);
+    *take_ms = take_ms_;
+    done_ = false;
+    return true;
+  }
+
+ private:
+  void Loop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (true) {
+      wake_.wait(lock, [this] { return stop_ || pending_; });
+      if (stop_) return;
+      lock.unlock();
+      // Only this thread touches the agent's logic and planner while a replan is pending.
+      agent_->ComputeReplan(input_, &output_);
+      lock.lock();
+      pending_ = false;
+      done_ = true;
+    }
+  }
+
+  Agent* agent_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  ReplanInput input_;    // the replan in progress (the worker's while pending_)
+  ReplanOutput output_;  // its result (the worker's while pending_)
+  double take_ms_ = 0.0;
+  bool pending_ = false;
+  bool done_ = false;
+  bool stop_ = false;
+  std::thread thread_;  // last: started once everything above exists
+};
+
+Agent::~Agent() = default;
 
 void Agent::Tick(std::int64_t tick, std::int64_t epoch_ns) {
   Publish(tick, epoch_ns);
@@ -230,7 +351,23 @@ void Agent::Publish(std::int64_t tick, std::int64_t epoch_ns) {
 }
 
 void Agent::Advance(std::int64_t tick, std::int64_t epoch_ns) {
-  if (tick % config_.replan_every_ticks == config_.replan_phase_ticks) Replan(tick, epoch_ns);
+  const bool due = tick % config_.replan_every_ticks == config_.replan_phase_ticks;
+  if (background_ == nullptr) {
+    if (due) Replan(tick, epoch_ns);
+  } else {
+    // The control tick never waits for the planner: a finished replan is adopted, a due one
+    // is handed over if the last is done, or else skipped (counted).
+    double take_ms = 0.0;
+    if (background_->Take(&input_, &output_, &take_ms) && input_.generation == generation_)
+      AdoptReplan(input_, output_, take_ms);
+    if (due && background_->busy()) {
+      ++stats_.skipped_replans;
+    } else if (due) {
+      const auto t0 = Stopwatch::now();
+      TakeReplanInput(tick, epoch_ns, &input_);
+      background_->Submit(&input_, MsSince(t0));
+    }
+  }
   const double t_s = static_cast<double>(tick) * config_.control_dt_s;
   // The kinematic vehicle steps onto the point decided (within its reach by construction).
   const dynamics::Reference reference =

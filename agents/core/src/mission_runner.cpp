@@ -216,7 +216,11 @@ FlightResult MissionRunner::Run() {
       const double done_late_s =
           NsToSeconds(clock.NowNs() - std::max(due_ns, epoch + tick * dt_ns));
       if (agent.published_state()) state_deadlines.Record(done_late_s);
-      if (agent.timing().size() > replans_before) replan_deadlines.Record(done_late_s);
+      // A replan is due at its own tick, however many ticks later the planner thread
+      // handed it back.
+      if (agent.timing().size() > replans_before)
+        replan_deadlines.Record(
+            NsToSeconds(clock.NowNs() - StampNs(epoch, agent.timing().back().t_s)));
       const double t_s = static_cast<double>(tick) * config.control_dt_s;
       if (agent.published_state()) {
         if (logs_ != nullptr) logs_->State(agent, t_s);
@@ -248,6 +252,8 @@ FlightResult MissionRunner::Run() {
     cpu_s = ProcessCpuSeconds() - cpu0;
     report.deadlines = {control_deadlines.Report(), state_deadlines.Report(),
                         replan_deadlines.Report()};
+    // A replan skipped because the last still ran missed its deadline as surely.
+    report.deadlines.replan.missed += static_cast<std::uint64_t>(agent.stats().skipped_replans);
   }
 
   // Say goodbye so the referee stops waiting for this drone.

@@ -38,7 +38,10 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   const Eigen::Vector3d p0 =
       id == scenario.evader_id() ? start.evader : start.pursuers[static_cast<std::size_t>(id)];
   DdsExchange exchange(dds, ValidationLimitsFor(scenario.mission, id));
-  Agent agent(AgentConfigFor(scenario.mission, id, p0), &map, &exchange);
+  AgentConfig agent_config = AgentConfigFor(scenario.mission, id, p0);
+  // The control loop keeps its 500 Hz whatever a replan costs (README, "Deadlines").
+  agent_config.plan_in_background = true;
+  Agent agent(agent_config, &map, &exchange);
   std::unique_ptr<DroneLogs> logs;
   if (!out.empty()) logs = std::make_unique<DroneLogs>(out, id);
   std::printf("%s (%s): ready at (%.2f, %.2f, %.2f), domain %d\n", name.c_str(), scenario_role,

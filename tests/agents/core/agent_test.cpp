@@ -3,8 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <limits>
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include "sprr/agents/core/mission_config.h"
@@ -67,6 +70,55 @@ TEST(AgentTest, PublishesStateAtItsRateAndRegionsAtEachReplan) {
   EXPECT_EQ(ex.published.back().health, Health::kFlying);
   EXPECT_GT((ex.published.back().p - start.pursuers[0]).norm(), 0.1);
   EXPECT_EQ(agent.timing().size(), 10u);
+}
+
+TEST(AgentTest, APlannerThreadFliesTheMissionAndDropsAReplanStartedBeforeAReset) {
+  // GIVEN two copies of a pursuer with a scripted evader, one planning inline, one on its own
+  // planner thread
+  const PlanningMap& map = test::Map().map;
+  const MissionConfig trial = FullTrial();
+  const StartConfig start =
+      SampleStart(test::Map().world, test::Map().map.tree, trial.num_pursuers, 1);
+  StateMsg evader;
+  evader.id = trial.num_pursuers;
+  evader.role = Role::kEvader;
+  evader.p = start.evader;
+  AgentConfig background = AgentConfigFor(trial, 0, start.pursuers[0]);
+  background.plan_in_background = true;
+  ScriptedExchange inline_ex, background_ex;
+  Agent inline_agent(AgentConfigFor(trial, 0, start.pursuers[0]), &map, &inline_ex);
+  Agent background_agent(background, &map, &background_ex);
+  // WHEN both fly two seconds of ticks, the background one given 1 ms a tick (a 500 Hz loop
+  // that has slack)
+  for (int k = 0; k < 1000; ++k) {
+    evader.stamp_ns = kEpochNs + k * 2'000'000;
+    inline_ex.peers = background_ex.peers = {evader};
+    inline_agent.Tick(k, kEpochNs);
+    background_agent.Tick(k, kEpochNs);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  // THEN the background drone replanned at the replan ticks (each trajectory starting at its
+  // own tick's time), flew, and its regions went out as the inline drone's did
+  ASSERT_GE(background_agent.timing().size(), 15u);
+  const double replan_period_s = background.replan_every_ticks * background.control_dt_s;
+  for (const ReplanTiming& t : background_agent.timing()) {
+    const double phase = std::fmod(t.t_s, replan_period_s) / background.control_dt_s;
+    EXPECT_NEAR(phase, background.replan_phase_ticks, 1e-6) << t.t_s;
+  }
+  EXPECT_EQ(background_ex.regions.size(), background_agent.timing().size());
+  EXPECT_EQ(background_agent.stats().replans + background_agent.stats().skipped_replans, 20);
+  EXPECT_EQ(background_ex.published.back().health, Health::kFlying);
+  EXPECT_LT((background_ex.published.back().p - inline_ex.published.back().p).norm(), 0.1);
+  // AND a reset while a replan runs drops its result (it started from the old state)
+  background_agent.Tick(1002, kEpochNs);  // a replan tick: handed over
+  background_agent.ResetAt(1003, start.pursuers[0]);
+  const std::size_t before = background_agent.timing().size();
+  for (int k = 1003; k < 1010; ++k) {
+    background_agent.Tick(k, kEpochNs);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_EQ(background_agent.timing().size(), before);
+  EXPECT_TRUE(background_agent.trajectory().empty());
 }
 
 TEST(AgentTest, NoticesALostPeerAndGrowsAStaleOne) {

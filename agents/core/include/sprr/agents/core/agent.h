@@ -50,6 +50,11 @@ struct AgentConfig {
   double replan_from_measured_m = 0.1;
   double v_max_mps = 1.0;  ///< peer growth and the kinematic step
   double peer_lost_after_s = 0.5;
+  /// Replans on a planner thread of the agent's own (the per-drone process): the control tick
+  /// hands a due replan over with the state of its tick and flies the current trajectory until
+  /// the new one is done; a replan due while the last still runs is skipped. Off (the lockstep
+  /// simulation), a replan runs inside its tick, so a trial is reproducible.
+  bool plan_in_background = false;
 };
 
 /// The wall-clock cost of one replan's stages, in milliseconds.
@@ -69,6 +74,8 @@ struct AgentStats {
   int replans = 0;
   int unusable_regions = 0;  ///< no usable region: kept flying the last trajectory
   int failed_plans = 0;      ///< no checked trajectory: kept the last one
+  /// Background planning: replans due while the previous one was still running (not made).
+  int skipped_replans = 0;
   int braking_plans = 0;
   int vehicle_faults = 0;
   double min_obstacle_clearance_m = 0.0;  ///< of the model, every control tick
@@ -81,6 +88,9 @@ class Agent {
  public:
   /// map and exchange must outlive the agent. Throws std::invalid_argument on a bad config.
   Agent(const AgentConfig& config, const PlanningMap* map, Exchange* exchange);
+  ~Agent();
+  Agent(const Agent&) = delete;
+  Agent& operator=(const Agent&) = delete;
 
   const AgentConfig& config() const { return config_; }
 
@@ -107,7 +117,8 @@ class Agent {
   const StateMsg& state() const { return state_msg_; }
   /// Whether the last Tick published a state.
   bool published_state() const { return published_state_; }
-  const Decision& decision() const { return logic_.decision(); }
+  /// The last adopted replan's decision.
+  const Decision& decision() const { return decision_; }
   double region_volume_m3() const { return region_volume_m3_; }
   /// The model's position and velocity now (world frame).
   const Eigen::Vector3d& position() const;
@@ -123,7 +134,47 @@ class Agent {
   const planner::Trajectory& trajectory() const { return flying_; }
 
  private:
+  /// What a replan starts from, taken on the control thread at its tick.
+  struct ReplanInput {
+    std::int64_t tick = 0;
+    double t_s = 0.0;
+    std::int64_t now_ns = 0;
+    std::uint64_t generation = 0;                 ///< ResetAt drops replans of an older generation
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();  ///< the model at the tick
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
+    Eigen::Vector3d start_p = Eigen::Vector3d::Zero();  ///< where the trajectory starts
+    Eigen::Vector3d start_v = Eigen::Vector3d::Zero();
+    Eigen::Vector3d start_a = Eigen::Vector3d::Zero();
+    std::vector<planner::AgentPosition> live;
+    std::vector<planner::AgentPosition> out_of_sight;
+  };
+  /// What it decided and planned: all the control thread adopts.
+  struct ReplanOutput {
+    Decision decision;
+    bool usable = false;
+    planner::SprrStatus sprr_status = planner::SprrStatus::kEmpty;
+    std::vector<Halfspace> halfspaces;  ///< the own SPRR's, at most kMaxRegionHalfspaces
+    double volume_m3 = 0.0;
+    bool has_shared_face = false;
+    double shared_face_area_m2 = 0.0;
+    Eigen::Vector3d shared_face_centroid = Eigen::Vector3d::Zero();
+    Eigen::Vector3d kinematic_next = Eigen::Vector3d::Zero();
+    bool planned = false;
+    planner::LocalPlanStatus plan_status = planner::LocalPlanStatus::kFailed;
+    planner::Trajectory trajectory;
+    double front_end_ms = 0.0;
+    double back_end_ms = 0.0;
+    double compute_ms = 0.0;
+  };
+  class BackgroundPlanner;
+
   void Replan(std::int64_t tick, std::int64_t epoch_ns);
+  void TakeReplanInput(std::int64_t tick, std::int64_t epoch_ns, ReplanInput* in);
+  /// Decide and plan: touches only logic_, planner_ and the const config and map, so that it
+  /// may run on the planner thread.
+  void ComputeReplan(const ReplanInput& in, ReplanOutput* out);
+  /// before_ms: the time the input took, for the replan's timing.
+  void AdoptReplan(const ReplanInput& in, const ReplanOutput& out, double before_ms);
   void PublishState(std::int64_t tick, std::int64_t epoch_ns);
   dynamics::Reference ReferenceAt(double t_s) const;
   void UpdatePeers(double t_s, std::int64_t now_ns);
@@ -161,6 +212,11 @@ class Agent {
   mutable bool clearance_exact_ = false;
   AgentStats stats_;
   std::vector<ReplanTiming> timing_;
+  Decision decision_;
+  std::uint64_t generation_ = 0;
+  ReplanInput input_;  // the control thread's buffers
+  ReplanOutput output_;
+  std::unique_ptr<BackgroundPlanner> background_;  // last: its thread stops first
 };
 
 }  // namespace sprr::agents

@@ -73,9 +73,11 @@ struct RunnerOptions {
 RunnerOptions RunnerOptionsFor(const MissionConfig& mission, std::string name);
 
 /// The deadlines of one of a drone's loops. Each run is recorded with how late it was, in s
-/// after its due instant: the control tick when it starts; the state and the replan when the
-/// tick that published or replanned is done (so a replan's own duration counts). A run later
-/// than the loop's period is missed: the next one was due before it went out.
+/// after its due instant: the control tick when it starts; the state when the tick that
+/// published it is done; a replan when it is adopted, after its own tick (so its duration, on
+/// the planner thread or inline, counts). A run later than the loop's period is missed: the
+/// next one was due before it went out; a replan skipped because the last still ran is missed
+/// too.
 class DeadlineMeter {
  public:
   explicit DeadlineMeter(double period_s) : period_s_(period_s) {}
