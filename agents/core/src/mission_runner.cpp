@@ -81,17 +81,22 @@ void MissionRunner::Say(const char* fmt, ...) const {
   std::fflush(options_.out);
 }
 
+DeadlineMeter::DeadlineMeter(double period_s, double max_runs) : period_s_(period_s) {
+  late_ms_.reserve(static_cast<std::size_t>(std::max(0.0, std::ceil(max_runs))));
+}
+
 void DeadlineMeter::Record(double late_s) {
-  late_ms_.push_back(1e3 * late_s);
+  ++runs_;
+  if (late_ms_.size() < late_ms_.capacity()) late_ms_.push_back(static_cast<float>(1e3 * late_s));
   if (late_s > period_s_) ++missed_;
 }
 
 DeadlineReport DeadlineMeter::Report() const {
   DeadlineReport r;
-  r.runs = late_ms_.size();
+  r.runs = runs_;
   r.missed = missed_;
   if (late_ms_.empty()) return r;
-  r.p99_late_ms = Percentile(late_ms_, 99.0);
+  r.p99_late_ms = Percentile(std::vector<double>(late_ms_.begin(), late_ms_.end()), 99.0);
   r.max_late_ms = *std::max_element(late_ms_.begin(), late_ms_.end());
   return r;
 }
@@ -180,9 +185,13 @@ FlightResult MissionRunner::Run() {
     const double silence_limit_s = kRefereeSilenceS + options_.peer_rejoin_s;
     const double t_end_s = options_.t_limit_s + 2 * silence_limit_s;
     const std::int64_t lost_ns = SecondsToNs(options_.peer_lost_after_s);
-    DeadlineMeter control_deadlines(config.control_dt_s);
-    DeadlineMeter state_deadlines(config.state_every_ticks * config.control_dt_s);
-    DeadlineMeter replan_deadlines(config.replan_every_ticks * config.control_dt_s);
+    // The flight ends by t_end_s at the latest (the runner gives up on a silent referee then).
+    const double max_ticks = t_end_s / config.control_dt_s + 1.0;
+    DeadlineMeter control_deadlines(config.control_dt_s, max_ticks);
+    DeadlineMeter state_deadlines(config.state_every_ticks * config.control_dt_s,
+                                  max_ticks / config.state_every_ticks + 1.0);
+    DeadlineMeter replan_deadlines(config.replan_every_ticks * config.control_dt_s,
+                                   max_ticks / config.replan_every_ticks + 1.0);
     while (true) {
       if (stop()) {
         report.exit_reason = "interrupted";

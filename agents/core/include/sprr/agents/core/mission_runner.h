@@ -80,13 +80,16 @@ RunnerOptions RunnerOptionsFor(const MissionConfig& mission, std::string name);
 /// too.
 class DeadlineMeter {
  public:
-  explicit DeadlineMeter(double period_s) : period_s_(period_s) {}
+  /// max_runs: the most runs the flight can have; reserved up front, so that recording never
+  /// allocates inside the loop it measures (a growing buffer's copy would itself be late).
+  DeadlineMeter(double period_s, double max_runs);
   void Record(double late_s);
   DeadlineReport Report() const;
 
  private:
   double period_s_;
-  std::vector<double> late_ms_;
+  std::vector<float> late_ms_;  ///< float: 4 bytes a control tick
+  std::uint64_t runs_ = 0;      ///< counted on beyond the reserve (lateness is not kept then)
   std::uint64_t missed_ = 0;
 };
 
