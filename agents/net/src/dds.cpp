@@ -265,12 +265,22 @@ WriterId WriterIdOf(const rtps::GUID_t& guid) {
   return id;
 }
 
-void AddInitialPeers(const NetworkConfig& network, int domain_id, dds::DomainParticipantQos* qos) {
+/// Whether a node of a run of team_size drones announces itself to participant id pid: the
+/// referee's, the team's drones' and the tools' (kToolParticipantId and above).
+bool AnnouncesTo(int pid, int team_size) {
+  return pid == kRefereeParticipantId ||
+         (pid >= DroneParticipantId(0) && pid <= DroneParticipantId(team_size - 1)) ||
+         (pid >= kToolParticipantId && pid < kPeerParticipantIds);
+}
+
+void AddInitialPeers(const NetworkConfig& network, int domain_id, int team_size,
+                     dds::DomainParticipantQos* qos) {
   for (const std::string& address : network.initial_peers) {
     if (!rtps::IPLocator::isIPv4(address)) {
       throw std::runtime_error("DDS: initial peer '" + address + "' is not an IPv4 address");
     }
     for (int pid = 0; pid < kPeerParticipantIds; ++pid) {
+      if (!AnnouncesTo(pid, team_size)) continue;
       const auto port = static_cast<std::uint32_t>(MetatrafficUnicastPort(domain_id, pid));
       if (port > kMaxPort) break;
       rtps::Locator_t locator;
@@ -595,7 +605,7 @@ dds::DomainParticipantQos DdsNode::Impl::ParticipantQos() const {
     remote.metatrafficUnicastLocatorList.push_back(locator);
     discovery.m_DiscoveryServers.push_back(remote);
   } else {
-    AddInitialPeers(net, options.domain_id, &qos);
+    AddInitialPeers(net, options.domain_id, options.team_size, &qos);
   }
   if (UnicastDiscovery(net)) {
     // Unicast discovery only: an explicit metatraffic unicast locator keeps Fast DDS from

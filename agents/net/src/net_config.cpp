@@ -16,6 +16,7 @@ DdsOptions DdsOptionsFor(const Scenario& scenario, int domain_id, int participan
   o.network = NetworkFor(scenario, member);
   o.domain_id = domain_id;
   o.participant_id = participant_id;
+  o.team_size = scenario.num_drones();
   o.name = name;
   // A tool shares the referee's host but not its partition: it chooses its own.
   if (participant_id == kRefereeParticipantId || member != kRefereeMember)

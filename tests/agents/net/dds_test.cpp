@@ -426,6 +426,45 @@ TEST(DdsExchange, ReturnsPeersAndMissionButNeverItsOwnState) {
   EXPECT_EQ(drone0.node().MatchedPeers(), 1);
 }
 
+/// Whether two drones' exchanges at participant ids a and b, built for teams of team_a and team_b
+/// drones, hear each other's states within the deadline.
+bool HearEachOther(int domain, int a, int team_a, int b, int team_b) {
+  DdsOptions options_a = Options(domain, "drone0");
+  options_a.participant_id = a;
+  options_a.team_size = team_a;
+  DdsOptions options_b = Options(domain, "drone1");
+  options_b.participant_id = b;
+  options_b.team_size = team_b;
+  DdsExchange drone_a(options_a, Limits(0));
+  DdsExchange drone_b(options_b, Limits(1));
+  std::uint32_t seq = 0;
+  std::vector<StateMsg> peers_a;
+  std::vector<StateMsg> peers_b;
+  return RetryUntil(
+      [&] {
+        drone_a.PeerStates(&peers_a);
+        drone_b.PeerStates(&peers_b);
+        return peers_a.size() == 1 && peers_b.size() == 1;
+      },
+      [&] {
+        ++seq;
+        drone_a.Publish(GoodState(0, seq));
+        drone_b.Publish(GoodState(1, seq));
+      });
+}
+
+TEST(DdsExchange, AnnouncesToItsTeamsParticipantIdsOnlyAndAnswersWhoeverItHears) {
+  // GIVEN the nodes of a 2-drone team, which announce themselves to the referee's id 0, the
+  // drones' ids 1..2 and the tools' ids only (not to every id a run could have)
+  // WHEN two of them sit at ids outside those (20 and 21) THEN neither ever hears the other:
+  // the announcements really are bounded by the team
+  EXPECT_FALSE(HearEachOther(224, 20, 2, 21, 2));
+  // WHEN one sits at id 1, inside the team's ids, and the other at id 20 announces to every id
+  // (an outside program that follows the contract) THEN they hear each other: a participant
+  // is answered once heard, wherever it sits
+  EXPECT_TRUE(HearEachOther(225, 1, 2, 20, kMaxDrones));
+}
+
 TEST(DdsNode, InvalidConstructionThrowsNamingTheProblem) {
   // GIVEN a domain id outside 0..232 THEN construction throws naming it
   try {

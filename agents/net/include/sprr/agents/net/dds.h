@@ -15,8 +15,9 @@
 // Keyed readers hold one sample per drone id and up to 2 kMaxDrones instances.
 //
 // Discovery: with UDP and initial peers, discovery is unicast only: announcements go to the
-// well-known metatraffic ports of participant ids 0..kMaxDrones+3 at every peer address, and
-// the node listens on its own well-known port only, not on the multicast group. Without peers
+// well-known metatraffic ports of the referee, the run's drones (DdsOptions::team_size) and the
+// tools (ids kToolParticipantId..kMaxDrones+3) at every peer address, and the node listens on
+// its own well-known port only, not on the multicast group. Without peers
 // (or with shared memory or the builtin transports) Fast DDS's multicast discovery is used.
 //
 // Partitions: a node's writers publish in its partition (DdsOptions::partition: "droneK" for
@@ -73,6 +74,11 @@ struct DdsOptions {
   /// otherwise); do not mix explicit and automatic ids in one process, as Fast DDS may have
   /// given the automatic one the same number.
   int participant_id = -1;
+  /// Drones of the run (ids 0..team_size-1): discovery announcements go to the initial peers'
+  /// ports of the referee, of these drones and of the tools only, not of every id a run could
+  /// have (idl/CONTRACT.md, "Discovery"), so that their number grows with the team, not with
+  /// kMaxDrones. kMaxDrones: every id.
+  int team_size = kMaxDrones;
   std::string name;  ///< the participant's name and the prefix of every log line
   /// The DDS partition of this node's writers: MemberName(K) for drone K, "referee" for the
   /// referee (config/scenario.h); empty = the default partition (which no receiver takes samples
