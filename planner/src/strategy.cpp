@@ -17,8 +17,8 @@ constexpr double kHoldMarginM = 0.1;
 constexpr double kMinSharedAreaM2 = 1e-9;
 // Convex-hull facets and sides are decided with this tolerance (m).
 constexpr double kHullTolM = 1e-9;
-// B-ECBVC assigns at most this many pursuers to slots (DESIGN.md s.1: N in 2..16).
-constexpr int kMaxTeam = 16;
+// B-ECBVC assigns at most this many pursuers to slots (a scenario has at most 31).
+constexpr int kMaxTeam = 32;
 
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -206,7 +206,8 @@ bool EndgameGoal(const PursuerView& view, const PursuitParams& params, Goal* out
 
 double EndgameHoldDistance(double cos_theta, double strike_m, double gap_m) {
   const double sin2 = std::max(0.0, 1.0 - cos_theta * cos_theta);
-  return strike_m * cos_theta + std::sqrt(std::max(0.0, gap_m * gap_m - strike_m * strike_m * sin2));
+  return strike_m * cos_theta +
+         std::sqrt(std::max(0.0, gap_m * gap_m - strike_m * strike_m * sin2));
 }
 
 PursuitParams EndgameParams(double r_plan_m, double r_capture_m, PursuitParams base) {
@@ -241,11 +242,10 @@ Goal BvcGreedyGoal(const PursuerView& view) {
 }
 
 bool InsideConvexHull(const std::vector<AgentPosition>& points, const Eigen::Vector3d& p) {
-  return InsideHull(static_cast<int>(points.size()),
-                    [&](int i) -> const Eigen::Vector3d& {
-                      return points[static_cast<std::size_t>(i)].position;
-                    },
-                    p);
+  return InsideHull(
+      static_cast<int>(points.size()),
+      [&](int i) -> const Eigen::Vector3d& { return points[static_cast<std::size_t>(i)].position; },
+      p);
 }
 
 Goal BEcbvcGoal(const PursuerView& view, const PursuitParams& params) {
@@ -403,7 +403,8 @@ Goal PredictiveEscape(const EvaderView& view, const EvasionParams& params, bool 
         worst = std::min(worst, gap - params.pursuer_turn_share * v * t);
       }
     }
-    if (cover) worst -= params.cover_room_weight * std::max(0.0, params.cover_room_m - Room(view, g));
+    if (cover)
+      worst -= params.cover_room_weight * std::max(0.0, params.cover_room_m - Room(view, g));
     if (length > 0.0) worst += params.keep_heading_bonus_m * heading.dot(step / length);
     return worst;
   };

@@ -32,7 +32,9 @@
 #include "sprr/agents/config/cli.h"
 #include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/drone_logic.h"
+#include "sprr/agents/core/intake.h"
 #include "sprr/agents/core/mission_config.h"
+#include "sprr/agents/core/peer_table.h"
 #include "sprr/agents/core/percentile.h"
 #include "sprr/agents/net/convert.h"
 #include "sprr/agents/net/dds.h"
@@ -143,20 +145,6 @@ Stats BenchSprrStrategy(const Scene& scene, int configs) {
   return st;
 }
 
-Stats BenchSwarm(const Scene& scene, int configs) {
-  Stats st;
-  auto drones = scene.Drones(false);
-  std::vector<std::vector<AgentPosition>> peers(drones.size());
-  for (int c = 0; c < configs; ++c) {
-    const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
-    for (std::size_t k = 0; k < all.size(); ++k) peers[k] = PeersOf(all, k);
-    st.ms.push_back(TimeMs([&] {
-      for (std::size_t k = 0; k < all.size(); ++k) drones[k].Decide(all[k].position, peers[k]);
-    }));
-  }
-  return st;
-}
-
 // A pursuer's route to a blocked aim, planned from scratch (in flight it is cached and
 // planned again only when the aim moves): the samples are the drones that routed.
 Stats BenchRoute(const Scene& scene, int configs) {
@@ -231,6 +219,139 @@ Eigen::Vector3d RandomDirection(std::mt19937_64& rng) {
     const Eigen::Vector3d d(n(rng), n(rng), n(rng));
     if (d.norm() > 1e-6) return d.normalized();
   }
+}
+
+// What one drone does per replan cycle in a team of n drones (n - 1 pursuers and the evader at a
+// random free start), without the middleware: the state samples of a cycle from every peer
+// through the receiver's gate (state_hz / replan_hz of them per peer), the peer table, Decide
+// (SPRR, strategy, route) and LocalPlanner::Plan (Hybrid-A* + MINCO). One sample is one drone's
+// cycle; the per-n figures say how that cost grows with the team (DESIGN.md: linear per drone).
+struct SwarmFigures {
+  std::vector<double> cycle_ms;
+  double intake_us_per_sample = 0.0;
+  double decide_ms_mean = 0.0;
+  double plan_ms_mean = 0.0;
+};
+
+SwarmFigures SwarmCycles(const Scene& scene, int num_drones, int configs) {
+  constexpr double kStartSpeedMaxMps = 0.8;
+  constexpr double kStartAccelMaxMps2 = 1.0;
+  constexpr std::int64_t kConfigSpacingNs = 10'000'000'000;  // configs 10 s apart on the clock
+  auto tc = sprr::agents::MissionConfig::ForFidelity(sprr::dynamics::Fidelity::kFull);
+  tc.num_pursuers = num_drones - 1;
+  const int samples_per_cycle = static_cast<int>(std::lround(tc.state_rate_hz / tc.replan_rate_hz));
+  const auto state_period_ns = static_cast<std::int64_t>(std::lround(1e9 / tc.state_rate_hz));
+  const auto n = static_cast<std::size_t>(num_drones);
+  std::vector<DroneLogic> drones;
+  std::vector<std::unique_ptr<sprr::planner::LocalPlanner>> planners;
+  std::vector<std::unique_ptr<sprr::agents::SampleGate>> gates;
+  std::vector<sprr::agents::PeerTable> tables;
+  for (int k = 0; k < num_drones; ++k) {
+    drones.emplace_back(sprr::agents::DroneConfigFor(tc, k), &scene.planning.tree,
+                        &scene.planning.route_voxels);
+    planners.push_back(std::make_unique<sprr::planner::LocalPlanner>(
+        &scene.planning.route_voxels, sprr::agents::LocalPlannerFor(tc)));
+    gates.push_back(std::make_unique<sprr::agents::SampleGate>(
+        sprr::agents::ValidationLimitsFor(tc, k), "bench", nullptr));
+    tables.emplace_back(k, tc.v_max_mps, tc.peer_lost_after_s);
+  }
+  sprr::agents::StartSampling sampling;
+  sampling.min_clearance_m = 0.5;
+  sampling.min_pursuer_gap_m = 1.0;
+  sampling.min_evader_gap_m = 1.5;
+  SwarmFigures out;
+  double intake_ms = 0.0, decide_ms = 0.0, plan_ms = 0.0;
+  std::int64_t admitted = 0;
+  std::vector<sprr::agents::StateMsg> newest(n);
+  std::vector<sprr::agents::StateMsg> heard;
+  heard.reserve(n);
+  std::uint32_t seq = 0;
+  for (int c = 0; c < configs; ++c) {
+    const auto start = sprr::agents::SampleStart(scene.world, scene.map, num_drones - 1,
+                                                 5000 + static_cast<std::uint64_t>(c), sampling);
+    std::vector<Eigen::Vector3d> at(start.pursuers.begin(), start.pursuers.end());
+    at.push_back(start.evader);
+    std::mt19937_64 rng(6000 + static_cast<std::uint64_t>(c));
+    const std::int64_t now_ns = (c + 1) * kConfigSpacingNs;
+    const double t_s = static_cast<double>(now_ns) * 1e-9;
+    seq += static_cast<std::uint32_t>(samples_per_cycle);
+    for (std::size_t k = 0; k < n; ++k) {
+      const Eigen::Vector3d v = RandomVector(rng, kStartSpeedMaxMps);
+      const Eigen::Vector3d a = RandomVector(rng, kStartAccelMaxMps2);
+      const auto t0 = Clock::now();
+      heard.clear();
+      for (std::size_t j = 0; j < n; ++j) {
+        if (j == k) continue;
+        sprr::agents::StateMsg m;
+        m.id = static_cast<int>(j);
+        m.role = tc.RoleOf(m.id);
+        m.p = at[j];
+        m.health = sprr::agents::Health::kFlying;
+        for (int i = samples_per_cycle - 1; i >= 0; --i) {
+          m.seq = seq - static_cast<std::uint32_t>(i);
+          m.stamp_ns = now_ns - i * state_period_ns;
+          if (gates[k]->Admit(m, sprr::agents::MemoryWriterId(m.id), now_ns) ==
+              sprr::agents::Reject::kNone) {
+            ++admitted;
+            newest[j] = m;
+          }
+        }
+        heard.push_back(newest[j]);
+      }
+      const auto t1 = Clock::now();
+      tables[k].Update(heard, t_s, now_ns, &at[k], tc.r_plan_m());
+      const auto& d = drones[k].Decide(at[k], tables[k].live(), v, &tables[k].out_of_sight());
+      const auto t2 = Clock::now();
+      if (drones[k].motion_region().usable())
+        planners[k]->Plan(at[k], v, a, d.goal.point, drones[k].motion_region());
+      const auto t3 = Clock::now();
+      using Ms = std::chrono::duration<double, std::milli>;
+      intake_ms += Ms(t1 - t0).count();
+      decide_ms += Ms(t2 - t1).count();
+      plan_ms += Ms(t3 - t2).count();
+      out.cycle_ms.push_back(Ms(t3 - t0).count());
+    }
+  }
+  const double cycles = std::max<double>(1.0, static_cast<double>(out.cycle_ms.size()));
+  out.intake_us_per_sample = admitted > 0 ? 1e3 * intake_ms / static_cast<double>(admitted) : 0.0;
+  out.decide_ms_mean = decide_ms / cycles;
+  out.plan_ms_mean = plan_ms / cycles;
+  return out;
+}
+
+double Mean(const std::vector<double>& v) {
+  double sum = 0.0;
+  for (const double x : v) sum += x;
+  return v.empty() ? 0.0 : sum / static_cast<double>(v.size());
+}
+
+// The swarm: per team size n = 4, 8, 16, 32 drones, one drone's cycle (SwarmCycles), configs /
+// 4 configurations of n drones each. The stage's samples are those of n = 32; `teams` holds
+// every n, and `mean_ratio_32_to_4` the growth of the mean cycle from 4 drones to 32.
+Stats BenchSwarm(const Scene& scene, int configs) {
+  Stats st;
+  nlohmann::json teams = nlohmann::json::array();
+  double mean4 = 0.0, mean32 = 0.0;
+  for (const int n : {4, 8, 16, 32}) {
+    const SwarmFigures f = SwarmCycles(scene, n, std::max(1, configs / 4));
+    const double mean = Mean(f.cycle_ms);
+    if (n == 4) mean4 = mean;
+    if (n == 32) {
+      mean32 = mean;
+      st.ms = f.cycle_ms;
+    }
+    teams.push_back({{"drones", n},
+                     {"cycle_ms_mean", mean},
+                     {"cycle_ms_p50", Percentile(f.cycle_ms, 0.50)},
+                     {"cycle_ms_p99", Percentile(f.cycle_ms, 0.99)},
+                     {"intake_us_per_sample", f.intake_us_per_sample},
+                     {"decide_ms_mean", f.decide_ms_mean},
+                     {"plan_ms_mean", f.plan_ms_mean},
+                     {"cycles", f.cycle_ms.size()}});
+  }
+  st.extra["teams"] = teams;
+  st.extra["mean_ratio_32_to_4"] = mean4 > 0.0 ? mean32 / mean4 : 0.0;
+  return st;
 }
 
 // A local front-end search of about 5 m: start with >= 0.5 m clearance and a small random
@@ -745,7 +866,7 @@ int main(int argc, char** argv) {
   using Bench = std::function<Stats(const Scene&, int)>;
   const std::vector<std::pair<std::string, Bench>> all = {
       {"sprr_strategy", BenchSprrStrategy},
-      {"swarm_sprr_strategy", BenchSwarm},
+      {"swarm", BenchSwarm},
       {"sprr_obstacle_halfspaces", BenchObstacles},
       {"route", BenchRoute},
       {"sprr_polytope", BenchPolytope},

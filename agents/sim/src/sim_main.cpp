@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "sprr/agents/config/cli.h"
+#include "sprr/agents/config/scenario.h"
 #include "sprr/agents/sim/batch.h"
 
 int main(int argc, char** argv) {
@@ -38,7 +39,7 @@ int main(int argc, char** argv) {
   app.add_option("--pursuers", a.pursuers,
                  "pursuers per trial; a list (4,8,12,16) plays every team size (default 4)")
       ->delimiter(',')
-      ->check(CLI::Range(1, 16));
+      ->check(CLI::Range(1, agents::kMaxPursuers));
   app.add_option("--map", a.map_pcd, "a PCD map file inside the default Q (else a generated map)")
       ->check(CLI::ExistingFile);
   app.add_option("--map-seed", a.map_seed, "seed of the generated map")

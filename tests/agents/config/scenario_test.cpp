@@ -213,7 +213,7 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
       {"out of range",
        team + base + "limits: {r_safe_m: -1}\n",
        {"limits.r_safe_m", "(0, 5) m", "-1 m"}},
-      {"too many pursuers", "team: {pursuers: 17}\n" + base, {"team.pursuers", "[1, 16]", "17"}},
+      {"too many pursuers", "team: {pursuers: 32}\n" + base, {"team.pursuers", "[1, 31]", "32"}},
       {"sensing range inside the safety radius",
        team + base + "limits: {sensing_range_m: 0.3}\n",
        {"limits.sensing_range_m", "must exceed"}},

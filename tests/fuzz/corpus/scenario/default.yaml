@@ -14,7 +14,7 @@
 name: default                 # run name, the run folder is runs/<name>/; 1..64 of [A-Za-z0-9_-]
 
 team:
-  pursuers: 4                 # REQUIRED. number of pursuers, [1, 16]; ids 0..n-1, the evader is id n
+  pursuers: 4                 # REQUIRED. number of pursuers, [1, 31]; ids 0..n-1, the evader is id n
   method: sprr                # pursuer method (case-insensitive): sprr | bvc-g (or bvcg) |
                               #   b-ecbvc (or becbvc)
   evader_policy: mcp          # evader policy (case-insensitive): gp (or greedy) |

@@ -33,8 +33,8 @@ class ScenarioError : public std::runtime_error {
 /// The largest DDS domain id whose RTPS ports (default port mapping) fit in 16 bits.
 inline constexpr int kMaxDomainId = 232;
 
-/// The most pursuers a scenario may have (team.pursuers).
-inline constexpr int kMaxPursuers = 16;
+/// The most pursuers a scenario may have (team.pursuers): 32 drones in all with the evader.
+inline constexpr int kMaxPursuers = 31;
 
 /// Initial peers are tried at participant ids 0..kPeerParticipantIds-1: every drone plus the
 /// referee, the launcher and a spare or two (idl/CONTRACT.md, "Discovery").
