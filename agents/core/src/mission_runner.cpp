@@ -10,7 +10,6 @@
 namespace sprr::agents {
 namespace {
 
-constexpr double kWaitPublishPeriodS = 0.02;
 // Statuses a drone whose clock looks ahead of the referee's waits for before it refuses: the
 // smallest delay over five (four of them a status period apart) is a network's, not a lossy
 // link's repair.
@@ -115,7 +114,7 @@ FlightResult MissionRunner::Run() {
   const std::int64_t wait_start_ns = clock.NowNs();
   const std::int64_t wait_limit_ns =
       SecondsToNs(options_.peer_wait_s + kRefereeSilenceS + 2 * kStartLeadS);
-  const std::int64_t wait_period_ns = SecondsToNs(kWaitPublishPeriodS);
+  const std::int64_t wait_period_ns = SecondsToNs(options_.wait_publish_period_s);
   std::optional<MissionMsg> mission;
   // The smallest receive-minus-stamp over the statuses seen: the clock offset plus the least
   // network delay. The first status may be the one the topic kept for late joiners, up to a

@@ -2,6 +2,7 @@
 // scenario's drone --id as agents::Agent over a DDS exchange, flown by the MissionRunner on the
 // system clock (core/mission_runner.h), its logs and report in --out.
 
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -51,6 +52,10 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   // Half the lease: the peers may drop it a little before a full lease (announcements come
   // every announcement_period_s), and a rejoin it did not need costs only a new handshake.
   options.rejoin_network_after_s = 0.5 * scenario.network.participant_lease_s;
+  // Ready states keep the state writer's liveliness (MANUAL_BY_TOPIC) asserted while waiting.
+  options.wait_publish_period_s =
+      std::min({kWaitPublishPeriodS, 0.5 * scenario.network.liveliness_lease_s,
+                1.0 / scenario.mission.state_rate_hz});
   SystemClock clock;
   const FlightResult flight = MissionRunner(&agent, &exchange, &clock, options, logs.get()).Run();
   if (!out.empty()) WriteReport(out + "/" + DroneReportFile(id), nlohmann::json(flight.report));

@@ -50,6 +50,9 @@ class DroneLogs {
   CsvLog timing_;
 };
 
+/// The default RunnerOptions::wait_publish_period_s: ten ready states a second.
+inline constexpr double kWaitPublishPeriodS = 0.1;
+
 struct RunnerOptions {
   std::string name = "drone";  ///< prefix of progress lines
   double peer_wait_s = 20.0;   ///< the referee's wait for drones (bounds ours)
@@ -64,6 +67,10 @@ struct RunnerOptions {
   /// > 0: a drone that resumes further behind the mission clock than this (its peers have
   /// dropped it from the network: the participant lease) calls Exchange::Rejoin.
   double rejoin_network_after_s = 0.0;
+  /// Before mission time zero the drone says it is ready (and checks for the start) this often:
+  /// slower than in flight, so that a large team's authentication and discovery are not
+  /// drowned in state samples nobody needs yet; within half the liveliness lease (agent_main).
+  double wait_publish_period_s = kWaitPublishPeriodS;
   std::FILE* out = stdout;  ///< progress lines; null for none
   /// Polled once per tick and while waiting; a true ends the mission for this drone.
   std::function<bool()> stop = StopRequested;
