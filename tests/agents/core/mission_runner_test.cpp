@@ -85,11 +85,12 @@ TEST(MissionRunnerTest, SaysItIsReadyUntilTheStartThenFliesOnTheGridUntilTheEnd)
   EXPECT_GT(r.report.replans, 20);
   // AND before the epoch every state said ready, after it every state lies on the 10 Hz grid
   ASSERT_GT(d.exchange.states.size(), 40u);
-  int flying = 0;
+  int flying = 0, ready = 0;
   for (std::size_t i = 0; i + 1 < d.exchange.states.size(); ++i) {
     const StateMsg& s = d.exchange.states[i];
     if (s.stamp_ns < epoch) {
       EXPECT_EQ(s.health, Health::kReady) << i;
+      ++ready;
     } else {
       EXPECT_EQ((s.stamp_ns - epoch) % SecondsToNs(0.1), 0) << i;
       ++flying;
@@ -97,6 +98,9 @@ TEST(MissionRunnerTest, SaysItIsReadyUntilTheStartThenFliesOnTheGridUntilTheEnd)
     EXPECT_GT(d.exchange.states[i + 1].seq, s.seq);
   }
   EXPECT_GE(flying, 29);
+  // AND while waiting (2 s) it said so ten times a second, not at the flight's state rate: a
+  // large team's discovery is not drowned in ready states
+  EXPECT_NEAR(ready, 2.0 / kWaitPublishPeriodS, 2.0);
   // AND its last word is goodbye
   EXPECT_EQ(d.exchange.states.back().health, Health::kDone);
 }
