@@ -568,6 +568,17 @@ TEST_F(ScenarioTest, TheShippedMultiHostScenarioLoads) {
   EXPECT_EQ(HostOf(s, s.evader_id())->name, "far");
 }
 
+TEST_F(ScenarioTest, TheShippedSwarmScenarioIsTheLargestTeamOnFourHosts) {
+  // GIVEN deploy/scenarios/swarm32.yaml THEN it loads: 31 pursuers (the cap) and the evader,
+  // eight drones on each of four hosts, states at 20 Hz
+  const Scenario s = LoadScenario((test::RepoRoot() / "deploy/scenarios/swarm32.yaml").string());
+  EXPECT_EQ(s.mission.num_pursuers, kMaxPursuers);
+  EXPECT_EQ(s.num_drones(), 32);
+  ASSERT_EQ(s.hosts.size(), 4u);
+  for (const auto& host : s.hosts) EXPECT_EQ(host.drones.size(), 8u) << host.name;
+  EXPECT_DOUBLE_EQ(s.mission.state_rate_hz, 20.0);
+}
+
 TEST_F(ScenarioTest, TheDefaultScenarioDocumentsEveryNumericKeyWithItsDefault) {
   // GIVEN the reference scenario file and the key table
   std::ifstream in(DefaultScenarioPath());

@@ -1,0 +1,26 @@
+# 32 drones (31 pursuers and the MCP evader) on four hosts of eight drones each: the scale run of
+# README "Large swarms". Every key not given is default.yaml's. Run as root (network namespaces):
+#   sudo build/bin/sprr_launch deploy/scenarios/swarm32.yaml
+# States go out at 20 Hz instead of 50: a drone uses its peers' states at each replan (10 Hz)
+# and to notice a lost peer (0.5 s), and at 32 drones the receivers' cost (every drone reads
+# every state) is the largest share of a drone's CPU. The referee waits up to 60 s for the team.
+# Security is off: on a 2-core machine carrying all 33 processes, 33 secured participants do not
+# finish authenticating each other pairwise within that wait (README, "Large swarms"); with a
+# computer per drone, or fewer drones per machine, set it on.
+name: swarm32
+team:
+  pursuers: 31
+world:
+  map:
+    seed: 1
+rates:
+  state_hz: 20
+peers:
+  wait_s: 60
+airframe: ../airframes/default.yaml
+hosts:
+  - {name: alpha, runs: [referee, 0, 1, 2, 3, 4, 5, 6, 7]}
+  - {name: bravo, runs: [8, 9, 10, 11, 12, 13, 14, 15]}
+  - {name: charlie, runs: [16, 17, 18, 19, 20, 21, 22, 23]}
+  - {name: delta, runs: [24, 25, 26, 27, 28, 29, 30, 31]}
+security: off
