@@ -83,7 +83,7 @@ def plot(stage, out_png):
     right.set_ylim(bottom=0.0)
     lines = ax.get_legend_handles_labels()
     more = right.get_legend_handles_labels()
-    ax.legend(lines[0] + more[0], lines[1] + more[1], loc="upper left", fontsize=8)
+    ax.legend(lines[0] + more[0], lines[1] + more[1], loc="center right", fontsize=8)
     ax.set_title("sprr_bench --stage swarm: cost per drone per cycle")
     fig.tight_layout()
     fig.savefig(out_png, dpi=120)
