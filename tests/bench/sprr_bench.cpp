@@ -87,16 +87,19 @@ struct Scene {
   sprr::perception::VoxelMap voxels_rs{world.points, world.bounds, kSafeRadiusM};
   int num_pursuers = 4;
 
-  std::vector<AgentPosition> Config(std::uint64_t seed) const {
+  /// A random start of the scene's team, or of `pursuers` pursuers and the evader: pursuers by
+  /// id, then the evader.
+  std::vector<AgentPosition> Config(std::uint64_t seed, int pursuers = -1) const {
+    if (pursuers < 0) pursuers = num_pursuers;
     sprr::agents::StartSampling s;
     s.min_clearance_m = 0.5;
     s.min_pursuer_gap_m = 1.0;
     s.min_evader_gap_m = 1.5;
-    const auto start = sprr::agents::SampleStart(world, map, num_pursuers, seed, s);
+    const auto start = sprr::agents::SampleStart(world, map, pursuers, seed, s);
     std::vector<AgentPosition> all;
-    for (int k = 0; k < num_pursuers; ++k)
+    for (int k = 0; k < pursuers; ++k)
       all.push_back({k, Role::kPursuer, start.pursuers[static_cast<std::size_t>(k)]});
-    all.push_back({num_pursuers, Role::kEvader, start.evader});
+    all.push_back({pursuers, Role::kEvader, start.evader});
     return all;
   }
 
@@ -255,10 +258,6 @@ SwarmFigures SwarmCycles(const Scene& scene, int num_drones, int configs) {
         sprr::agents::ValidationLimitsFor(tc, k), "bench", nullptr));
     tables.emplace_back(k, tc.v_max_mps, tc.peer_lost_after_s);
   }
-  sprr::agents::StartSampling sampling;
-  sampling.min_clearance_m = 0.5;
-  sampling.min_pursuer_gap_m = 1.0;
-  sampling.min_evader_gap_m = 1.5;
   SwarmFigures out;
   double intake_ms = 0.0, decide_ms = 0.0, plan_ms = 0.0;
   std::int64_t admitted = 0;
@@ -267,10 +266,9 @@ SwarmFigures SwarmCycles(const Scene& scene, int num_drones, int configs) {
   heard.reserve(n);
   std::uint32_t seq = 0;
   for (int c = 0; c < configs; ++c) {
-    const auto start = sprr::agents::SampleStart(scene.world, scene.map, num_drones - 1,
-                                                 5000 + static_cast<std::uint64_t>(c), sampling);
-    std::vector<Eigen::Vector3d> at(start.pursuers.begin(), start.pursuers.end());
-    at.push_back(start.evader);
+    const auto all = scene.Config(5000 + static_cast<std::uint64_t>(c), num_drones - 1);
+    std::vector<Eigen::Vector3d> at;
+    for (const AgentPosition& p : all) at.push_back(p.position);
     std::mt19937_64 rng(6000 + static_cast<std::uint64_t>(c));
     const std::int64_t now_ns = (c + 1) * kConfigSpacingNs;
     const double t_s = static_cast<double>(now_ns) * 1e-9;
