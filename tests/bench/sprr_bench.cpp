@@ -9,6 +9,7 @@
 #include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -71,6 +72,13 @@ double TimeMs(F&& f) {
   const auto t0 = Clock::now();
   f();
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+/// CPU time of the calling thread: less disturbed than wall time by others on a shared machine.
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
 }
 
 /// r_s of the front end's grid in the hybrid_astar stage (DESIGN.md section 1).
@@ -320,6 +328,135 @@ Stats BenchMinco(const Scene& scene, int configs) {
   st.extra["max_violation_m"] = max_violation;
   st.extra["converged_fraction"] = converged / n;
   st.extra["evaluation_time_fraction_p50"] = Percentile(eval_fraction, 0.50);
+  return st;
+}
+
+// MINCO's optimality and honesty per number of pieces M = 1..6: BenchMinco's problems, each
+// solved with the default config (timed) and then re-solved tightly (not timed), warm-started
+// from the default result: tolerances near machine precision, L-BFGS memory 20, up to 500
+// more iterations; its penalised cost J is the reference, the local optimum the default
+// result stopped short of (it can only be lower than the result's: the re-solve starts there).
+// within_1pct_fraction compares the penalised cost J (what L-BFGS minimises);
+// objective_within_1pct_fraction the unpenalised objective (jerk energy + rho T) of the two
+// trajectories. A result is infeasible when, sampled every 1 ms, it breaks the local
+// planner's default acceptance (LocalPlannerConfig: 1 cm outside a face beyond the start's
+// own violation + 1 mm, 2 % over v_max, 5 % over a_max): converged_infeasible counts those
+// that MINCO reported converged and must be 0.
+Stats BenchMincoPieces(const Scene& scene, int configs) {
+  constexpr double kStartSpeedMaxMps = 0.8;
+  constexpr double kStartAccelMaxMps2 = 1.0;
+  constexpr double kTargetDistanceMinM = 3.0;
+  constexpr double kTargetDistanceMaxM = 5.0;
+  constexpr int kMaxPieces = 6;
+  constexpr double kWithin = 0.01;
+  constexpr double kCheckDtS = 1e-3;
+  constexpr double kStartSlackM = 1e-3;  // as LocalPlanner's
+  constexpr int kTightIterations = 500;
+  constexpr int kTightRank = 20;
+  const int problems = std::max(1, configs / 2);
+  Stats st;
+  sprr::planner::SprrBuilder builder(&scene.map, {});
+  sprr::planner::Region region;
+  std::uniform_real_distribution<double> ud(kTargetDistanceMinM, kTargetDistanceMaxM);
+  // The problems, shared by every M.
+  std::vector<sprr::planner::TrajectoryRequest> requests;
+  for (int c = 0; static_cast<int>(requests.size()) < problems && c < 10 * problems; ++c) {
+    const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
+    std::mt19937_64 rng(3000 + static_cast<std::uint64_t>(c));
+    const std::size_t k = static_cast<std::size_t>(c) % all.size();
+    builder.Build(all[k], PeersOf(all, k), &region);
+    if (!region.usable()) continue;
+    sprr::planner::TrajectoryRequest request;
+    request.start_p = all[k].position;
+    request.start_v = RandomVector(rng, kStartSpeedMaxMps);
+    request.start_a = RandomVector(rng, kStartAccelMaxMps2);
+    request.goal_p = region.polytope.ClosestPoint(all[k].position + ud(rng) * RandomDirection(rng));
+    request.halfspaces = region.halfspaces;
+    requests.push_back(std::move(request));
+  }
+  const sprr::planner::LocalPlannerConfig acceptance;
+  nlohmann::json per_m = nlohmann::json::array();
+  for (int m = 1; m <= kMaxPieces; ++m) {
+    sprr::planner::TrajectoryOptimizerConfig oc;
+    oc.num_pieces = m;
+    sprr::planner::TrajectoryOptimizerConfig tight = oc;
+    tight.function_tolerance = 1e-15;
+    tight.gradient_tolerance = 1e-12;
+    tight.parameter_tolerance = 1e-15;
+    tight.max_iterations = kTightIterations;
+    tight.lbfgs_rank = kTightRank;
+    sprr::planner::TrajectoryOptimizer optimizer(oc);
+    sprr::planner::TrajectoryOptimizer reference(tight);
+    std::vector<double> ms, cpu_ms, iterations, gap;
+    std::map<std::string, int> statuses;
+    int within = 0, objective_within = 0, infeasible = 0, converged_infeasible = 0;
+    for (const auto& request : requests) {
+      sprr::planner::OptimizerResult result;
+      const double cpu0_ms = ThreadCpuMs();
+      const double t_ms = TimeMs([&] { result = optimizer.Solve(request); });
+      cpu_ms.push_back(ThreadCpuMs() - cpu0_ms);
+      ms.push_back(t_ms);
+      st.ms.push_back(t_ms);
+      iterations.push_back(result.iterations);
+      ++statuses[sprr::planner::ToString(result.status)];
+      if (result.trajectory.empty()) continue;
+      double start_violation_m = 0.0;
+      for (const auto& h : request.halfspaces)
+        start_violation_m = std::max(start_violation_m, h.SignedDistance(request.start_p));
+      const auto check =
+          sprr::planner::CheckTrajectory(result.trajectory, request.halfspaces, kCheckDtS);
+      const bool usable =
+          check.max_violation_m <=
+              std::max(acceptance.max_violation_m, start_violation_m + kStartSlackM) &&
+          check.max_speed_mps <= (1.0 + acceptance.speed_tolerance) * oc.v_max_mps &&
+          check.max_accel_mps2 <= (1.0 + acceptance.accel_tolerance) * oc.a_max_mps2;
+      if (!usable) ++infeasible;
+      if (!usable && result.status == sprr::planner::OptimizerStatus::kConverged)
+        ++converged_infeasible;
+
+      sprr::planner::TrajectoryWarmStart warm;
+      warm.durations.resize(m);
+      warm.waypoints.resize(3, m - 1);
+      double t_s = 0.0;
+      for (int i = 0; i < m; ++i) {
+        t_s += result.trajectory.PieceDuration(i);
+        warm.durations[i] = result.trajectory.PieceDuration(i);
+        if (i + 1 < m) warm.waypoints.col(i) = result.trajectory.Position(t_s);
+      }
+      const auto tight_warm = reference.Solve(request, &warm);
+      const auto objective = [&](const sprr::planner::OptimizerResult& r) {
+        return r.trajectory.JerkEnergy() + oc.rho * r.trajectory.Duration();
+      };
+      double best = result.cost;
+      double best_objective = objective(result);
+      if (!tight_warm.trajectory.empty() && tight_warm.cost < best) {
+        best = tight_warm.cost;
+        best_objective = objective(tight_warm);
+      }
+      gap.push_back(result.cost / best - 1.0);
+      if (result.cost <= (1.0 + kWithin) * best) ++within;
+      if (objective(result) <= (1.0 + kWithin) * best_objective) ++objective_within;
+    }
+    const double n = std::max<double>(1.0, static_cast<double>(requests.size()));
+    nlohmann::json row;
+    row["num_pieces"] = m;
+    row["samples"] = requests.size();
+    row["p50_ms"] = Percentile(ms, 0.50);
+    row["p99_ms"] = Percentile(ms, 0.99);
+    row["cpu_p50_ms"] = Percentile(cpu_ms, 0.50);
+    row["cpu_p99_ms"] = Percentile(cpu_ms, 0.99);
+    row["iterations_p50"] = Percentile(iterations, 0.50);
+    row["iterations_p99"] = Percentile(iterations, 0.99);
+    row["within_1pct_fraction"] = within / n;
+    row["objective_within_1pct_fraction"] = objective_within / n;
+    row["cost_gap_p99"] = Percentile(gap, 0.99);
+    row["cost_gap_max"] = Percentile(gap, 1.0);
+    for (const auto& [name, count] : statuses) row[name] = count;
+    row["infeasible_by_check"] = infeasible;
+    row["converged_infeasible"] = converged_infeasible;
+    per_m.push_back(row);
+  }
+  st.extra["per_num_pieces"] = per_m;
   return st;
 }
 
@@ -751,6 +888,7 @@ int main(int argc, char** argv) {
       {"sprr_polytope", BenchPolytope},
       {"hybrid_astar", BenchHybridAStar},
       {"minco", BenchMinco},
+      {"minco_pieces", BenchMincoPieces},
       {"replan_cycle", BenchReplanCycle},
       {"replan_cycle_in_flight", BenchReplanCycleInFlight},
       {"dynamics", BenchDynamics},
@@ -779,6 +917,8 @@ int main(int argc, char** argv) {
     } else {
       std::printf("%-26s p50 %8.4f ms  p99 %8.4f ms  (%zu samples)\n", name.c_str(),
                   out["p50_ms"].get<double>(), out["p99_ms"].get<double>(), st.ms.size());
+      if (out.contains("per_num_pieces"))
+        for (const auto& row : out["per_num_pieces"]) std::printf("  %s\n", row.dump().c_str());
     }
   }
   return 0;
