@@ -11,8 +11,14 @@ namespace {
 
 using Clock = StageClock;
 
-// A drone that starts outside its region may stray this much farther while it comes back.
-constexpr double kStartSlackM = 1e-3;
+// The back end judges its results by the planner's acceptance tolerances.
+TrajectoryOptimizerConfig BackEndConfig(const LocalPlannerConfig& config) {
+  TrajectoryOptimizerConfig back_end = config.back_end;
+  back_end.feasible_violation_m = config.max_violation_m;
+  back_end.feasible_speed_fraction = config.speed_tolerance;
+  back_end.feasible_accel_fraction = config.accel_tolerance;
+  return back_end;
+}
 
 }  // namespace
 
@@ -29,7 +35,10 @@ const char* ToString(LocalPlanStatus status) {
 }
 
 LocalPlanner::LocalPlanner(const perception::VoxelMap* voxels, const LocalPlannerConfig& config)
-    : voxels_(voxels), config_(config), front_end_(config.front_end), back_end_(config.back_end) {
+    : voxels_(voxels),
+      config_(config),
+      front_end_(config.front_end),
+      back_end_(BackEndConfig(config)) {
   if (!(config_.max_violation_m >= 0.0) || !(config_.speed_tolerance >= 0.0) ||
       !(config_.accel_tolerance >= 0.0) || !(config_.check_dt_s > 0.0) ||
       !(config_.path_sample_dt_s > 0.0))
@@ -37,6 +46,10 @@ LocalPlanner::LocalPlanner(const perception::VoxelMap* voxels, const LocalPlanne
 }
 
 bool LocalPlanner::Acceptable(const OptimizerResult& result, TrajectoryCheck* check_out) const {
+  if (result.status == OptimizerStatus::kInfeasible) {
+    *check_out = result.check;
+    return false;
+  }
   if (result.status == OptimizerStatus::kBadInput || result.status == OptimizerStatus::kFailed ||
       result.trajectory.empty())
     return false;
@@ -86,7 +99,8 @@ const LocalPlan& LocalPlanner::Plan(const Eigen::Vector3d& p, const Eigen::Vecto
   double start_violation_m = 0.0;
   for (const Halfspace& h : region.halfspaces)
     start_violation_m = std::max(start_violation_m, h.SignedDistance(p));
-  allowed_violation_m_ = std::max(config_.max_violation_m, start_violation_m + kStartSlackM);
+  allowed_violation_m_ =
+      std::max(config_.max_violation_m, start_violation_m + kStartViolationSlackM);
 
   // Front end inside the region: its path seeds MINCO with a shape that respects the start
   // velocity. Without one MINCO starts from a straight line.

@@ -531,6 +531,8 @@ const char* ToString(OptimizerStatus status) {
       return "failed";
     case OptimizerStatus::kBadInput:
       return "bad_input";
+    case OptimizerStatus::kInfeasible:
+      return "infeasible";
   }
   return "unknown";
 }
@@ -602,6 +604,9 @@ TrajectoryOptimizer::TrajectoryOptimizer(const TrajectoryOptimizerConfig& config
               config.parameter_tolerance >= 0.0,
           "tolerances must be >= 0");
   require(config.check_dt_s > 0.0, "check_dt_s must be > 0");
+  require(config.feasible_violation_m >= 0.0 && config.feasible_speed_fraction >= 0.0 &&
+              config.feasible_accel_fraction >= 0.0,
+          "feasible_violation_m and feasible_*_fraction must be >= 0");
   require(config.min_initial_piece_s > 0.0, "min_initial_piece_s must be > 0");
   require(config.initial_speed_fraction > 0.0, "initial_speed_fraction must be > 0");
 }
@@ -718,6 +723,17 @@ OptimizerResult TrajectoryOptimizer::Solve(const TrajectoryRequest& request,
     }
     result.cost = final_cost;
     result.check = CheckTrajectory(result.trajectory, request_.halfspaces, config_.check_dt_s);
+    double start_violation_m = 0.0;
+    for (const Halfspace& h : request_.halfspaces)
+      start_violation_m = std::max(start_violation_m, h.SignedDistance(request_.start_p));
+    const double allowed_violation_m =
+        std::max(config_.feasible_violation_m, start_violation_m + kStartViolationSlackM);
+    if (!(result.check.max_violation_m <= allowed_violation_m) ||
+        !(result.check.max_speed_mps <=
+          (1.0 + config_.feasible_speed_fraction) * config_.v_max_mps) ||
+        !(result.check.max_accel_mps2 <=
+          (1.0 + config_.feasible_accel_fraction) * config_.a_max_mps2))
+      result.status = OptimizerStatus::kInfeasible;
   } catch (...) {
     result.status = OptimizerStatus::kFailed;
     result.trajectory.Clear();

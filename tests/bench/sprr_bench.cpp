@@ -300,7 +300,7 @@ Stats BenchMinco(const Scene& scene, int configs) {
   std::vector<double> iterations;
   std::vector<double> eval_fraction;
   double max_violation = 0.0;
-  int converged = 0;
+  int converged = 0, infeasible = 0;
   for (int c = 0; c < configs; ++c) {
     const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
     std::mt19937_64 rng(3000 + static_cast<std::uint64_t>(c));
@@ -318,6 +318,7 @@ Stats BenchMinco(const Scene& scene, int configs) {
     if (result.solve_time_s > 0.0)
       eval_fraction.push_back(result.evaluation_time_s / result.solve_time_s);
     if (result.status == sprr::planner::OptimizerStatus::kConverged) ++converged;
+    if (result.status == sprr::planner::OptimizerStatus::kInfeasible) ++infeasible;
     if (result.status != sprr::planner::OptimizerStatus::kBadInput)
       max_violation = std::max(max_violation, result.check.max_violation_m);
   }
@@ -327,6 +328,7 @@ Stats BenchMinco(const Scene& scene, int configs) {
   st.extra["iterations_p99"] = Percentile(iterations, 0.99);
   st.extra["max_violation_m"] = max_violation;
   st.extra["converged_fraction"] = converged / n;
+  st.extra["infeasible_fraction"] = infeasible / n;
   st.extra["evaluation_time_fraction_p50"] = Percentile(eval_fraction, 0.50);
   return st;
 }

@@ -414,6 +414,7 @@ TEST(TrajectoryOptimizerTest, StaysInRandomCorridorsWithinLimits) {
 
     // THEN, sampled every 1 ms, it stays inside within 1 cm and within the limits
     ASSERT_NE(res.status, OptimizerStatus::kBadInput);
+    EXPECT_NE(res.status, OptimizerStatus::kInfeasible) << "trial " << trial;
     ASSERT_FALSE(res.trajectory.empty()) << "trial " << trial;
     const TrajectoryCheck check = CheckTrajectory(res.trajectory, req.halfspaces, 1e-3);
     EXPECT_LE(check.max_violation_m, 0.01) << "trial " << trial << " " << ToString(res.status);
@@ -441,6 +442,88 @@ TEST(TrajectoryOptimizerTest, StaysInRandomCorridorsWithinLimits) {
       Percentile(times_ms, 1.0), Percentile(cpu_ms, 0.5), Percentile(cpu_ms, 0.99),
       Percentile(iterations, 0.5), Percentile(iterations, 0.99), Percentile(evaluations, 0.5),
       100.0 * Percentile(eval_share, 0.5), worst_violation_m, converged, iteration_limit, failed);
+}
+
+// A slab |y| <= 0.15 m along x, and a start moving sideways at 0.3 m/s toward its face: with
+// enough pieces MINCO brakes within the slab, one quintic piece cannot.
+TrajectoryRequest SidewaysIntoASlab() {
+  Box slab{Eigen::Vector3d(-1.0, -0.15, -1.0), Eigen::Vector3d(5.0, 0.15, 1.0)};
+  TrajectoryRequest req;
+  req.start_v = Eigen::Vector3d(0.0, 0.3, 0.0);
+  req.goal_p = Eigen::Vector3d(4.0, 0.0, 0.0);
+  for (const Halfspace& h : slab.Halfspaces(FaceKind::kWall)) req.halfspaces.push_back(h);
+  return req;
+}
+
+TEST(TrajectoryOptimizerTest, OnePieceThatLeavesTheRegionIsInfeasibleNotConverged) {
+  // GIVEN a start that one piece cannot keep inside the slab
+  const TrajectoryRequest req = SidewaysIntoASlab();
+  TrajectoryOptimizerConfig one;
+  one.num_pieces = 1;
+  TrajectoryOptimizer optimizer(one);
+  // WHEN solved with one piece
+  const OptimizerResult res = optimizer.Solve(req);
+  // THEN the trajectory is returned but reported infeasible, with the violation in its check
+  ASSERT_FALSE(res.trajectory.empty());
+  EXPECT_EQ(res.status, OptimizerStatus::kInfeasible) << ToString(res.status);
+  EXPECT_GT(CheckTrajectory(res.trajectory, req.halfspaces, 1e-3).max_violation_m,
+            one.feasible_violation_m);
+  EXPECT_GT(res.check.max_violation_m, one.feasible_violation_m);
+  EXPECT_STREQ(ToString(res.status), "infeasible");
+}
+
+TEST(TrajectoryOptimizerTest, SixPiecesBrakeInsideTheSlabAndConverge) {
+  // GIVEN the same start, WHEN solved with six pieces
+  const TrajectoryRequest req = SidewaysIntoASlab();
+  TrajectoryOptimizerConfig six;
+  six.num_pieces = 6;
+  TrajectoryOptimizer optimizer(six);
+  const OptimizerResult res = optimizer.Solve(req);
+  // THEN it converges to a trajectory that stays in the slab
+  EXPECT_EQ(res.status, OptimizerStatus::kConverged) << ToString(res.status);
+  EXPECT_LE(CheckTrajectory(res.trajectory, req.halfspaces, 1e-3).max_violation_m, 0.01);
+}
+
+TEST(TrajectoryOptimizerTest, ConvergedMeansWithinTheRegionAndLimits) {
+  // GIVEN random corridors 0.05-0.3 m from their segment and starts moving fast toward any
+  // side, solved with 1-3 pieces, so that some results cannot stay inside
+  std::mt19937_64 rng(909);
+  std::uniform_real_distribution<double> length(2.0, 5.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  constexpr double kSamplingSlackM = 1e-3;  // the check samples every 10 ms, this one 1 ms
+  int infeasible = 0, usable = 0;
+  for (int m = 1; m <= 3; ++m) {
+    TrajectoryOptimizerConfig config;
+    config.num_pieces = m;
+    TrajectoryOptimizer optimizer(config);
+    for (int trial = 0; trial < 40; ++trial) {
+      TrajectoryRequest req;
+      req.start_p = RandomVector(&rng, 2.0);
+      req.start_v = 0.9 * config.v_max_mps * unit(rng) * RandomUnit(&rng);
+      req.start_a = 0.9 * config.a_max_mps2 * unit(rng) * RandomUnit(&rng);
+      req.goal_p = req.start_p + length(rng) * RandomUnit(&rng);
+      req.halfspaces = RandomCorridor(&rng, req.start_p, req.goal_p, 12, 0.05, 0.3);
+      // WHEN solved
+      const OptimizerResult res = optimizer.Solve(req);
+      ASSERT_NE(res.status, OptimizerStatus::kBadInput);
+      if (res.status == OptimizerStatus::kInfeasible) {
+        ++infeasible;
+        continue;
+      }
+      // THEN every result not reported infeasible is inside and within the limits
+      ++usable;
+      const TrajectoryCheck check = CheckTrajectory(res.trajectory, req.halfspaces, 1e-3);
+      EXPECT_LE(check.max_violation_m, config.feasible_violation_m + kSamplingSlackM)
+          << "M " << m << " trial " << trial << " " << ToString(res.status);
+      EXPECT_LE(check.max_speed_mps, (1.0 + config.feasible_speed_fraction) * config.v_max_mps)
+          << "M " << m << " trial " << trial << " " << ToString(res.status);
+      EXPECT_LE(check.max_accel_mps2, (1.0 + config.feasible_accel_fraction) * config.a_max_mps2)
+          << "M " << m << " trial " << trial << " " << ToString(res.status);
+    }
+  }
+  // AND the problems did exercise both outcomes
+  EXPECT_GT(infeasible, 0);
+  EXPECT_GT(usable, 0);
 }
 
 TEST(TrajectoryOptimizerTest, BadInputIsAStatusNotAnException) {
@@ -474,6 +557,9 @@ TEST(TrajectoryOptimizerTest, BadInputIsAStatusNotAnException) {
   TrajectoryOptimizerConfig zero_speed;
   zero_speed.v_max_mps = 0.0;
   EXPECT_THROW(TrajectoryOptimizer{zero_speed}, std::invalid_argument);
+  TrajectoryOptimizerConfig negative_tolerance;
+  negative_tolerance.feasible_violation_m = -0.01;
+  EXPECT_THROW(TrajectoryOptimizer{negative_tolerance}, std::invalid_argument);
 }
 
 TEST(TrajectoryOptimizerTest, NoHalfspacesReachesTheGoalWithinLimits) {

@@ -23,7 +23,9 @@ struct LocalPlannerConfig {
   bool use_front_end = true;
   /// A trajectory is flown only if, sampled every check_dt_s, it stays within this of every
   /// halfspace of the region (or, for a drone that starts outside, no farther out than it
-  /// starts) and within the fractions below of v_max and a_max.
+  /// starts, plus kStartViolationSlackM) and within the fractions below of v_max and a_max.
+  /// The planner hands these to its back end as TrajectoryOptimizerConfig::feasible_*
+  /// (overriding back_end's), so that MINCO's kInfeasible means "would not be flown".
   double max_violation_m = 0.01;
   double speed_tolerance = 0.02;
   double accel_tolerance = 0.05;

@@ -117,6 +117,10 @@ double DurationGradient(double tau);
 /// The inverse map; T must be > 0.
 double DurationToTau(double duration_s);
 
+/// A trajectory whose start lies outside a halfspace may end up at most this much farther out
+/// than its start and still count as inside (it cannot do better at t = 0).
+inline constexpr double kStartViolationSlackM = 1e-3;
+
 /// Weights and limits of the back end. Units: cost units are those of the jerk energy
 /// (m^2/s^5); rho is cost per second of duration.
 struct TrajectoryOptimizerConfig {
@@ -137,11 +141,20 @@ struct TrajectoryOptimizerConfig {
   /// makes the result depend on the machine's load, and the same seed must give the same
   /// trial everywhere; max_iterations bounds the solve instead.
   double max_solve_time_s = 0.0;
-  int lbfgs_rank = 5;                   ///< L-BFGS memory
-  double function_tolerance = 2e-5;     ///< relative cost decrease that counts as converged
-  double gradient_tolerance = 1e-5;     ///< max-norm of the gradient that counts as converged
-  double parameter_tolerance = 1e-8;    ///< relative step that counts as converged
-  double check_dt_s = 0.01;             ///< sampling step of the final violation check
+  int lbfgs_rank = 5;                 ///< L-BFGS memory
+  double function_tolerance = 2e-5;   ///< relative cost decrease that counts as converged
+  double gradient_tolerance = 1e-5;   ///< max-norm of the gradient that counts as converged
+  double parameter_tolerance = 1e-8;  ///< relative step that counts as converged
+  double check_dt_s = 0.01;           ///< sampling step of the final violation check
+  /// The final check's tolerances: the result is kInfeasible if, sampled every check_dt_s,
+  /// it leaves a halfspace by more than feasible_violation_m (or, when the start is already
+  /// outside, by more than kStartViolationSlackM beyond the start's violation), or exceeds
+  /// v_max or a_max by more than these fractions. The defaults are LocalPlannerConfig's
+  /// acceptance, so that a result MINCO calls usable is one the local planner flies; the
+  /// penalty's own margins (margin_m, limit_margin_fraction) keep a converged result inside.
+  double feasible_violation_m = 0.01;
+  double feasible_speed_fraction = 0.02;
+  double feasible_accel_fraction = 0.05;
   double min_initial_piece_s = 0.2;     ///< floor on the initial guess's piece durations
   double initial_speed_fraction = 0.5;  ///< straight-line guess: durations from distance /
                                         ///< (this * v_max), so that it starts near feasible
@@ -241,11 +254,16 @@ class TrajectoryCost {
   int num_evaluations_ = 0;
 };
 
+/// How a solve ended. Every status but kBadInput and kInfeasible comes with a trajectory that
+/// passed the final check (TrajectoryOptimizerConfig::feasible_*), so kConverged means usable.
 enum class OptimizerStatus {
   kConverged,       ///< a convergence tolerance was met
   kIterationLimit,  ///< max_iterations or max_solve_time_s reached; best trajectory found
-  kFailed,          ///< the solver stopped without converging (e.g. line search failed)
+  kFailed,          ///< the solver stopped without converging (e.g. line search failed), or
+                    ///< produced no trajectory
   kBadInput,        ///< NaN / infinite input, M out of range, bad warm start; no trajectory
+  kInfeasible,      ///< however the solver stopped, its trajectory breaks a halfspace, v_max or
+                    ///< a_max beyond the check's tolerances (OptimizerResult::check says how)
 };
 
 const char* ToString(OptimizerStatus status);
