@@ -3,8 +3,10 @@
 #include <ceres/first_order_function.h>
 #include <ceres/gradient_problem.h>
 #include <ceres/gradient_problem_solver.h>
+#include <ceres/iteration_callback.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -552,6 +554,28 @@ class CeresCost final : public ceres::FirstOrderFunction {
   TrajectoryCost* cost_;
 };
 
+// The stopping rule on J: converged once J fell by at most tolerance |J| over the last
+// `window` iterations. One iteration's decrease (Ceres' function_tolerance) stops L-BFGS
+// after any single short step, which its curved penalty valleys produce often.
+class RelativeDecreaseRule final : public ceres::IterationCallback {
+ public:
+  RelativeDecreaseRule(double tolerance, int window) : tolerance_(tolerance), window_(window) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    const int k = summary.iteration;
+    costs_[static_cast<std::size_t>(k % kSlots)] = summary.cost;
+    if (k < window_) return ceres::SOLVER_CONTINUE;
+    const double decrease = costs_[static_cast<std::size_t>((k - window_) % kSlots)] - summary.cost;
+    return decrease <= tolerance_ * std::abs(summary.cost) ? ceres::SOLVER_TERMINATE_SUCCESSFULLY
+                                                           : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  static constexpr int kSlots = TrajectoryOptimizerConfig::kMaxToleranceWindow + 1;
+  double tolerance_;
+  int window_;
+  std::array<double, kSlots> costs_{};
+};
+
 constexpr double kDykstraTolerance_m = 1e-7;
 constexpr int kDykstraMaxSweeps = 200;
 constexpr double kGoalMovedTolerance_m = 1e-9;
@@ -603,6 +627,9 @@ TrajectoryOptimizer::TrajectoryOptimizer(const TrajectoryOptimizerConfig& config
   require(config.function_tolerance >= 0.0 && config.gradient_tolerance >= 0.0 &&
               config.parameter_tolerance >= 0.0,
           "tolerances must be >= 0");
+  require(config.function_tolerance_window >= 1 &&
+              config.function_tolerance_window <= TrajectoryOptimizerConfig::kMaxToleranceWindow,
+          "function_tolerance_window must be in [1, kMaxToleranceWindow]");
   require(config.check_dt_s > 0.0, "check_dt_s must be > 0");
   require(config.feasible_violation_m >= 0.0 && config.feasible_speed_fraction >= 0.0 &&
               config.feasible_accel_fraction >= 0.0,
@@ -686,7 +713,10 @@ OptimizerResult TrajectoryOptimizer::Solve(const TrajectoryRequest& request,
     options.max_num_iterations = config_.max_iterations;
     if (config_.max_solve_time_s > 0.0)
       options.max_solver_time_in_seconds = config_.max_solve_time_s;
-    options.function_tolerance = config_.function_tolerance;
+    options.function_tolerance = 0.0;  // RelativeDecreaseRule instead
+    RelativeDecreaseRule decrease_rule(config_.function_tolerance,
+                                       config_.function_tolerance_window);
+    options.callbacks.push_back(&decrease_rule);
     options.gradient_tolerance = config_.gradient_tolerance;
     options.parameter_tolerance = config_.parameter_tolerance;
     options.logging_type = ceres::SILENT;

@@ -526,6 +526,50 @@ TEST(TrajectoryOptimizerTest, ConvergedMeansWithinTheRegionAndLimits) {
   EXPECT_GT(usable, 0);
 }
 
+TEST(TrajectoryOptimizerTest, ConvergedIsWithinOnePercentOfATightReSolve) {
+  // GIVEN random corridors 0.3-1 m from their segment and moving starts, with 3 and 6 pieces
+  std::mt19937_64 rng(1010);
+  std::uniform_real_distribution<double> length(3.0, 5.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (const int m : {3, 6}) {
+    TrajectoryOptimizerConfig config;
+    config.num_pieces = m;
+    TrajectoryOptimizerConfig tight = config;
+    tight.function_tolerance = 0.0;
+    tight.gradient_tolerance = 1e-12;
+    tight.parameter_tolerance = 1e-15;
+    tight.max_iterations = 500;
+    TrajectoryOptimizer optimizer(config);
+    TrajectoryOptimizer reference(tight);
+    int beyond_1pct = 0;
+    for (int trial = 0; trial < 20; ++trial) {
+      TrajectoryRequest req;
+      req.start_v = 0.8 * config.v_max_mps * unit(rng) * RandomUnit(&rng);
+      req.start_a = 0.5 * config.a_max_mps2 * unit(rng) * RandomUnit(&rng);
+      req.goal_p = length(rng) * RandomUnit(&rng);
+      req.halfspaces = RandomCorridor(&rng, req.start_p, req.goal_p, 12, 0.3, 1.0);
+      // WHEN solved with the default stopping rule, then re-solved tightly from its result
+      const OptimizerResult res = optimizer.Solve(req);
+      ASSERT_EQ(res.status, OptimizerStatus::kConverged) << "M " << m << " trial " << trial;
+      TrajectoryWarmStart warm;
+      warm.waypoints.resize(3, m - 1);
+      warm.durations.resize(m);
+      double t_s = 0.0;
+      for (int i = 0; i < m; ++i) {
+        warm.durations[i] = res.trajectory.PieceDuration(i);
+        t_s += warm.durations[i];
+        if (i + 1 < m) warm.waypoints.col(i) = res.trajectory.Position(t_s);
+      }
+      const OptimizerResult best = reference.Solve(req, &warm);
+      ASSERT_FALSE(best.trajectory.empty());
+      // THEN no result is 2 % above the tight optimum and at most one in 20 is 1 % above
+      EXPECT_LE(res.cost, 1.02 * best.cost) << "M " << m << " trial " << trial;
+      beyond_1pct += res.cost > 1.01 * best.cost;
+    }
+    EXPECT_LE(beyond_1pct, 1) << "M " << m;
+  }
+}
+
 TEST(TrajectoryOptimizerTest, BadInputIsAStatusNotAnException) {
   TrajectoryOptimizer optimizer;
   TrajectoryRequest good;
@@ -557,6 +601,9 @@ TEST(TrajectoryOptimizerTest, BadInputIsAStatusNotAnException) {
   TrajectoryOptimizerConfig zero_speed;
   zero_speed.v_max_mps = 0.0;
   EXPECT_THROW(TrajectoryOptimizer{zero_speed}, std::invalid_argument);
+  TrajectoryOptimizerConfig no_window;
+  no_window.function_tolerance_window = 0;
+  EXPECT_THROW(TrajectoryOptimizer{no_window}, std::invalid_argument);
   TrajectoryOptimizerConfig negative_tolerance;
   negative_tolerance.feasible_violation_m = -0.01;
   EXPECT_THROW(TrajectoryOptimizer{negative_tolerance}, std::invalid_argument);

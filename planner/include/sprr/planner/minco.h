@@ -124,6 +124,7 @@ inline constexpr double kStartViolationSlackM = 1e-3;
 /// Weights and limits of the back end. Units: cost units are those of the jerk energy
 /// (m^2/s^5); rho is cost per second of duration.
 struct TrajectoryOptimizerConfig {
+  static constexpr int kMaxToleranceWindow = 32;
   int num_pieces = 5;                   ///< M when no warm start is given, 1..kMaxPieces
   double v_max_mps = 1.0;               ///< speed limit v_m of eq. 15d
   double a_max_mps2 = 2.0;              ///< acceleration limit a_m of eq. 15d
@@ -136,13 +137,16 @@ struct TrajectoryOptimizerConfig {
                                         ///< the penalty, so that small residual violations
                                         ///< of the soft penalty stay within the limits
   int samples_per_piece = 8;            ///< kappa of eq. 20
-  int max_iterations = 100;             ///< L-BFGS iterations
+  int max_iterations = 200;             ///< L-BFGS iterations
   /// Wall-time cap on one solve (kIterationLimit if hit); 0 = none. Off by default: a cap
   /// makes the result depend on the machine's load, and the same seed must give the same
   /// trial everywhere; max_iterations bounds the solve instead.
   double max_solve_time_s = 0.0;
-  int lbfgs_rank = 5;                 ///< L-BFGS memory
-  double function_tolerance = 2e-5;   ///< relative cost decrease that counts as converged
+  int lbfgs_rank = 20;  ///< L-BFGS memory
+  /// Converged when J fell by at most this fraction of |J| over the last
+  /// function_tolerance_window iterations: J_{k-w} - J_k <= function_tolerance |J_k|.
+  double function_tolerance = 1e-4;
+  int function_tolerance_window = 5;  ///< w of function_tolerance, 1..kMaxToleranceWindow
   double gradient_tolerance = 1e-5;   ///< max-norm of the gradient that counts as converged
   double parameter_tolerance = 1e-8;  ///< relative step that counts as converged
   double check_dt_s = 0.01;           ///< sampling step of the final violation check
