@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -32,6 +34,20 @@ constexpr double kShotTimeScales[] = {1.0, 1.5, 2.0, 3.0};
 constexpr int kMaxChordSamples = 20000;
 constexpr int kNewtonIterations = 100;
 constexpr double kRootRelTol = 1e-15;
+// Distance field: the largest ratio of the 26-connected grid distance to the euclidean one,
+// |(1, sqrt 2 - 1, sqrt 3 - sqrt 2)|, and the limits of its configuration.
+const double kOctileOverEuclidean = std::sqrt(1.0 + std::pow(std::sqrt(2.0) - 1.0, 2) +
+                                              std::pow(std::sqrt(3.0) - std::sqrt(2.0), 2));
+constexpr int kMaxVoxelsPerCell = 8;
+// A query settles at most this many cells beyond the start's; the others get the bound
+// through the open set (see GridDistanceM). 4 and 64 gave the same p99 of expansions on the
+// bench; 0 (only the start's ellipse exact) guided the search much less.
+constexpr int kSettleBudgetPerQuery = 16;
+// The heuristic's length to go is the grid distance less half a cell (a point's offset
+// from its cell's centre, on average).
+constexpr double kGridSlackCells = 0.5;
+constexpr int kMinWindowCells = 8;
+constexpr int kMaxWindowCells = 256;
 
 bool Finite(const Eigen::Vector3d& x) { return x.allFinite(); }
 
@@ -186,6 +202,251 @@ void HybridAStarConfig::Validate() const {
   if (!std::isfinite(goal_shot_distance_m) || goal_shot_distance_m < 0.0) {
     fail("goal_shot_distance_m", goal_shot_distance_m, "finite and >= 0");
   }
+  if (distance_field_voxels_per_cell < 1 || distance_field_voxels_per_cell > kMaxVoxelsPerCell) {
+    fail("distance_field_voxels_per_cell", distance_field_voxels_per_cell, "1..8");
+  }
+  if (!std::isfinite(distance_field_weight) || distance_field_weight < 1.0) {
+    fail("distance_field_weight", distance_field_weight, "finite and >= 1");
+  }
+  if (distance_field_after_expansions < 1) {
+    fail("distance_field_after_expansions", distance_field_after_expansions, ">= 1");
+  }
+  if (distance_field_window_cells < kMinWindowCells ||
+      distance_field_window_cells > kMaxWindowCells) {
+    fail("distance_field_window_cells", distance_field_window_cells, "8..256");
+  }
+}
+
+namespace {
+// The 26-connected grid distance between two cells with no obstacle between them, in cells.
+float OctileCells(const Eigen::Vector3i& a, const Eigen::Vector3i& b) {
+  static const float kEdge = static_cast<float>(std::sqrt(2.0) - 1.0);
+  static const float kCorner = static_cast<float>(std::sqrt(3.0) - std::sqrt(2.0));
+  int d[3] = {std::abs(a.x() - b.x()), std::abs(a.y() - b.y()), std::abs(a.z() - b.z())};
+  if (d[0] < d[1]) std::swap(d[0], d[1]);
+  if (d[1] < d[2]) std::swap(d[1], d[2]);
+  if (d[0] < d[1]) std::swap(d[0], d[1]);
+  return static_cast<float>(d[0]) + kEdge * static_cast<float>(d[1]) +
+         kCorner * static_cast<float>(d[2]);
+}
+}  // namespace
+
+GoalDistanceField::GoalDistanceField(int voxels_per_cell, int window_cells)
+    : voxels_per_cell_(voxels_per_cell), window_cells_(window_cells) {
+  if (voxels_per_cell < 1 || voxels_per_cell > kMaxVoxelsPerCell) {
+    throw std::invalid_argument("GoalDistanceField: voxels_per_cell = " +
+                                std::to_string(voxels_per_cell) + " is not in 1..8");
+  }
+  if (window_cells < kMinWindowCells || window_cells > kMaxWindowCells) {
+    throw std::invalid_argument(
+        "GoalDistanceField: window_cells = " + std::to_string(window_cells) + " is not in 8..256");
+  }
+  const std::size_t n = static_cast<std::size_t>(window_cells) * window_cells * window_cells;
+  stamps_.assign(n, 0);
+  distance_.resize(n);
+  priority_.resize(n);
+  heap_pos_.resize(n);
+  state_.resize(n);
+  heap_.resize(n);
+}
+
+bool GoalDistanceField::Reset(const perception::VoxelMap& map, const Eigen::Vector3d& start,
+                              const Eigen::Vector3d& goal) {
+  active_ = false;
+  cells_settled_ = 0;
+  heap_size_ = 0;
+  map_ = &map;
+  const auto in_box = [&map](const Eigen::Vector3d& p) {
+    return p.allFinite() && (p.array() >= map.bounds().min.array()).all() &&
+           (p.array() <= map.bounds().max.array()).all();
+  };
+  if (!in_box(start) || !in_box(goal)) return false;
+  cell_m_ = voxels_per_cell_ * map.resolution_m();
+  const Eigen::Vector3i map_cells = (map.dims().array() + voxels_per_cell_ - 1) / voxels_per_cell_;
+  const Eigen::Vector3i start_cell = map.VoxelIndex(start) / voxels_per_cell_;
+  const Eigen::Vector3i goal_cell = map.VoxelIndex(goal) / voxels_per_cell_;
+  for (int axis = 0; axis < 3; ++axis) {
+    dims_[axis] = std::min(window_cells_, map_cells[axis]);
+    const int lo = std::min(start_cell[axis], goal_cell[axis]);
+    const int hi = std::max(start_cell[axis], goal_cell[axis]);
+    if (hi - lo >= dims_[axis]) return false;
+    // Centred on the two cells, then moved inside the map.
+    origin_[axis] = std::clamp((lo + hi + 1 - dims_[axis]) / 2, 0, map_cells[axis] - dims_[axis]);
+    // Integer division truncates towards zero; the clamp keeps both cells inside anyway.
+    origin_[axis] = std::clamp(origin_[axis], hi - dims_[axis] + 1, lo);
+  }
+  if (++stamp_ == 0) {
+    std::fill(stamps_.begin(), stamps_.end(), 0u);
+    stamp_ = 1;
+  }
+  start_cell_ = start_cell - origin_;
+  goal_cell_ = goal_cell - origin_;
+  const Eigen::Vector3i& goal_local = goal_cell_;
+  const int goal_index = Local(goal_local);
+  Touch(goal_index, goal_local);
+  // The goal is free, so its cell is passable, whatever its other voxels.
+  const auto g = static_cast<std::size_t>(goal_index);
+  state_[g] = kOpen;
+  distance_[g] = 0.0f;
+  priority_[g] = OctileCells(goal_local, start_cell_);
+  HeapPush(goal_index);
+  active_ = true;
+  return true;
+}
+
+void GoalDistanceField::Touch(int index, const Eigen::Vector3i& cell) {
+  const auto i = static_cast<std::size_t>(index);
+  if (stamps_[i] == stamp_) return;
+  stamps_[i] = stamp_;
+  const Eigen::Vector3i first = (cell + origin_) * voxels_per_cell_;
+  bool passable = false;
+  for (int k = 0; k < voxels_per_cell_ && !passable; ++k) {
+    for (int j = 0; j < voxels_per_cell_ && !passable; ++j) {
+      for (int v = 0; v < voxels_per_cell_; ++v) {
+        if (!map_->IsOccupiedVoxel(first.x() + v, first.y() + j, first.z() + k)) {
+          passable = true;
+          break;
+        }
+      }
+    }
+  }
+  state_[i] = passable ? kUnreached : kBlocked;
+}
+
+void GoalDistanceField::SettleUntil(int target, int budget) {
+  static const float kStep[4] = {0.0f, 1.0f, static_cast<float>(std::sqrt(2.0)),
+                                 static_cast<float>(std::sqrt(3.0))};
+  for (int settled = 0;
+       settled < budget && heap_size_ > 0 && state_[static_cast<std::size_t>(target)] != kSettled;
+       ++settled) {
+    const int index = HeapPop();
+    const auto i = static_cast<std::size_t>(index);
+    state_[i] = kSettled;
+    ++cells_settled_;
+    const int x = index % dims_.x();
+    const int y = (index / dims_.x()) % dims_.y();
+    const int z = index / (dims_.x() * dims_.y());
+    const float d = distance_[i];
+    for (int dz = -1; dz <= 1; ++dz) {
+      const int nz = z + dz;
+      if (nz < 0 || nz >= dims_.z()) continue;
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int ny = y + dy;
+        if (ny < 0 || ny >= dims_.y()) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int nx = x + dx;
+          if (nx < 0 || nx >= dims_.x()) continue;
+          const int axes = (dx != 0) + (dy != 0) + (dz != 0);
+          if (axes == 0) continue;
+          const Eigen::Vector3i cell(nx, ny, nz);
+          const int n = Local(cell);
+          Touch(n, cell);
+          const auto ni = static_cast<std::size_t>(n);
+          const std::uint8_t st = state_[ni];
+          if (st == kBlocked || st == kSettled) continue;
+          const float nd = d + kStep[axes];
+          if (st == kOpen && nd >= distance_[ni]) continue;
+          const float h = OctileCells(cell, start_cell_);
+          distance_[ni] = nd;
+          priority_[ni] = nd + h;
+          if (st == kOpen) {
+            HeapSiftUp(heap_pos_[ni]);
+          } else {
+            state_[ni] = kOpen;
+            HeapPush(n);
+          }
+        }
+      }
+    }
+  }
+}
+
+double GoalDistanceField::GridDistanceM(const Eigen::Vector3d& p) {
+  if (!active_) return 0.0;
+  for (int axis = 0; axis < 3; ++axis) {
+    if (!(p[axis] >= map_->bounds().min[axis] && p[axis] <= map_->bounds().max[axis])) return 0.0;
+  }
+  const Eigen::Vector3i cell = map_->VoxelIndex(p) / voxels_per_cell_ - origin_;
+  if ((cell.array() < 0).any() || (cell.array() >= dims_.array()).any()) return 0.0;
+  const int index = Local(cell);
+  Touch(index, cell);
+  // The start's cell first, in full: its distance bounds those of the cells around it.
+  SettleUntil(Local(start_cell_), std::numeric_limits<int>::max());
+  SettleUntil(index, kSettleBudgetPerQuery);
+  const auto i = static_cast<std::size_t>(index);
+  if (state_[i] == kSettled) return cell_m_ * distance_[i];
+  if (heap_size_ == 0) return 0.0;  // cut off from the goal inside the window
+  // Not settled yet: D + h >= the smallest open priority (h is consistent), and D is at least
+  // the distance without obstacles.
+  const float f_min = priority_[static_cast<std::size_t>(heap_[0])];
+  return cell_m_ * std::max(OctileCells(cell, goal_cell_), f_min - OctileCells(cell, start_cell_));
+}
+
+double GoalDistanceField::LowerBoundFromGridM(double grid_m, double cell_m) {
+  return std::max(0.0, grid_m / kOctileOverEuclidean - std::sqrt(3.0) * cell_m);
+}
+
+void GoalDistanceField::HeapPush(int index) {
+  heap_[static_cast<std::size_t>(heap_size_)] = index;
+  ++heap_size_;
+  HeapSiftUp(heap_size_ - 1);
+}
+
+int GoalDistanceField::HeapPop() {
+  const int top = heap_[0];
+  --heap_size_;
+  if (heap_size_ > 0) {
+    heap_[0] = heap_[static_cast<std::size_t>(heap_size_)];
+    HeapSiftDown(0);
+  }
+  return top;
+}
+
+namespace {
+// Heap order of the field: lower priority first, ties by lower index (deterministic).
+bool FieldLess(const std::vector<float>& priority, const std::vector<float>& distance, int a,
+               int b) {
+  const auto ia = static_cast<std::size_t>(a);
+  const auto ib = static_cast<std::size_t>(b);
+  if (priority[ia] != priority[ib]) return priority[ia] < priority[ib];
+  // Ties: the cell farther from the goal first (closer to the start), then the lower index.
+  if (distance[ia] != distance[ib]) return distance[ia] > distance[ib];
+  return a < b;
+}
+}  // namespace
+
+void GoalDistanceField::HeapSiftUp(int pos) {
+  const int index = heap_[static_cast<std::size_t>(pos)];
+  while (pos > 0) {
+    const int parent = (pos - 1) / 2;
+    const int other = heap_[static_cast<std::size_t>(parent)];
+    if (!FieldLess(priority_, distance_, index, other)) break;
+    heap_[static_cast<std::size_t>(pos)] = other;
+    heap_pos_[static_cast<std::size_t>(other)] = pos;
+    pos = parent;
+  }
+  heap_[static_cast<std::size_t>(pos)] = index;
+  heap_pos_[static_cast<std::size_t>(index)] = pos;
+}
+
+void GoalDistanceField::HeapSiftDown(int pos) {
+  const int index = heap_[static_cast<std::size_t>(pos)];
+  for (;;) {
+    int child = 2 * pos + 1;
+    if (child >= heap_size_) break;
+    if (child + 1 < heap_size_ &&
+        FieldLess(priority_, distance_, heap_[static_cast<std::size_t>(child + 1)],
+                  heap_[static_cast<std::size_t>(child)])) {
+      ++child;
+    }
+    const int other = heap_[static_cast<std::size_t>(child)];
+    if (!FieldLess(priority_, distance_, other, index)) break;
+    heap_[static_cast<std::size_t>(pos)] = other;
+    heap_pos_[static_cast<std::size_t>(other)] = pos;
+    pos = child;
+  }
+  heap_[static_cast<std::size_t>(pos)] = index;
+  heap_pos_[static_cast<std::size_t>(index)] = pos;
 }
 
 const char* ToString(HybridAStarStatus status) {
@@ -327,8 +588,12 @@ double HybridAStar::MinimumEffortTimeCost(const Eigen::Vector3d& p0, const Eigen
   return best_cost;
 }
 
-HybridAStar::HybridAStar(const HybridAStarConfig& config) : config_(config) {
-  config_.Validate();
+HybridAStar::HybridAStar(const HybridAStarConfig& config)
+    : config_(config),
+      field_(
+          (config.Validate(), config.distance_field_voxels_per_cell),
+          // Without the heuristic the field is never reset: the smallest window will do.
+          config.obstacle_aware_heuristic ? config.distance_field_window_cells : kMinWindowCells) {
   inv_position_cell_ = 1.0 / config_.position_cell_m;
   inv_velocity_cell_ = 1.0 / config_.velocity_cell_mps;
   const int r = config_.accel_steps_per_side;
@@ -513,6 +778,15 @@ bool HybridAStar::SegmentFeasible(const PathSegment& seg, bool check_accel) cons
   return true;
 }
 
+double HybridAStar::FieldHeuristic(const Eigen::Vector3d& v, double grid_m) const {
+  const double length_m = grid_m - kGridSlackCells * field_.cell_m();
+  if (length_m <= 0.0) return 0.0;
+  const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
+  return config_.distance_field_weight *
+         MinimumEffortTimeCost(zero, Eigen::Vector3d(v.norm(), 0.0, 0.0),
+                               Eigen::Vector3d(length_m, 0.0, 0.0), zero, config_.rho, nullptr);
+}
+
 bool HybridAStar::TryGoalShot(const Node& node, PathSegment* shot, double* shot_cost) const {
   const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
   if (node.T_h_s < kMinShotTimeS) {
@@ -525,6 +799,8 @@ bool HybridAStar::TryGoalShot(const Node& node, PathSegment* shot, double* shot_
   }
   for (const double scale : kShotTimeScales) {
     const double T = scale * node.T_h_s;
+    // The shot is at most v_max T long and a free path at least lower_m.
+    if (config_.v_max_mps * T * (1.0 + kLimitRelTol) < node.lower_m) continue;
     const EffortPolynomial poly = OptimalInput(node.p, node.v, goal_p_, zero, T);
     PathSegment seg;
     seg.duration_s = T;
@@ -602,6 +878,7 @@ HybridAStarStatus HybridAStar::Search(const perception::VoxelMap& map,
   result->nodes_expanded = 0;
   result->nodes_created = 0;
   result->goal_shots_tried = 0;
+  result->field_cells_settled = 0;
   const auto finish = [result](HybridAStarStatus status) {
     result->status = status;
     return status;
@@ -645,6 +922,8 @@ HybridAStarStatus HybridAStar::Search(const perception::VoxelMap& map,
   const double tau = config_.tau_s;
   const double v_max_sq = std::pow(config_.v_max_mps * (1.0 + kLimitRelTol), 2);
   const double shot_distance_sq = config_.goal_shot_distance_m * config_.goal_shot_distance_m;
+  // The field is started only once a search has taken a few expansions: most end at once.
+  bool use_field = false;
 
   {
     Node& start = nodes_[0];
@@ -655,6 +934,8 @@ HybridAStarStatus HybridAStar::Search(const perception::VoxelMap& map,
         MinimumEffortTimeCost(start_p, start_v, goal_p, zero, config_.rho, &start.T_h_s);
     result->heuristic_start = h;
     start.f = w * h;
+    // Unknown until asked: a search the start's goal shot ends never builds the field.
+    start.lower_m = 0.0;
     start.key = Key(start_p, start_v);
     start.parent = -1;
     start.input = -1;
@@ -683,6 +964,20 @@ HybridAStarStatus HybridAStar::Search(const perception::VoxelMap& map,
       }
     }
 
+    if (!use_field && config_.obstacle_aware_heuristic &&
+        result->nodes_expanded == config_.distance_field_after_expansions &&
+        field_.Reset(map, start_p, goal_p)) {
+      use_field = true;
+      // Re-rank the open nodes by the new heuristic (it only grows: h is a maximum).
+      for (int k = 0; k < heap_size_; ++k) {
+        Node& open = nodes_[static_cast<std::size_t>(heap_[static_cast<std::size_t>(k)])];
+        const double h_old = open.f - open.g;
+        const double grid_m = field_.GridDistanceM(open.p);
+        open.lower_m = GoalDistanceField::LowerBoundFromGridM(grid_m, field_.cell_m());
+        open.f = open.g + std::max(h_old, w * FieldHeuristic(open.v, grid_m));
+      }
+      for (int k = heap_size_ / 2 - 1; k >= 0; --k) HeapSiftDown(k);
+    }
     const Eigen::Vector3d p = node.p;
     const Eigen::Vector3d v = node.v;
     const double g = node.g;
@@ -715,7 +1010,11 @@ HybridAStarStatus HybridAStar::Search(const perception::VoxelMap& map,
       child.p = p1;
       child.v = v1;
       child.g = g1;
-      child.f = g1 + w * MinimumEffortTimeCost(p1, v1, goal_p, zero, config_.rho, &child.T_h_s);
+      const double grid_m = use_field ? field_.GridDistanceM(p1) : 0.0;
+      child.lower_m = GoalDistanceField::LowerBoundFromGridM(grid_m, field_.cell_m());
+      child.f =
+          g1 + w * std::max(MinimumEffortTimeCost(p1, v1, goal_p, zero, config_.rho, &child.T_h_s),
+                            FieldHeuristic(v1, grid_m));
       child.parent = current;
       child.input = static_cast<int>(i);
       if (existing >= 0) {
@@ -735,6 +1034,7 @@ HybridAStarStatus HybridAStar::Search(const perception::VoxelMap& map,
     }
   }
   result->nodes_created = num_nodes_;
+  result->field_cells_settled = use_field ? field_.cells_settled() : 0;
   map_ = nullptr;
   corridor_ = nullptr;
   return finish(status);

@@ -56,6 +56,25 @@ struct HybridAStarConfig {
   /// from its chord by at most this (|a| dt^2 / 8), m, > 0. The path's clearance to the
   /// points is > r_s - max_chord_deviation_m.
   double max_chord_deviation_m = 1e-3;
+  /// Use the obstacle-aware term of the heuristic (GoalDistanceField; see HybridAStar). Off,
+  /// h is Pontryagin's alone, which does not see obstacles.
+  bool obstacle_aware_heuristic = true;
+  /// The field is started at this expansion (>= 1); a search that ends sooner never builds
+  /// it. Most searches end within a few expansions (median 5 on the bench), and starting the
+  /// field with the first children put about 0.3 ms on them.
+  int distance_field_after_expansions = 16;
+  /// Factor k on the obstacle-aware term, >= 1. Its 1-D cost ignores the turns a detour
+  /// needs, so it underestimates most there. On the bench k = 1.3 cut the p99 of expansions
+  /// from 536 (k = 1) to 328 at the same mean path cost; 1.5 and 2 were no better (512, 350)
+  /// and gave costlier paths.
+  double distance_field_weight = 1.3;
+  /// Side of a cell of the distance field, in voxels of the searched map, 1..8. 3 (0.3 m cells
+  /// on the 0.1 m default map) settles 3.4x fewer cells than 2 for similar guidance.
+  int distance_field_voxels_per_cell = 3;
+  /// Cells per axis of the cubic window of the field, 8..256, allocated at construction
+  /// (18 bytes a cell: 1.5 MB for 44). 44 cells of 0.3 m leave >= 3.8 m around a 5.5 m search
+  /// in x and y; a search whose start and goal do not fit in one window runs without the field.
+  int distance_field_window_cells = 44;
 
   void Validate() const;
 };
@@ -122,7 +141,96 @@ struct HybridAStarResult {
   double heuristic_start = 0.0;
   int nodes_expanded = 0;
   int nodes_created = 0;
+  /// Goal shots tried (a node within goal_shot_distance_m, one or more time scales).
   int goal_shots_tried = 0;
+  /// Cells of the distance field settled (0 when the search ended before it was started).
+  int field_cells_settled = 0;
+};
+
+/// Lengths of free paths to a goal: grid distances over a window of a voxel map, computed
+/// lazily during a search (HybridAStar's obstacle-aware heuristic).
+///
+/// Grid. Cells are cubes of c = voxels_per_cell voxels of the map (s = c * resolution m); a
+/// cell is passable iff any of its voxels is free, so every free path runs through passable
+/// cells. The window is W^3 cells (fewer where the map is smaller), centred between start and
+/// goal and moved inside the map; outside it nothing is known.
+///
+/// Distances. D(x) is the 26-connected grid distance (steps of 1, sqrt 2, sqrt 3 cells) from
+/// the goal's cell to x's cell through passable cells of the window. It is computed by A*
+/// backwards from the goal towards the start's cell, with the obstacle-free grid distance to
+/// the start's cell as its heuristic (consistent, so a settled cell's D is exact), and resumed
+/// when a cell not yet settled is asked for ("reverse resumable A*", D. Silver, Cooperative
+/// Pathfinding, AIIDE 2005). The first query settles the start's cell (the cells of the
+/// shortest grid path and few more in the open); later queries settle at most a small budget
+/// more and, if their cell is still open, take the bound max(D_free(x), f_min - h(x)), f_min
+/// the smallest priority in the open set (every unsettled cell has D + h >= f_min).
+///
+/// GridDistanceM(x) = s D(x) estimates the length of the shortest free path from x: in open
+/// space it exceeds the euclidean length by at most kappa = |(1, sqrt 2 - 1, sqrt 3 -
+/// sqrt 2)| = 1.128 (worst direction) plus the offsets of the two points in their cells, so
+///   LowerBoundM(x) = max(0, s D(x) / kappa - sqrt(3) s)
+/// bounds it from below in open space and, around obstacles, up to corner effects of at most a
+/// few cells. Both are 0 where nothing is known: outside the window, in a cell cut off from
+/// the goal inside the window, before Reset().
+///
+/// Memory: 18 bytes per window cell, allocated at construction; Reset() and the queries never
+/// allocate. Deterministic. Not thread-safe.
+class GoalDistanceField {
+ public:
+  /// Throws std::invalid_argument unless 1 <= voxels_per_cell <= 8 and 8 <= window_cells <= 256.
+  GoalDistanceField(int voxels_per_cell, int window_cells);
+
+  /// Starts a field for a search from start to goal in map (map must outlive the queries).
+  /// Cheap: the cells are only touched by queries. Returns false, and the field then knows
+  /// nothing, when start and goal are not finite, outside the map box, or farther apart than one
+  /// window.
+  bool Reset(const perception::VoxelMap& map, const Eigen::Vector3d& start,
+             const Eigen::Vector3d& goal);
+  /// s D(p), m (see the class comment); p must be finite. Settles cells as needed.
+  double GridDistanceM(const Eigen::Vector3d& p);
+  /// max(0, s D(p) / kappa - sqrt(3) s), m; p must be finite.
+  double LowerBoundM(const Eigen::Vector3d& p) {
+    return LowerBoundFromGridM(GridDistanceM(p), cell_m_);
+  }
+  /// The lower bound from a grid distance grid_m of cells of side cell_m.
+  static double LowerBoundFromGridM(double grid_m, double cell_m);
+  /// Cells settled since Reset().
+  int cells_settled() const { return cells_settled_; }
+  /// Side of a cell, m, for the map of the last successful Reset().
+  double cell_m() const { return cell_m_; }
+
+ private:
+  enum State : std::uint8_t { kBlocked, kUnreached, kOpen, kSettled };
+  int Local(const Eigen::Vector3i& cell) const {
+    return (cell.z() * dims_.y() + cell.y()) * dims_.x() + cell.x();
+  }
+  // Makes a cell of this field known (passability, unreached) if it was not.
+  void Touch(int index, const Eigen::Vector3i& cell);
+  // Settles cells until target is settled, the open set is empty or budget cells are settled.
+  void SettleUntil(int target, int budget);
+  void HeapPush(int index);
+  int HeapPop();
+  void HeapSiftUp(int pos);
+  void HeapSiftDown(int pos);
+
+  int voxels_per_cell_;
+  int window_cells_;
+  const perception::VoxelMap* map_ = nullptr;
+  bool active_ = false;
+  double cell_m_ = 0.0;
+  Eigen::Vector3i origin_ = Eigen::Vector3i::Zero();      // window's first cell, in map cells
+  Eigen::Vector3i dims_ = Eigen::Vector3i::Zero();        // window's cells per axis
+  Eigen::Vector3i start_cell_ = Eigen::Vector3i::Zero();  // window coordinates
+  Eigen::Vector3i goal_cell_ = Eigen::Vector3i::Zero();
+  std::uint32_t stamp_ = 0;
+  int cells_settled_ = 0;
+  std::vector<std::uint32_t> stamps_;  // a cell's fields are valid iff its stamp == stamp_
+  std::vector<float> distance_;        // D, cells
+  std::vector<float> priority_;        // D + euclidean distance to the start cell, cells
+  std::vector<int> heap_pos_;          // position in heap_ while kOpen
+  std::vector<std::uint8_t> state_;
+  std::vector<int> heap_;
+  int heap_size_ = 0;
 };
 
 /// Hybrid-A* search (paper IV-A).
@@ -160,10 +268,33 @@ struct HybridAStarResult {
 /// positive root always exists). T_h is the positive root with the smallest J*; h = J*(T_h).
 /// With A = C = 0 (at the goal, at rest) h = 0 and T_h = 0.
 ///
+/// Obstacle-aware heuristic. J*(T_h) does not see obstacles: behind a wall the search used to
+/// fill the (p, v) cells in front of it before going around (bench: p99 34 ms and 2,473
+/// expansions against a median of 0.15 ms and 5). With obstacle_aware_heuristic, from the
+/// distance_field_after_expansions-th expansion on (the open nodes are then ranked anew),
+///   h(p, v) = max(J*(T_h), k J1(G(p) - s / 2, |v|)),
+/// G(p) the GoalDistanceField's grid distance from p to the goal (s its cell), J1(L, u) the
+/// same minimum effort-time cost in one dimension from (0, u) to (L, 0) (the path's length
+/// taken as a straight line, at the most helpful speed) and k = distance_field_weight. In the
+/// open J1 <= J*(T_h) up to the grid's error and the search is as before; behind an obstacle
+/// G grows with the detour and the search goes around at once. With k = 1, J1 of a true lower
+/// bound of the length would be a lower bound of the cost (the tangential input is at most
+/// |u|); G and k > 1 make it an estimate, like heuristic_weight. The field's lower bound
+/// L(p) prunes goal shots: a shot of duration T is at most v_max T long, so none with
+/// v_max T < L(p) is tried.
+/// Measured on the bench and not kept: building the field with the first children (0.1-0.6
+/// ms more at the median, which ends within a few expansions); a settle budget of 0 (p99 of
+/// expansions 1,584 against about 330); a cell passable only if its centre voxel (or most of
+/// it) is free (same expansions, higher p99 time); the speed-free closed form J1(L, 0) =
+/// (4/3) sqrt(6) rho^(3/4) sqrt(L) (p99 of expansions 926 and 792 against 243 and 328 at
+/// k = 1.15 and 1.3); the time term rho L / v_max alone (below J*(T_h) for 5 m goals, so
+/// almost no effect); the conservative L(p) in place of G(p) - s / 2 in J1 (on one
+/// wall detour 2,692 expansions against 251).
+///
 /// Search() does not throw and, once a result object has held a path as long as the new
 /// one, does not allocate: the node pool, hash table (open addressing, cleared in O(1) by a
-/// search stamp) and indexed heap are allocated at construction, and the result's vectors
-/// keep their capacity (a fresh result may grow them, the only place std::bad_alloc could
+/// search stamp), indexed heap and distance field are allocated at construction, and the result's
+/// vectors keep their capacity (a fresh result may grow them, the only place std::bad_alloc could
 /// come from). Not thread-safe: one instance per thread.
 class HybridAStar {
  public:
@@ -207,7 +338,8 @@ class HybridAStar {
     Eigen::Vector3d v;
     double g;
     double f;
-    double T_h_s;  // time of the heuristic's optimum, reused by the goal shot
+    double T_h_s;    // time of the heuristic's optimum, reused by the goal shot
+    double lower_m;  // GoalDistanceField's lower bound at p, m (0: unknown)
     std::uint64_t key;
     int parent;
     int input;     // primitive index from the parent, -1 for the start
@@ -235,6 +367,8 @@ class HybridAStar {
 
   // Checks one cubic piece (jerk may be zero) against speed, acceleration, corridor, map.
   bool SegmentFeasible(const PathSegment& segment, bool check_accel) const;
+  // The obstacle-aware term of h for a node at speed |v| at grid distance grid_m from the goal.
+  double FieldHeuristic(const Eigen::Vector3d& v, double grid_m) const;
   // Tries the goal shot from node; on success fills *shot and *shot_cost.
   bool TryGoalShot(const Node& node, PathSegment* shot, double* shot_cost) const;
   void BuildPath(int last, const PathSegment& shot, HybridAStarResult* result) const;
@@ -250,6 +384,7 @@ class HybridAStar {
   std::vector<int> heap_;
   int heap_size_ = 0;
   int num_nodes_ = 0;
+  GoalDistanceField field_;
   // Per-search inputs, valid only inside Search().
   const perception::VoxelMap* map_ = nullptr;
   const std::vector<Halfspace>* corridor_ = nullptr;
