@@ -287,6 +287,129 @@ TEST(HybridAStarTest, FindsAWayAroundAWall) {
   EXPECT_GE(result.cost_total, result.heuristic_start);
 }
 
+// A floor-to-ceiling wall at x = 3.05 from y = 0 to y = wall_end_y in a 6 x 6 x 3 m box.
+PointCloud WallPoints(double wall_end_y) {
+  PointCloud points;
+  for (double y = 0.0; y <= wall_end_y + 1e-9; y += kResolutionM) {
+    for (double z = 0.0; z <= 3.0 + 1e-9; z += kResolutionM) {
+      points.emplace_back(3.05f, static_cast<float>(y), static_cast<float>(z));
+    }
+  }
+  return points;
+}
+
+// Length of a path from its 1 ms samples.
+double PathLength(const HybridAStarPath& path) {
+  std::vector<Eigen::Vector3d> samples;
+  path.SamplePositions(kSampleDtS, &samples);
+  double length = 0.0;
+  for (std::size_t i = 1; i < samples.size(); ++i) length += (samples[i] - samples[i - 1]).norm();
+  return length;
+}
+
+TEST(HybridAStarTest, GoalBehindAWallTakesFarFewerExpansionsWithTheObstacleAwareHeuristic) {
+  // GIVEN a goal behind a wall that leaves a way round at y > 4.5 only
+  const Box world{Eigen::Vector3d::Zero(), Eigen::Vector3d(6.0, 6.0, 3.0)};
+  const PointCloud points = WallPoints(4.5);
+  const VoxelMap map(points, world, kRSafeM, kResolutionM);
+  const Eigen::Vector3d start_p(1.5, 1.0, 1.5);
+  const Eigen::Vector3d start_v(0.2, 0.0, 0.0);
+  const Eigen::Vector3d goal_p(4.5, 1.0, 1.5);
+  HybridAStarConfig blind;
+  blind.obstacle_aware_heuristic = false;
+  const HybridAStarConfig aware;
+  HybridAStar blind_search(blind);
+  HybridAStar aware_search(aware);
+  HybridAStarResult blind_result;
+  HybridAStarResult aware_result;
+  // WHEN searching with the heuristic that ignores obstacles and with the obstacle-aware one
+  ASSERT_EQ(blind_search.Search(map, start_p, start_v, goal_p, &blind_result),
+            HybridAStarStatus::kSuccess);
+  const HybridAStarStatus status =
+      aware_search.Search(map, start_p, start_v, goal_p, &aware_result);
+  // THEN the aware search succeeds with a valid, free path around the wall's end
+  ASSERT_EQ(status, HybridAStarStatus::kSuccess) << ToString(status);
+  ExpectValidPath(aware_result, aware, start_p, start_v, goal_p, &points);
+  std::vector<Eigen::Vector3d> samples;
+  aware_result.path.SamplePositions(kSampleDtS, &samples);
+  double max_y = 0.0;
+  for (const Eigen::Vector3d& p : samples) max_y = std::max(max_y, p.y());
+  EXPECT_GT(max_y, 4.5 + kRSafeM);
+  EXPECT_GT(aware_result.field_cells_settled, 0);
+  EXPECT_EQ(blind_result.field_cells_settled, 0);
+  // AND it expands at most a quarter of the nodes, for a path no more than 10 % costlier
+  EXPECT_LE(4 * aware_result.nodes_expanded, blind_result.nodes_expanded)
+      << aware_result.nodes_expanded << " against " << blind_result.nodes_expanded;
+  EXPECT_LE(aware_result.cost_total, 1.1 * blind_result.cost_total);
+}
+
+TEST(HybridAStarTest, SearchIsDeterministicWithTheField) {
+  // GIVEN the wall map and one searcher that also runs another search in between
+  const Box world{Eigen::Vector3d::Zero(), Eigen::Vector3d(6.0, 6.0, 3.0)};
+  const VoxelMap map(WallPoints(4.5), world, kRSafeM, kResolutionM);
+  HybridAStar astar(HybridAStarConfig{});
+  const Eigen::Vector3d start_p(1.5, 1.0, 1.5);
+  const Eigen::Vector3d start_v(0.2, 0.1, 0.0);
+  const Eigen::Vector3d goal_p(4.5, 1.5, 1.2);
+  HybridAStarResult first;
+  HybridAStarResult other;
+  HybridAStarResult second;
+  // WHEN the same search runs twice, with a different one between them
+  ASSERT_EQ(astar.Search(map, start_p, start_v, goal_p, &first), HybridAStarStatus::kSuccess);
+  astar.Search(map, Eigen::Vector3d(4.5, 5.0, 2.0), Eigen::Vector3d::Zero(),
+               Eigen::Vector3d(1.0, 1.0, 1.0), &other);
+  ASSERT_EQ(astar.Search(map, start_p, start_v, goal_p, &second), HybridAStarStatus::kSuccess);
+  // THEN both give the same path, bit for bit, and the same counts
+  EXPECT_EQ(first.nodes_expanded, second.nodes_expanded);
+  EXPECT_EQ(first.field_cells_settled, second.field_cells_settled);
+  EXPECT_EQ(first.cost_total, second.cost_total);
+  ASSERT_EQ(first.path.states.size(), second.path.states.size());
+  for (std::size_t i = 0; i < first.path.states.size(); ++i) {
+    EXPECT_EQ(first.path.states[i].p, second.path.states[i].p) << "state " << i;
+    EXPECT_EQ(first.path.states[i].v, second.path.states[i].v) << "state " << i;
+  }
+}
+
+TEST(GoalDistanceFieldTest, BoundsTheLengthOfFreePaths) {
+  const Box world{Eigen::Vector3d::Zero(), Eigen::Vector3d(6.0, 6.0, 3.0)};
+  const Eigen::Vector3d goal_p(4.5, 1.0, 1.5);
+  // GIVEN an empty map: THEN the bound never exceeds the straight line, and the grid
+  // distance is the straight line to within the octile metric's 12.8 % and two cells
+  {
+    const VoxelMap map(PointCloud{}, world, kRSafeM, kResolutionM);
+    GoalDistanceField field(3, 44);
+    std::mt19937_64 rng(7);
+    const Box inner{Eigen::Vector3d(0.1, 0.1, 0.1), Eigen::Vector3d(5.9, 5.9, 2.9)};
+    ASSERT_TRUE(field.Reset(map, Eigen::Vector3d(1.0, 5.0, 1.0), goal_p));
+    for (int trial = 0; trial < 200; ++trial) {
+      const Eigen::Vector3d p = RandomIn(inner, &rng);
+      const double straight = (p - goal_p).norm();
+      EXPECT_LE(field.LowerBoundM(p), straight + 1e-9) << p.transpose();
+      const double grid = field.GridDistanceM(p);
+      EXPECT_GE(grid, straight - 2.0 * std::sqrt(3.0) * field.cell_m()) << p.transpose();
+      EXPECT_LE(grid, 1.13 * straight + 2.0 * std::sqrt(3.0) * field.cell_m()) << p.transpose();
+    }
+  }
+  // GIVEN the goal behind a wall: THEN the bound at the start sees the detour (longer than the
+  // straight line) and stays below the length of the path the search finds
+  const PointCloud points = WallPoints(4.5);
+  const VoxelMap map(points, world, kRSafeM, kResolutionM);
+  const Eigen::Vector3d start_p(1.5, 1.0, 1.5);
+  GoalDistanceField field(3, 44);
+  ASSERT_TRUE(field.Reset(map, start_p, goal_p));
+  const double bound = field.LowerBoundM(start_p);
+  EXPECT_GT(bound, 1.5 * (goal_p - start_p).norm());
+  HybridAStar astar(HybridAStarConfig{});
+  HybridAStarResult result;
+  ASSERT_EQ(astar.Search(map, start_p, Eigen::Vector3d::Zero(), goal_p, &result),
+            HybridAStarStatus::kSuccess);
+  EXPECT_LE(bound, PathLength(result.path));
+  // GIVEN start and goal farther apart than one window THEN the field knows nothing
+  GoalDistanceField small(1, 8);
+  EXPECT_FALSE(small.Reset(map, start_p, goal_p));
+  EXPECT_EQ(small.LowerBoundM(start_p), 0.0);
+}
+
 TEST(HybridAStarTest, EnclosedGoalIsReportedNotCrashedOn) {
   // GIVEN a goal inside a closed box of points
   const Box world{Eigen::Vector3d::Zero(), Eigen::Vector3d(6.0, 6.0, 3.0)};
@@ -464,6 +587,14 @@ TEST(HybridAStarTest, ConfigValidationNamesTheBadField) {
   expect_throw([](HybridAStarConfig* c) { c->velocity_cell_mps = 0.01; }, "velocity_cell_mps");
   expect_throw([](HybridAStarConfig* c) { c->max_nodes = 0; }, "max_nodes");
   expect_throw([](HybridAStarConfig* c) { c->rho = 0.0; }, "rho");
+  expect_throw([](HybridAStarConfig* c) { c->distance_field_weight = 0.9; },
+               "distance_field_weight");
+  expect_throw([](HybridAStarConfig* c) { c->distance_field_after_expansions = 0; },
+               "distance_field_after_expansions");
+  expect_throw([](HybridAStarConfig* c) { c->distance_field_voxels_per_cell = 9; },
+               "distance_field_voxels_per_cell");
+  expect_throw([](HybridAStarConfig* c) { c->distance_field_window_cells = 4; },
+               "distance_field_window_cells");
 }
 
 }  // namespace
