@@ -61,7 +61,7 @@ struct HybridAStarConfig {
   bool obstacle_aware_heuristic = true;
   /// The field is started at this expansion (>= 1); a search that ends sooner never builds
   /// it. Most searches end within a few expansions (median 5 on the bench), and starting the
-  /// field with the first children put about 0.3 ms on them.
+  /// field with the first children put 0.1-0.6 ms on them.
   int distance_field_after_expansions = 16;
   /// Factor k on the obstacle-aware term, >= 1. Its 1-D cost ignores the turns a detour
   /// needs, so it underestimates most there. On the bench k = 1.3 cut the p99 of expansions
@@ -72,7 +72,7 @@ struct HybridAStarConfig {
   /// on the 0.1 m default map) settles 3.4x fewer cells than 2 for similar guidance.
   int distance_field_voxels_per_cell = 3;
   /// Cells per axis of the cubic window of the field, 8..256, allocated at construction
-  /// (18 bytes a cell: 1.5 MB for 44). 44 cells of 0.3 m leave >= 3.8 m around a 5.5 m search
+  /// (21 bytes a cell: 1.8 MB for 44). 44 cells of 0.3 m leave >= 3.8 m around a 5.5 m search
   /// in x and y; a search whose start and goal do not fit in one window runs without the field.
   int distance_field_window_cells = 44;
 
@@ -173,7 +173,7 @@ struct HybridAStarResult {
 /// few cells. Both are 0 where nothing is known: outside the window, in a cell cut off from
 /// the goal inside the window, before Reset().
 ///
-/// Memory: 18 bytes per window cell, allocated at construction; Reset() and the queries never
+/// Memory: 21 bytes per window cell, allocated at construction; Reset() and the queries never
 /// allocate. Deterministic. Not thread-safe.
 class GoalDistanceField {
  public:
