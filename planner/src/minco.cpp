@@ -3,8 +3,10 @@
 #include <ceres/first_order_function.h>
 #include <ceres/gradient_problem.h>
 #include <ceres/gradient_problem_solver.h>
+#include <ceres/iteration_callback.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -531,6 +533,8 @@ const char* ToString(OptimizerStatus status) {
       return "failed";
     case OptimizerStatus::kBadInput:
       return "bad_input";
+    case OptimizerStatus::kInfeasible:
+      return "infeasible";
   }
   return "unknown";
 }
@@ -548,6 +552,28 @@ class CeresCost final : public ceres::FirstOrderFunction {
 
  private:
   TrajectoryCost* cost_;
+};
+
+// The stopping rule on J: converged once J fell by at most tolerance |J| over the last
+// `window` iterations. One iteration's decrease (Ceres' function_tolerance) stops L-BFGS
+// after any single short step, which its curved penalty valleys produce often.
+class RelativeDecreaseRule final : public ceres::IterationCallback {
+ public:
+  RelativeDecreaseRule(double tolerance, int window) : tolerance_(tolerance), window_(window) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    const int k = summary.iteration;
+    costs_[static_cast<std::size_t>(k % kSlots)] = summary.cost;
+    if (k < window_) return ceres::SOLVER_CONTINUE;
+    const double decrease = costs_[static_cast<std::size_t>((k - window_) % kSlots)] - summary.cost;
+    return decrease <= tolerance_ * std::abs(summary.cost) ? ceres::SOLVER_TERMINATE_SUCCESSFULLY
+                                                           : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  static constexpr int kSlots = TrajectoryOptimizerConfig::kMaxToleranceWindow + 1;
+  double tolerance_;
+  int window_;
+  std::array<double, kSlots> costs_{};
 };
 
 constexpr double kDykstraTolerance_m = 1e-7;
@@ -601,7 +627,13 @@ TrajectoryOptimizer::TrajectoryOptimizer(const TrajectoryOptimizerConfig& config
   require(config.function_tolerance >= 0.0 && config.gradient_tolerance >= 0.0 &&
               config.parameter_tolerance >= 0.0,
           "tolerances must be >= 0");
+  require(config.function_tolerance_window >= 1 &&
+              config.function_tolerance_window <= TrajectoryOptimizerConfig::kMaxToleranceWindow,
+          "function_tolerance_window must be in [1, kMaxToleranceWindow]");
   require(config.check_dt_s > 0.0, "check_dt_s must be > 0");
+  require(config.feasible_violation_m >= 0.0 && config.feasible_speed_fraction >= 0.0 &&
+              config.feasible_accel_fraction >= 0.0,
+          "feasible_violation_m and feasible_*_fraction must be >= 0");
   require(config.min_initial_piece_s > 0.0, "min_initial_piece_s must be > 0");
   require(config.initial_speed_fraction > 0.0, "initial_speed_fraction must be > 0");
 }
@@ -681,7 +713,10 @@ OptimizerResult TrajectoryOptimizer::Solve(const TrajectoryRequest& request,
     options.max_num_iterations = config_.max_iterations;
     if (config_.max_solve_time_s > 0.0)
       options.max_solver_time_in_seconds = config_.max_solve_time_s;
-    options.function_tolerance = config_.function_tolerance;
+    options.function_tolerance = 0.0;  // RelativeDecreaseRule instead
+    RelativeDecreaseRule decrease_rule(config_.function_tolerance,
+                                       config_.function_tolerance_window);
+    options.callbacks.push_back(&decrease_rule);
     options.gradient_tolerance = config_.gradient_tolerance;
     options.parameter_tolerance = config_.parameter_tolerance;
     options.logging_type = ceres::SILENT;
@@ -718,6 +753,17 @@ OptimizerResult TrajectoryOptimizer::Solve(const TrajectoryRequest& request,
     }
     result.cost = final_cost;
     result.check = CheckTrajectory(result.trajectory, request_.halfspaces, config_.check_dt_s);
+    double start_violation_m = 0.0;
+    for (const Halfspace& h : request_.halfspaces)
+      start_violation_m = std::max(start_violation_m, h.SignedDistance(request_.start_p));
+    const double allowed_violation_m =
+        std::max(config_.feasible_violation_m, start_violation_m + kStartViolationSlackM);
+    if (!(result.check.max_violation_m <= allowed_violation_m) ||
+        !(result.check.max_speed_mps <=
+          (1.0 + config_.feasible_speed_fraction) * config_.v_max_mps) ||
+        !(result.check.max_accel_mps2 <=
+          (1.0 + config_.feasible_accel_fraction) * config_.a_max_mps2))
+      result.status = OptimizerStatus::kInfeasible;
   } catch (...) {
     result.status = OptimizerStatus::kFailed;
     result.trajectory.Clear();
