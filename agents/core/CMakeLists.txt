@@ -17,6 +17,7 @@ add_library(sprr_agents_core
   src/planning_map.cpp
   src/referee.cpp
   src/referee_node.cpp
+  src/replay.cpp
   src/run_files.cpp
   src/start.cpp
   src/validate.cpp

@@ -658,7 +658,8 @@ Stats BenchReplanCycleInFlight(const Scene& scene, int configs) {
   for (int s = 0; s < trials; ++s) {
     const auto start = sprr::agents::SampleStart(scene.world, scene.map, scene.num_pursuers,
                                                  100 + static_cast<std::uint64_t>(s));
-    const auto r = sprr::agents::RunTrial(scene.planning, tc, start, {false});
+    const auto r =
+        sprr::agents::RunTrial(scene.planning, tc, start, sprr::agents::WithoutHistory());
     st.ms.insert(st.ms.end(), r.plan_ms.begin(), r.plan_ms.end());
   }
   st.extra["trials"] = trials;

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "sprr/agents/core/clock.h"
+#include "sprr/agents/core/run_files.h"
 #include "sprr/planner/stopwatch.h"
 
 namespace sprr::agents {
@@ -84,6 +85,12 @@ dynamics::Reference ReferenceOf(const planner::TrajectoryState& s) {
   return r;
 }
 
+std::unique_ptr<ReplayWriter> MakeReplayWriter(const std::string& dir, const AgentConfig& config) {
+  return std::make_unique<ReplayWriter>(
+      dir + "/" + DroneReplayFile(config.drone.id),
+      ReplayHeader::For(config.drone.id, config.drone.role, config.drone.sprr.world));
+}
+
 dynamics::Reference Agent::ReferenceAt(double t_s) const {
   if (flying_.empty()) return dynamics::Reference::Hold(hold_, 0.0);
   return ReferenceOf(flying_.Evaluate(t_s - flying_since_s_));
@@ -111,6 +118,15 @@ void Agent::PublishState(std::int64_t tick, std::int64_t epoch_ns) {
   state_msg_.health = health_;
   exchange_->Publish(state_msg_);
   published_state_ = true;
+  if (replay_ != nullptr) {
+    ReplayState r;
+    r.t_s = t_s;
+    r.p = state_msg_.p;
+    r.v = state_msg_.v;
+    r.q = state_msg_.q;
+    r.health = health_;
+    replay_->State(r);
+  }
 }
 
 void Agent::UpdatePeers(double t_s, std::int64_t now_ns) {
@@ -188,7 +204,30 @@ void Agent::ComputeReplan(const ReplanInput& in, ReplanOutput* out) {
     out->planned = true;
     if (plan.status != planner::LocalPlanStatus::kFailed) out->trajectory = plan.trajectory;
   }
+  if (replay_ != nullptr) RecordReplan(in, out);
   out->compute_ms = MsSince(t0);
+}
+
+void Agent::RecordReplan(const ReplanInput& in, ReplanOutput* out) const {
+  ReplayPlan& r = out->replay;
+  r.goal_kind = out->decision.goal.kind;
+  r.goal = out->decision.goal.point;
+  r.own.Assign(logic_.own_region().polytope);
+  r.evader.faces.clear();
+  r.evader.vertices.clear();
+  r.shared_face = -1;
+  if (config_.drone.role == Role::kPursuer) {
+    const planner::Polytope& evader = logic_.evader_region().polytope;
+    r.evader.Assign(evader);
+    r.shared_face = evader.FindFace({FaceKind::kPeer, config_.drone.id});
+  }
+  r.path.clear();
+  r.trajectory_s = 0.0;
+  if (kinematic()) {
+    r.path = {in.p, out->kinematic_next};
+  } else if (out->planned && out->plan_status != planner::LocalPlanStatus::kFailed) {
+    r.SamplePath(out->trajectory);
+  }
 }
 
 void Agent::AdoptReplan(const ReplanInput& in, const ReplanOutput& out, double before_ms) {
@@ -252,6 +291,7 @@ void Agent::AdoptReplan(const ReplanInput& in, const ReplanOutput& out, double b
     trajectory_msg_.trajectory = flying_;
     exchange_->Publish(trajectory_msg_);
   }
+  if (replay_ != nullptr) replay_->Plan(out.replay, in.t_s, health_);
   timing.replan_cycle_ms = before_ms + out.compute_ms + MsSince(t0);
   timing_.push_back(timing);
 }

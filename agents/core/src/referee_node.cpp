@@ -8,16 +8,6 @@
 namespace sprr::agents {
 namespace {
 
-constexpr std::size_t kMaxMapPointsLogged = 20000;
-
-void WriteMapPoints(const std::string& path, const perception::PointCloud& points) {
-  std::ofstream f(path);
-  f << "x,y,z\n";
-  const std::size_t stride = std::max<std::size_t>(1, points.size() / kMaxMapPointsLogged);
-  for (std::size_t i = 0; i < points.size(); i += stride)
-    f << points[i].x() << "," << points[i].y() << "," << points[i].z() << "\n";
-}
-
 std::optional<double> Finite(double v) {
   return std::isfinite(v) ? std::optional<double>(v) : std::nullopt;
 }

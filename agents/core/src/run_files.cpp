@@ -1,5 +1,6 @@
 #include "sprr/agents/core/run_files.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -55,6 +56,7 @@ std::string DroneName(int id) { return "drone_" + std::to_string(id); }
 std::string DroneReportFile(int id) { return DroneName(id) + ".json"; }
 std::string DroneStateFile(int id) { return DroneName(id) + ".csv"; }
 std::string DroneTimingFile(int id) { return DroneName(id) + "_timing.csv"; }
+std::string DroneReplayFile(int id) { return DroneName(id) + "_replay.bin"; }
 std::string DroneLogFile(int id) { return DroneName(id) + ".log"; }
 
 RejectReport RejectReport::Of(const RejectCounters& counters) {
@@ -247,6 +249,15 @@ ReportFile ReadReport(const std::string& path, json* out) {
     return ReportFile::kCutOff;
   }
   return ReportFile::kOk;
+}
+
+void WriteMapPoints(const std::string& path, const perception::PointCloud& points) {
+  std::ofstream f(path);
+  f << "x,y,z\n";
+  const std::size_t stride = std::max<std::size_t>(1, points.size() / kMaxMapPointsLogged);
+  for (std::size_t i = 0; i < points.size(); i += stride)
+    f << points[i].x() << "," << points[i].y() << "," << points[i].z() << "\n";
+  if (!f) throw std::runtime_error(path + ": cannot write the map points");
 }
 
 }  // namespace sprr::agents

@@ -42,7 +42,11 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   AgentConfig agent_config = AgentConfigFor(scenario.mission, id, p0);
   // The control loop keeps its 500 Hz whatever a replan costs (README, "Deadlines").
   agent_config.plan_in_background = true;
+  // Declared before the agent, which writes to it until it is destroyed.
+  std::unique_ptr<ReplayWriter> replay;
+  if (!out.empty()) replay = MakeReplayWriter(out, agent_config);
   Agent agent(agent_config, &map, &exchange);
+  agent.SetReplay(replay.get());
   std::unique_ptr<DroneLogs> logs;
   if (!out.empty()) logs = std::make_unique<DroneLogs>(out, id);
   std::printf("%s (%s): ready at (%.2f, %.2f, %.2f), domain %d\n", name.c_str(), scenario_role,

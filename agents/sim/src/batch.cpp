@@ -17,6 +17,7 @@
 #include "sprr/agents/config/scenario.h"
 #include "sprr/agents/core/csv_log.h"
 #include "sprr/agents/core/percentile.h"
+#include "sprr/agents/core/run_files.h"
 #include "sprr/agents/sim/closed_loop.h"
 #include "sprr/perception/free_space.h"
 #include "sprr/perception/map_io.h"
@@ -73,11 +74,42 @@ void WriteHistory(const fs::path& path, const TrialResult& r) {
              "evader_volume_m3");
   char line[160];
   for (const TrialSample& s : r.history) {
-    std::snprintf(line, sizeof(line), "%.17g,%.17g,%.17g,%.17g,%.17g", s.t_s,
-                  s.capture_distance_m, s.min_obstacle_clearance_m, s.min_pursuer_separation_m,
-                  s.evader_volume_m3);
+    std::snprintf(line, sizeof(line), "%.17g,%.17g,%.17g,%.17g,%.17g", s.t_s, s.capture_distance_m,
+                  s.min_obstacle_clearance_m, s.min_pursuer_separation_m, s.evader_volume_m3);
     csv.Line(line);
   }
+}
+
+/// A recorded trial's verdict, series and map beside its drones' replay files, named and laid
+/// out as the referee writes them into a process run's folder.
+void WriteRecordedTrial(const fs::path& dir, const MissionConfig& mission,
+                        const perception::World& world, const TrialResult& r) {
+  RefereeReport report;
+  report.phase = ToString(r.captured ? MissionPhase::kCaptured : MissionPhase::kTimeout);
+  report.captured = r.captured;
+  report.capture_time_s = r.capture_time_s;
+  report.min_pursuer_separation_m = r.min_pursuer_separation_m;
+  report.min_obstacle_clearance_m = r.min_obstacle_clearance_m;
+  if (!r.history.empty()) report.final_capture_distance_m = r.history.back().capture_distance_m;
+  report.reason = "sprr_sim trial";
+  report.r_capture_m = mission.r_capture_m;
+  report.r_safe_m = mission.r_safe_m;
+  report.t_limit_s = mission.t_limit_s;
+  report.num_pursuers = mission.num_pursuers;
+  const Box& q = mission.world;
+  report.world_min_m = {q.min.x(), q.min.y(), q.min.z()};
+  report.world_max_m = {q.max.x(), q.max.y(), q.max.z()};
+  WriteReport((dir / kRefereeReportFile).string(), nlohmann::json(report));
+  CsvLog series((dir / kRefereeSeriesFile).string(),
+                "t_s,capture_distance_m,min_pursuer_separation_m,min_obstacle_clearance_m,"
+                "evader_volume_m3,rejected_messages");
+  char line[160];
+  for (const TrialSample& s : r.history) {
+    std::snprintf(line, sizeof(line), "%.6g,%.6g,%.6g,%.6g,%.6g,0", s.t_s, s.capture_distance_m,
+                  s.min_pursuer_separation_m, s.min_obstacle_clearance_m, s.evader_volume_m3);
+    series.Line(line);
+  }
+  WriteMapPoints((dir / kMapPointsFile).string(), world.points);
 }
 
 // Runs work on `threads` threads and prints a progress line a second on a terminal, one every
@@ -198,6 +230,12 @@ BatchPlan PlanBatch(const SimArgs& a) {
   b.threads = a.threads;
   b.out = a.out;
   b.quiet = a.quiet;
+  if (a.record_trial) {
+    if (*a.record_trial < 0 || *a.record_trial >= b.trials)
+      throw InputError("--record " + std::to_string(*a.record_trial) +
+                       ": the batch has trials 0.." + std::to_string(b.trials - 1));
+    b.record_trial = *a.record_trial;
+  }
   return plan;
 }
 
@@ -246,9 +284,17 @@ int RunBatch(const Batch& batch, const perception::World& world) {
       mission.num_pursuers = job.pursuers;
       mission.method = job.method;
       mission.policy = job.policy;
+      TrialOptions options;
+      const fs::path record_dir = out / "replay" / fs::path(HistoryName(job)).stem();
+      if (job.trial == batch.record_trial) {
+        fs::create_directories(record_dir);
+        options.replay_dir = record_dir.string();
+      }
       const auto t0 = SteadyClock::now();
       try {
-        outcomes[i].result = RunTrial(map, mission, starts[job.start]);
+        outcomes[i].result = RunTrial(map, mission, starts[job.start], options);
+        if (!options.replay_dir.empty())
+          WriteRecordedTrial(record_dir, mission, world, outcomes[i].result);
       } catch (const std::exception& e) {
         outcomes[i].error = e.what();
       }

@@ -72,6 +72,7 @@ TrialResult RunAgents(const PlanningMap& map, const MissionConfig& mission,
   const auto count = static_cast<std::size_t>(mission.num_drones());
   MemoryBoard board(mission.num_drones());
   std::vector<std::unique_ptr<MemoryExchange>> exchanges;
+  std::vector<std::unique_ptr<ReplayWriter>> replays;  // before the agents, which write to them
   std::vector<std::unique_ptr<Agent>> agents;
   std::vector<Eigen::Vector3d> pos(start.pursuers);
   pos.push_back(start.evader);
@@ -81,6 +82,10 @@ TrialResult RunAgents(const PlanningMap& map, const MissionConfig& mission,
         std::make_unique<MemoryExchange>(&board, k, ValidationLimitsFor(mission, k)));
     agents.push_back(
         std::make_unique<Agent>(AgentConfigFor(mission, k, pos[id]), &map, exchanges.back().get()));
+    if (!options.replay_dir.empty()) {
+      replays.push_back(MakeReplayWriter(options.replay_dir, agents.back()->config()));
+      agents.back()->SetReplay(replays.back().get());
+    }
   }
   const AgentConfig& ac = agents.front()->config();
   const double dt_s = ac.control_dt_s;

@@ -59,12 +59,18 @@ int main(int argc, char** argv) {
   app.add_option("--t-limit", t_limit_s, "seconds before a trial counts as not captured")
       ->check(agents::FiniteRange(1.0, 3600.0))
       ->capture_default_str();
+  int record_trial = 0;
+  app.add_option("--record", record_trial,
+                 "also record trial TRIAL of every group for a replay: "
+                 "OUT/replay/<method>_<policy>_<pursuers>p_<trial>/")
+      ->check(CLI::Range(0, 100000));
   app.add_option("--out", a.out, "output folder")->required();
   app.add_flag("--quiet", a.quiet, "no progress line");
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   if (app.count("--trials") > 0 || a.scenario.empty()) a.trials = trials;
   if (app.count("--seed0") > 0 || a.scenario.empty()) a.seed0 = seed0;
   if (app.count("--t-limit") > 0 || a.scenario.empty()) a.t_limit_s = t_limit_s;
+  if (app.count("--record") > 0) a.record_trial = record_trial;
   // Anything thrown (a bad name, scenario or map file, a start that cannot be drawn) is bad
   // input; a trial that fails to run is counted by RunBatch instead.
   try {

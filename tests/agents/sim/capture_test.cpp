@@ -17,7 +17,7 @@ constexpr double kCaptureLimitS = 240.0;
 namespace sprr::agents {
 namespace {
 
-constexpr TrialOptions kNoHistory{false};
+const TrialOptions kNoHistory = WithoutHistory();
 
 using dynamics::Fidelity;
 using planner::EvaderPolicy;

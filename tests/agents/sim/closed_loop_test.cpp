@@ -1,16 +1,23 @@
 #include "sprr/agents/sim/closed_loop.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <string>
 #include <thread>
 #include <vector>
 
+#include "sprr/agents/core/replay.h"
+#include "sprr/agents/core/run_files.h"
 #include "support/default_map.h"
 
 namespace sprr::agents {
 namespace {
 
-constexpr TrialOptions kNoHistory{false};
+const TrialOptions kNoHistory = WithoutHistory();
 
 using planner::PursuerMethod;
 
@@ -111,6 +118,59 @@ TEST(ClosedLoopTest, SameSeedGivesTheSameTrialBitForBitOnAnyThread) {
     EXPECT_TRUE(alone == a) << dynamics::ToString(fidelity);
     EXPECT_TRUE(alone == b) << dynamics::ToString(fidelity);
   }
+}
+
+TEST(ClosedLoopTest, AReplayRecordsEveryStateAndReplanWithoutChangingTheTrial) {
+  namespace fs = std::filesystem;
+  const fs::path dir =
+      fs::temp_directory_path() / ("sprr_closed_loop_replay_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  // GIVEN a full-fidelity trial played without and with a replay record
+  MissionConfig config = MissionConfig::ForFidelity(dynamics::Fidelity::kFull);
+  config.t_limit_s = 12.0;
+  const StartConfig start = SampleStart(Map().world, Map().map.tree, config.num_pursuers, 7);
+  TrialOptions options;
+  const TrialResult plain = RunTrial(Map().map, config, start, options);
+  options.replay_dir = dir.string();
+  const TrialResult recorded = RunTrial(Map().map, config, start, options);
+  // THEN recording changed nothing the trial decided
+  EXPECT_TRUE(Fingerprint(plain) == Fingerprint(recorded));
+  // AND each drone's record holds a state per state period and a plan per replan, the plans'
+  // own regions hold the drone where it planned, and a pursuer's plan has the evader's region
+  const double flown_s = recorded.steps / config.control_rate_hz;
+  std::uint64_t bytes = 0;
+  for (int id = 0; id < config.num_drones(); ++id) {
+    const std::string path = (dir / DroneReplayFile(id)).string();
+    bytes += fs::file_size(path);
+    ReplayFile f;
+    std::string error;
+    ASSERT_TRUE(ReadReplay(path, &f, &error)) << error;
+    EXPECT_FALSE(f.cut_off);
+    EXPECT_EQ(f.header.id, id);
+    const double state_periods = flown_s * config.state_rate_hz;
+    EXPECT_NEAR(static_cast<double>(f.states.size()), state_periods, 1.0) << id;
+    const double replans = flown_s * config.replan_rate_hz;
+    EXPECT_NEAR(static_cast<double>(f.plans.size()), replans, 1.0) << id;
+    const bool pursuer = id < config.num_pursuers;
+    for (const ReplayPlan& plan : f.plans) {
+      ASSERT_FALSE(plan.own.empty());
+      EXPECT_EQ(plan.evader.empty(), !pursuer);
+      ASSERT_FALSE(plan.path.empty());
+      // the state published at the replan's tick is where the plan starts
+      const auto at =
+          std::lower_bound(f.states.begin(), f.states.end(), plan.t_s - 0.5 / config.state_rate_hz,
+                           [](const ReplayState& s, double t) { return s.t_s < t; });
+      ASSERT_NE(at, f.states.end());
+      EXPECT_LT((plan.path.front() - at->p).norm(), 0.15) << id << " at " << plan.t_s;
+    }
+  }
+  // AND the record is compact: a 120 s run of these five drones stays within a few MB
+  const double projected_mb = static_cast<double>(bytes) * (120.0 / flown_s) / 1e6;
+  EXPECT_LT(projected_mb, 6.0);
+  RecordProperty("replay_mb_per_120s", std::to_string(projected_mb));
+  std::printf("replay: %.2f MB for %d drones over %.1f s (%.2f MB per 120 s)\n",
+              static_cast<double>(bytes) / 1e6, config.num_drones(), flown_s, projected_mb);
+  fs::remove_all(dir);
 }
 
 TEST(ClosedLoopTest, RejectsMismatchedStartAndBadSteps) {

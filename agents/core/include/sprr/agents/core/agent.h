@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "sprr/agents/core/drone_logic.h"
@@ -30,6 +31,7 @@
 #include "sprr/agents/core/messages.h"
 #include "sprr/agents/core/peer_table.h"
 #include "sprr/agents/core/planning_map.h"
+#include "sprr/agents/core/replay.h"
 #include "sprr/dynamics/vehicle.h"
 #include "sprr/planner/local_planner.h"
 
@@ -80,6 +82,10 @@ struct AgentStats {
   int vehicle_faults = 0;
   double min_obstacle_clearance_m = 0.0;  ///< of the model, every control tick
 };
+
+/// The replay file of the drone of `config` in run folder `dir` (run_files.h names it), its
+/// positions relative to the corner of Q. Throws std::runtime_error naming the file.
+std::unique_ptr<ReplayWriter> MakeReplayWriter(const std::string& dir, const AgentConfig& config);
 
 /// The controller's reference at a point of a planned trajectory (yaw held at 0).
 dynamics::Reference ReferenceOf(const planner::TrajectoryState& s);
@@ -132,6 +138,9 @@ class Agent {
   std::vector<PeerEvent> TakeEvents();
   /// The trajectory being flown and its start tick (empty before the first plan).
   const planner::Trajectory& trajectory() const { return flying_; }
+  /// Records every published state and adopted replan into replay (replay.h) from now on;
+  /// null stops. Set it before the flight: the planner thread reads it.
+  void SetReplay(ReplayWriter* replay) { replay_ = replay; }
 
  private:
   /// What a replan starts from, taken on the control thread at its tick.
@@ -165,6 +174,7 @@ class Agent {
     double front_end_ms = 0.0;
     double back_end_ms = 0.0;
     double compute_ms = 0.0;
+    ReplayPlan replay;  ///< filled while recording (SetReplay)
   };
   class BackgroundPlanner;
 
@@ -173,6 +183,8 @@ class Agent {
   /// Decide and plan: touches only logic_, planner_ and the const config and map, so that it
   /// may run on the planner thread.
   void ComputeReplan(const ReplanInput& in, ReplanOutput* out);
+  /// While recording: the replan's regions, goal and path into out->replay (planner thread).
+  void RecordReplan(const ReplanInput& in, ReplanOutput* out) const;
   /// before_ms: the time the input took, for the replan's timing.
   void AdoptReplan(const ReplanInput& in, const ReplanOutput& out, double before_ms);
   void PublishState(std::int64_t tick, std::int64_t epoch_ns);
@@ -216,6 +228,7 @@ class Agent {
   std::uint64_t generation_ = 0;
   ReplanInput input_;  // the control thread's buffers
   ReplanOutput output_;
+  ReplayWriter* replay_ = nullptr;
   std::unique_ptr<BackgroundPlanner> background_;  // last: its thread stops first
 };
 

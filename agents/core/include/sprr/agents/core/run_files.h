@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "sprr/agents/core/validate.h"
+#include "sprr/perception/world.h"
 
 namespace sprr::agents {
 
@@ -35,6 +36,7 @@ std::string DroneReportFile(int id);                        ///< "drone_<K>.json
 std::string DroneStateFile(int id);                         ///< "drone_<K>.csv"
 std::string DroneTimingFile(int id);                        ///< "drone_<K>_timing.csv"
 std::string DroneLogFile(int id);                           ///< "drone_<K>.log"
+std::string DroneReplayFile(int id);                        ///< "drone_<K>_replay.bin" (replay.h)
 
 /// Dropped samples: the total and the count per reason (by ToString(Reject)).
 struct RejectReport {
@@ -125,6 +127,11 @@ void to_json(nlohmann::json& j, const RefereeReport& r);
 bool FromJson(const nlohmann::json& j, RejectReport* r);
 bool FromJson(const nlohmann::json& j, DroneReport* r);
 bool FromJson(const nlohmann::json& j, RefereeReport* r);
+
+/// map_points.csv: the map for plots and replays, every k-th point so that at most
+/// kMaxMapPointsLogged are written. Throws std::runtime_error naming the file.
+inline constexpr std::size_t kMaxMapPointsLogged = 20000;
+void WriteMapPoints(const std::string& path, const perception::PointCloud& points);
 
 /// Writes a report as indented JSON; throws std::runtime_error naming the file on failure.
 void WriteReport(const std::string& path, const nlohmann::json& report);

@@ -33,6 +33,9 @@ struct Batch {
   int threads = 0;                         ///< 0: one per core
   std::string out;
   bool quiet = false;
+  /// >= 0: this trial of every group is also recorded as a run folder a replay opens,
+  /// out/replay/<method>_<policy>_<N>p_<trial>/ (RunBatch's comment).
+  int record_trial = -1;
 };
 
 /// sprr_sim's command line as given; empty lists and unset optionals take the defaults of the
@@ -51,6 +54,7 @@ struct SimArgs {
   std::optional<double> t_limit_s;
   std::string out;
   bool quiet = false;
+  std::optional<int> record_trial;  ///< --record TRIAL
 };
 
 /// A batch and its map from the command line. Throws InputError (config/cli.h) naming the
@@ -61,9 +65,11 @@ struct BatchPlan {
 };
 BatchPlan PlanBatch(const SimArgs& args);
 
-/// Plays the batch on world and writes its files into batch.out. Returns the number of trials
-/// that could not be played (each reported on stderr); throws std::runtime_error when a start
-/// cannot be drawn or the output cannot be written.
+/// Plays the batch on world and writes its files into batch.out. A recorded trial's folder
+/// holds what a drone process run's folder holds for a replay: drone_<K>_replay.bin per drone,
+/// referee.json (the trial's verdict), referee.csv (its 10 Hz series) and map_points.csv. Returns
+/// the number of trials that could not be played (each reported on stderr); throws
+/// std::runtime_error when a start cannot be drawn or the output cannot be written.
 int RunBatch(const Batch& batch, const perception::World& world);
 
 }  // namespace sprr::agents

@@ -19,6 +19,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "sprr/agents/core/mission_config.h"
@@ -30,7 +31,16 @@ namespace sprr::agents {
 /// What a trial records besides its verdict.
 struct TrialOptions {
   bool record_history = true;  ///< TrialResult::history and paths, once per decision period
+  /// Non-empty: every drone's replay record (core/replay.h), drone_<K>_replay.bin in this
+  /// existing folder, as the drones' processes write it into their run folder.
+  std::string replay_dir;
 };
+/// TrialOptions without the history (a batch's trials).
+inline TrialOptions WithoutHistory() {
+  TrialOptions o;
+  o.record_history = false;
+  return o;
+}
 
 struct TrialSample {
   double t_s = 0.0;
