@@ -161,6 +161,8 @@ TEST_F(BadInputTest, CommandLineRangesRefuseNaNAndNonsense) {
       {sim, "--out", out, "--threads", "100000"},
       {sim, "--out", out, "--seed0", "-1"},
       {sim, "--out", out, "--map-seed", "-1"},
+      {sim, "--out", out, "--record", "-1"},
+      {sim, "--out", out, "--trials", "3", "--record", "3"},
       {(BinDir() / "sprr_rogue").string(), "--scenario", "x.yaml", "--rate", "nan"},
       {(BinDir() / "sprr_rogue").string(), "--scenario", "x.yaml", "--duration", "nan"},
       {(BinDir() / "sprr_bench").string(), "--no-such-option"},
@@ -172,6 +174,11 @@ TEST_F(BadInputTest, CommandLineRangesRefuseNaNAndNonsense) {
     EXPECT_LE(o.lines, 3) << o.output;
   }
   EXPECT_FALSE(fs::exists(out)) << "sprr_sim ran";
+  // a trial to record that the batch does not have is named with the trials it has
+  const Outcome record =
+      RunBinary({sim, "--out", out, "--trials", "3", "--record", "3"}, dir_ / "record.log");
+  EXPECT_NE(record.output.find("--record 3: the batch has trials 0..2"), std::string::npos)
+      << record.output;
 }
 
 TEST_F(BadInputTest, BenchEchoAloneEndsOnItsOwn) {
