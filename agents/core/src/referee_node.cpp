@@ -16,9 +16,7 @@ std::optional<double> Finite(double v) {
 
 struct RefereeNode::Logs {
   explicit Logs(const std::string& dir)
-      : series(dir + "/" + kRefereeSeriesFile,
-               "t_s,capture_distance_m,min_pursuer_separation_m,min_obstacle_clearance_m,"
-               "evader_volume_m3,rejected_messages"),
+      : series(dir + "/" + kRefereeSeriesFile, kRefereeSeriesHeader),
         events(dir + "/" + kRefereeEventsFile, "t_s,kind,drone,detail") {}
   CsvLog series;
   CsvLog events;
@@ -146,13 +144,7 @@ RefereeReport RefereeNode::Run() {
   report.missing_at_start = r.missing_at_start;
   report.reason = r.reason;
   report.rejected = RejectReport::Of(link_->Rejected());
-  report.r_capture_m = mission_.r_capture_m;
-  report.r_safe_m = mission_.r_safe_m;
-  report.t_limit_s = mission_.t_limit_s;
-  report.num_pursuers = mission_.num_pursuers;
-  const Box& q = mission_.world;
-  report.world_min_m = {q.min.x(), q.min.y(), q.min.z()};
-  report.world_max_m = {q.max.x(), q.max.y(), q.max.z()};
+  SetMission(mission_, &report);
   report.epoch_ns = referee_.Status().epoch_ns;
   if (logs_) {
     logs_->series.Flush();

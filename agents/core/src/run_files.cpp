@@ -6,6 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "sprr/agents/core/mission_config.h"
+
 namespace sprr::agents {
 namespace {
 
@@ -249,6 +251,16 @@ ReportFile ReadReport(const std::string& path, json* out) {
     return ReportFile::kCutOff;
   }
   return ReportFile::kOk;
+}
+
+void SetMission(const MissionConfig& mission, RefereeReport* report) {
+  report->r_capture_m = mission.r_capture_m;
+  report->r_safe_m = mission.r_safe_m;
+  report->t_limit_s = mission.t_limit_s;
+  report->num_pursuers = mission.num_pursuers;
+  const Box& q = mission.world;
+  report->world_min_m = {q.min.x(), q.min.y(), q.min.z()};
+  report->world_max_m = {q.max.x(), q.max.y(), q.max.z()};
 }
 
 void WriteMapPoints(const std::string& path, const perception::PointCloud& points) {

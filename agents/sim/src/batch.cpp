@@ -92,17 +92,9 @@ void WriteRecordedTrial(const fs::path& dir, const MissionConfig& mission,
   report.min_obstacle_clearance_m = r.min_obstacle_clearance_m;
   if (!r.history.empty()) report.final_capture_distance_m = r.history.back().capture_distance_m;
   report.reason = "sprr_sim trial";
-  report.r_capture_m = mission.r_capture_m;
-  report.r_safe_m = mission.r_safe_m;
-  report.t_limit_s = mission.t_limit_s;
-  report.num_pursuers = mission.num_pursuers;
-  const Box& q = mission.world;
-  report.world_min_m = {q.min.x(), q.min.y(), q.min.z()};
-  report.world_max_m = {q.max.x(), q.max.y(), q.max.z()};
+  SetMission(mission, &report);
   WriteReport((dir / kRefereeReportFile).string(), nlohmann::json(report));
-  CsvLog series((dir / kRefereeSeriesFile).string(),
-                "t_s,capture_distance_m,min_pursuer_separation_m,min_obstacle_clearance_m,"
-                "evader_volume_m3,rejected_messages");
+  CsvLog series((dir / kRefereeSeriesFile).string(), kRefereeSeriesHeader);
   char line[160];
   for (const TrialSample& s : r.history) {
     std::snprintf(line, sizeof(line), "%.6g,%.6g,%.6g,%.6g,%.6g,0", s.t_s, s.capture_distance_m,

@@ -23,6 +23,10 @@ namespace sprr::agents {
 // File names inside a run folder.
 inline constexpr const char* kRefereeReportFile = "referee.json";
 inline constexpr const char* kRefereeSeriesFile = "referee.csv";
+/// referee.csv's columns.
+inline constexpr const char* kRefereeSeriesHeader =
+    "t_s,capture_distance_m,min_pursuer_separation_m,min_obstacle_clearance_m,evader_volume_m3,"
+    "rejected_messages";
 inline constexpr const char* kRefereeEventsFile = "events.csv";
 inline constexpr const char* kMapPointsFile = "map_points.csv";
 inline constexpr const char* kLaunchEventsFile = "launch_events.csv";
@@ -118,6 +122,10 @@ struct RefereeReport {
   std::set<std::string> absent;
   bool Has(const char* key) const { return absent.count(key) == 0; }
 };
+
+struct MissionConfig;  // mission_config.h
+/// The mission's radii, limit, team size and Q into a report.
+void SetMission(const MissionConfig& mission, RefereeReport* report);
 
 void to_json(nlohmann::json& j, const RejectReport& r);
 void to_json(nlohmann::json& j, const PeerEventRecord& e);
