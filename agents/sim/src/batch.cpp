@@ -278,12 +278,10 @@ int RunBatch(const Batch& batch, const perception::World& world) {
       mission.policy = job.policy;
       TrialOptions options;
       const fs::path record_dir = out / "replay" / fs::path(HistoryName(job)).stem();
-      if (job.trial == batch.record_trial) {
-        fs::create_directories(record_dir);
-        options.replay_dir = record_dir.string();
-      }
+      if (job.trial == batch.record_trial) options.replay_dir = record_dir.string();
       const auto t0 = SteadyClock::now();
       try {
+        if (!options.replay_dir.empty()) fs::create_directories(record_dir);
         outcomes[i].result = RunTrial(map, mission, starts[job.start], options);
         if (!options.replay_dir.empty())
           WriteRecordedTrial(record_dir, mission, world, outcomes[i].result);
