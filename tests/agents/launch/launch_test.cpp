@@ -22,6 +22,8 @@
 #include <utility>
 #include <vector>
 
+#include "sprr/agents/core/replay.h"
+#include "sprr/agents/core/run_files.h"
 #include "support/process.h"
 #include "support/repo.h"
 
@@ -150,20 +152,26 @@ class Rogues {
   std::vector<pid_t> pids_;
 };
 
-/// Where a drone was at mission time t, from its own CSV log (the first row at or after t).
-std::optional<Eigen::Vector3d> LoggedPosition(const fs::path& csv, double t) {
+/// Every row of a drone's CSV log as (t, position).
+std::vector<std::pair<double, Eigen::Vector3d>> LoggedPositions(const fs::path& csv) {
+  std::vector<std::pair<double, Eigen::Vector3d>> rows;
   std::ifstream in(csv);
   std::string line;
   std::getline(in, line);  // header: t_s,id,role,x,y,z,...
   while (std::getline(in, line)) {
     std::stringstream row(line);
     std::string t_s, id, role, x, y, z;
-    if (!std::getline(row, t_s, ',') || !std::getline(row, id, ',') ||
-        !std::getline(row, role, ',') || !std::getline(row, x, ',') || !std::getline(row, y, ',') ||
-        !std::getline(row, z, ','))
-      continue;
-    if (std::stod(t_s) >= t) return Eigen::Vector3d(std::stod(x), std::stod(y), std::stod(z));
+    if (std::getline(row, t_s, ',') && std::getline(row, id, ',') && std::getline(row, role, ',') &&
+        std::getline(row, x, ',') && std::getline(row, y, ',') && std::getline(row, z, ','))
+      rows.emplace_back(std::stod(t_s), Eigen::Vector3d(std::stod(x), std::stod(y), std::stod(z)));
   }
+  return rows;
+}
+
+/// Where a drone was at mission time t, from its own CSV log (the first row at or after t).
+std::optional<Eigen::Vector3d> LoggedPosition(const fs::path& csv, double t) {
+  for (const auto& [t_s, p] : LoggedPositions(csv))
+    if (t_s >= t) return p;
   return std::nullopt;
 }
 
@@ -221,6 +229,24 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
   }
   for (const char* f : {"referee.csv", "events.csv", "scenario.yaml", "launch_events.csv"})
     EXPECT_TRUE(fs::exists(run.dir / f)) << f;
+  // AND each drone's replay record agrees with its own logs: a state frame for every row of
+  // its CSV log, at the same instant and within the replay's millimetre, and a plan for every
+  // replan its report counts
+  for (int id = 0; id < 5; ++id) {
+    ReplayFile replay;
+    std::string error;
+    ASSERT_TRUE(ReadReplay((run.dir / DroneReplayFile(id)).string(), &replay, &error)) << error;
+    EXPECT_FALSE(replay.cut_off) << id;
+    const auto rows = LoggedPositions(run.dir / DroneStateFile(id));
+    ASSERT_EQ(replay.states.size(), rows.size()) << id;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      ASSERT_NEAR(replay.states[i].t_s, rows[i].first, 1e-3) << id << " row " << i;
+      ASSERT_LE((replay.states[i].p - rows[i].second).cwiseAbs().maxCoeff(), 1e-3)
+          << id << " row " << i;
+    }
+    const nlohmann::json report = nlohmann::json::parse(ReadFile(run.dir / DroneReportFile(id)));
+    EXPECT_EQ(static_cast<int>(replay.plans.size()), report.value("replans", -1)) << id;
+  }
 }
 
 TEST(LaunchTest, LateDroneJoinsInFlightAndMalformedSamplesAreDroppedAndCounted) {
