@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages this project builds and runs with, and only those that are
-# missing. Idempotent: a second run installs nothing. Uses sudo when not run as root.
+# missing, then the replay viewer's npm packages from their committed lock file
+# (deploy/viewer/npm-ci.sh). Idempotent: a second run installs nothing. Uses sudo when not run as
+# root.
 set -euo pipefail
 
 packages=(
@@ -19,7 +21,13 @@ packages=(
   nftables               # partition and loss faults inside those namespaces
   clang libclang-rt-14-dev  # libFuzzer and the sanitizers of the fuzz targets (deploy/fuzz.sh)
   clang-tidy             # deploy/lint.sh
+  chromium               # the replay viewer's browser tests (headless, puppeteer-core)
 )
+# Node.js and npm build the replay viewer and export MCAP (deploy/view.sh, export-mcap.sh).
+# A machine that already has a node with npm (a newer one, say) keeps it; else Debian's.
+if ! command -v npm >/dev/null || ! command -v node >/dev/null; then
+  packages+=(nodejs npm)
+fi
 
 missing=()
 for p in "${packages[@]}"; do
@@ -29,7 +37,7 @@ done
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#packages[@]} packages present"
-  exit 0
+  exec "$(dirname "$0")/viewer/npm-ci.sh"
 fi
 
 sudo_cmd=()
@@ -43,3 +51,4 @@ echo "install-deps: installing ${missing[*]}"
 "${sudo_cmd[@]}" apt-get update -qq
 # env inside sudo: sudo resets the environment.
 "${sudo_cmd[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"
+"$(dirname "$0")/viewer/npm-ci.sh"

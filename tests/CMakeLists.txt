@@ -72,3 +72,19 @@ add_test(NAME outside_drone_mission
                  --work ${CMAKE_CURRENT_BINARY_DIR}/outside_drone)
 set_tests_properties(outside_drone_mission PROPERTIES LABELS outside_drone_slow TIMEOUT 900
                      RUN_SERIAL TRUE)
+
+# The replay viewer (deploy/view.sh, deploy/export-mcap.sh) on real runs made by the test, in
+# Debian's headless Chromium with puppeteer-core and read back with @mcap/core (Node.js; the
+# packages of deploy/viewer/package-lock.json, which install-deps.sh installs). -L viewer runs
+# both; the launched run is real time, so -LE slow skips it.
+find_program(SPRR_NODE node REQUIRED)
+add_test(NAME viewer_sim_runs
+         COMMAND ${SPRR_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.mjs --kind sim
+                 --bin $<TARGET_FILE_DIR:sprr_sim> --out ${CMAKE_CURRENT_BINARY_DIR}/viewer_sim)
+set_tests_properties(viewer_sim_runs PROPERTIES LABELS viewer TIMEOUT 600)
+add_test(NAME viewer_launched_run
+         COMMAND ${SPRR_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.mjs --kind launch
+                 --bin $<TARGET_FILE_DIR:sprr_launch>
+                 --out ${CMAKE_CURRENT_BINARY_DIR}/viewer_launch)
+set_tests_properties(viewer_launched_run PROPERTIES LABELS viewer_slow TIMEOUT 900
+                     RUN_SERIAL TRUE)
