@@ -88,6 +88,7 @@ void WriteRecordedTrial(const fs::path& dir, const MissionConfig& mission,
   report.phase = ToString(r.captured ? MissionPhase::kCaptured : MissionPhase::kTimeout);
   report.captured = r.captured;
   report.capture_time_s = r.capture_time_s;
+  report.captured_by = r.captured_by;
   report.min_pursuer_separation_m = r.min_pursuer_separation_m;
   report.min_obstacle_clearance_m = r.min_obstacle_clearance_m;
   if (!r.history.empty()) report.final_capture_distance_m = r.history.back().capture_distance_m;

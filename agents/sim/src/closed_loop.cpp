@@ -52,6 +52,7 @@ class Recorder {
     }
     result_->capture_time_s = t;
     result_->captured = captured;
+    result_->captured_by = captured ? m.closest_pursuer : -1;
     return captured;
   }
 

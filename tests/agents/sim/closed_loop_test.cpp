@@ -37,6 +37,12 @@ TEST(ClosedLoopTest, HistoryRecordsEveryStepAndStepsRespectSpeed) {
   EXPECT_DOUBLE_EQ(r.history.back().t_s, r.capture_time_s);
   if (r.captured) {
     EXPECT_LT(r.history.back().capture_distance_m, config.r_capture_m);
+    // The pursuer it names is the one within r_c of the evader at the end.
+    ASSERT_GE(r.captured_by, 0);
+    ASSERT_LT(r.captured_by, config.num_pursuers);
+    EXPECT_LT(
+        (r.paths[static_cast<std::size_t>(r.captured_by)].back() - r.paths.back().back()).norm(),
+        config.r_capture_m);
   }
 }
 
@@ -86,6 +92,7 @@ TEST(ClosedLoopTest, TrajectoryFidelityFollowsCheckedTrajectories) {
 std::vector<double> Fingerprint(const TrialResult& r) {
   std::vector<double> f = {r.captured ? 1.0 : 0.0,
                            r.capture_time_s,
+                           static_cast<double>(r.captured_by),
                            r.min_pursuer_separation_m,
                            r.min_obstacle_clearance_m,
                            static_cast<double>(r.steps),

@@ -53,6 +53,7 @@ struct TrialSample {
 struct TrialResult {
   bool captured = false;
   double capture_time_s = 0.0;  ///< time of capture, or of the end of the trial
+  int captured_by = -1;         ///< the pursuer within r_c at the capture, -1 if none
   double min_pursuer_separation_m = 0.0;
   double min_obstacle_clearance_m = 0.0;
   int steps = 0;
