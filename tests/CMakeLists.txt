@@ -75,9 +75,12 @@ set_tests_properties(outside_drone_mission PROPERTIES LABELS outside_drone_slow 
 
 # The replay viewer (deploy/view.sh, deploy/export-mcap.sh) on real runs made by the test, in
 # Debian's headless Chromium with puppeteer-core and read back with @mcap/core (Node.js; the
-# packages of deploy/viewer/package-lock.json, which install-deps.sh installs). -L viewer runs
-# both; the launched run is real time, so -LE slow skips it.
+# packages of deploy/viewer/package-lock.json, which install-deps.sh installs), and the viewer's
+# reader and run model on records written byte by byte. -L viewer runs them; the launched run is
+# real time, so -LE slow skips it.
 find_program(SPRR_NODE node REQUIRED)
+add_test(NAME viewer_run_model COMMAND ${SPRR_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/run_model_test.mjs)
+set_tests_properties(viewer_run_model PROPERTIES LABELS viewer TIMEOUT 60)
 add_test(NAME viewer_sim_runs
          COMMAND ${SPRR_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.mjs --kind sim
                  --bin $<TARGET_FILE_DIR:sprr_sim> --out ${CMAKE_CURRENT_BINARY_DIR}/viewer_sim)

@@ -344,7 +344,7 @@ class Viewer {
         view.body.quaternion.set(q[4 * k + 1], q[4 * k + 2], q[4 * k + 3], q[4 * k]);
         this.healthCells[i].textContent = HEALTH[d.states.health[k]] ?? '?';
       } else {
-        this.healthCells[i].textContent = t < d.states.t[0] ? 'not started' : 'gone';
+        this.healthCells[i].textContent = t < d.states.t[0] ? 'not started' : 'no state';
       }
       const k = run.stateIndexAt(d, t);
       view.trail.geometry.setDrawRange(0, k + 1);
@@ -432,6 +432,7 @@ function start(files) {
   viewer.rCapture = run.rCapture;
   viewer.pixelStats = () => pixelStats(v.renderer.domElement);
   $('message').classList.add('hidden');
+  $('picker').remove();  // one run per page: reload to open another
   const loop = (now) => {
     v.frame(now);
     if (!viewer.ready) {

@@ -98,7 +98,8 @@ export function cutOffNote(run) {
   return cut.length ? ` (cut off at the end, last frame dropped: ${cut.join(', ')})` : '';
 }
 
-// How long after its last state a drone still counts as present (a killed drone disappears).
+// How long after a state a drone without a newer one still counts as present: a killed drone
+// disappears, a frozen one disappears until its states resume.
 const GONE_AFTER_S = 1.0;
 
 export class Run {
@@ -121,17 +122,19 @@ export class Run {
   }
 
   // A drone's position at time t: between two states the cubic that matches both positions and
-  // velocities; after its last state, that state's velocity for at most one state period (the
-  // record's last state can be a few ms before the run's end). null before its first state or
-  // once it is gone.
+  // velocities; after its last state, or before a gap in its states (a frozen or cut-off
+  // drone), that state's velocity for at most one state period (the record's last state can
+  // be a few ms before the run's end). null before its first state and from GONE_AFTER_S after
+  // a state with no next one in that time.
   positionAt(drone, t, out = [0, 0, 0]) {
     const s = drone.states;
-    if (s.n === 0 || t < s.t[0] || t > s.t[s.n - 1] + GONE_AFTER_S) return null;
+    if (s.n === 0 || t < s.t[0]) return null;
     const k = lastAtOrBefore(s.t, t, s.n);
     const p = s.p;
     const v = s.v;
-    if (k >= s.n - 1) {
-      const period = s.n > 1 ? s.t[k] - s.t[k - 1] : 0;
+    if (k >= s.n - 1 || s.t[k + 1] - s.t[k] > GONE_AFTER_S) {
+      if (t > s.t[k] + GONE_AFTER_S) return null;
+      const period = k > 0 ? s.t[k] - s.t[k - 1] : 0;
       const dt = Math.min(t - s.t[k], period);
       for (let i = 0; i < 3; ++i) out[i] = p[3 * k + i] + dt * v[3 * k + i];
       return out;
