@@ -1,11 +1,14 @@
 #include "sprr/agents/core/clock.h"
 
+#include <pthread.h>
+#include <sched.h>
 #include <time.h>
 
 #include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <cstring>
 #include <limits>
 
 namespace sprr::agents {
@@ -43,6 +46,17 @@ double ProcessCpuSeconds() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+bool SetRealtimePriority(int priority, std::string* error) {
+  sched_param param{};
+  param.sched_priority = priority;
+  const int code =
+      pthread_setschedparam(pthread_self(), priority > 0 ? SCHED_FIFO : SCHED_OTHER, &param);
+  if (code == 0) return true;
+  *error =
+      std::string("SCHED_FIFO priority ") + std::to_string(priority) + ": " + std::strerror(code);
+  return false;
 }
 
 void SystemClock::SleepUntilNs(std::int64_t wall_ns) {

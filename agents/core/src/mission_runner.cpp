@@ -163,10 +163,14 @@ FlightResult MissionRunner::Run() {
   } else {
     const std::int64_t epoch = mission->epoch_ns;
     const std::int64_t dt_ns = SecondsToNs(config.control_dt_s);
+    // Tick k is due at tick0 + k dt: the mission's grid shifted by this drone's phase.
+    const std::int64_t tick0 =
+        epoch + static_cast<std::int64_t>(std::clamp(options_.tick_phase, 0.0, 1.0) *
+                                          static_cast<double>(dt_ns));
     std::int64_t tick = 0;
     const std::int64_t now0 = clock.NowNs();
-    if (now0 > epoch) {
-      tick = (now0 - epoch + dt_ns - 1) / dt_ns;
+    if (now0 > tick0) {
+      tick = (now0 - tick0 + dt_ns - 1) / dt_ns;
       agent.Reset(tick);
       report.joined_late = true;
       Say("joining the mission in flight at t = %.2f s",
@@ -177,6 +181,13 @@ FlightResult MissionRunner::Run() {
     while (!stop() && clock.NowNs() < epoch && clock.NowNs() - wait_start_ns < wait_limit_ns) {
       agent.PublishWaiting(clock.NowNs());
       clock.SleepUntilNs(std::min(epoch, clock.NowNs() + wait_period_ns));
+    }
+    if (options_.control_priority > 0) {
+      std::string error;
+      if (SetRealtimePriority(options_.control_priority, &error))
+        report.control_priority = options_.control_priority;
+      else
+        Say("control loop normally scheduled: %s", error.c_str());
     }
     const double cpu0 = ProcessCpuSeconds();
     const std::int64_t wall0 = clock.NowNs();
@@ -196,15 +207,15 @@ FlightResult MissionRunner::Run() {
         report.exit_reason = "interrupted";
         break;
       }
-      clock.SleepUntilNs(epoch + tick * dt_ns);
+      clock.SleepUntilNs(tick0 + tick * dt_ns);
       // A process frozen (SIGSTOP) or starved for longer than the lost limit does not replay
       // the ticks it missed: its peers have dropped it meanwhile. It resumes at the current
       // tick, hovering where it was, and says so.
-      const std::int64_t due_ns = epoch + tick * dt_ns;
+      const std::int64_t due_ns = tick0 + tick * dt_ns;
       const std::int64_t behind_ns = clock.NowNs() - due_ns;
       control_deadlines.Record(NsToSeconds(behind_ns));
       if (behind_ns > lost_ns) {
-        const std::int64_t now_tick = (clock.NowNs() - epoch) / dt_ns;
+        const std::int64_t now_tick = (clock.NowNs() - tick0) / dt_ns;
         const double t_now_s = static_cast<double>(now_tick) * config.control_dt_s;
         Say("t = %.2f s: resumed %.2f s behind the mission clock; hovering", t_now_s,
             NsToSeconds(behind_ns));
@@ -215,20 +226,24 @@ FlightResult MissionRunner::Run() {
         if (options_.rejoin_network_after_s > 0.0 &&
             NsToSeconds(behind_ns) > options_.rejoin_network_after_s) {
           Say("t = %.2f s: rejoining the network (dropped by the peers meanwhile)", t_now_s);
+          // The new participant's threads would inherit this thread's real-time priority.
+          std::string error;
+          if (report.control_priority > 0) SetRealtimePriority(0, &error);
           exchange_->Rejoin();
+          if (report.control_priority > 0) SetRealtimePriority(report.control_priority, &error);
         }
       }
       const std::size_t replans_before = agent.timing().size();
       agent.Tick(tick, epoch);
       // After a resume the tick is the current one: what is late is this tick's own work.
       const double done_late_s =
-          NsToSeconds(clock.NowNs() - std::max(due_ns, epoch + tick * dt_ns));
+          NsToSeconds(clock.NowNs() - std::max(due_ns, tick0 + tick * dt_ns));
       if (agent.published_state()) state_deadlines.Record(done_late_s);
       // A replan is due at its own tick, however many ticks later the planner thread
       // handed it back.
       if (agent.timing().size() > replans_before)
         replan_deadlines.Record(
-            NsToSeconds(clock.NowNs() - StampNs(epoch, agent.timing().back().t_s)));
+            NsToSeconds(clock.NowNs() - StampNs(tick0, agent.timing().back().t_s)));
       const double t_s = static_cast<double>(tick) * config.control_dt_s;
       if (agent.published_state()) {
         if (logs_ != nullptr) logs_->State(agent, t_s);

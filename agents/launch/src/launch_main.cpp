@@ -64,6 +64,10 @@ int main(int argc, char** argv) {
                  "security: on only: an existing PKI folder (deploy/security/make-pki.sh), e.g. "
                  "the one shared by several machines; default a fresh one in DIR/pki")
       ->check(CLI::ExistingDirectory);
+  app.add_option("--control-priority", args.control_priority,
+                 "every drone's SCHED_FIFO control-loop priority, 1..99, 0 for the normal "
+                 "scheduler (default: sprr_agent's, 20)")
+      ->check(CLI::Range(0, 99));
   app.footer(kFooter);
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();

@@ -25,6 +25,7 @@
 #include <optional>
 #include <sstream>
 #include <system_error>
+#include <thread>
 
 #include "sprr/agents/config/cli.h"
 #include "sprr/agents/core/run_files.h"
@@ -178,7 +179,8 @@ void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::pat
       << Fixed(v.replan_p99_ms, 2, " ms") << "\n";
   out << "  missed deadlines        control " << v.missed_control << ", state " << v.missed_state
       << ", replan " << v.missed_replan << " (control p99 late "
-      << Fixed(v.control_p99_late_ms, 2, " ms") << ")\n";
+      << Fixed(v.control_p99_late_ms, 2, " ms") << "; control loop SCHED_FIFO on "
+      << v.realtime_drones << " of " << v.cpu_percent_by_drone.size() << " drones)\n";
   out << "  CPU per drone           mean " << Fixed(v.mean_cpu_percent, 1, " %") << " (";
   for (std::size_t k = 0; k < v.cpu_percent_by_drone.size(); ++k)
     out << (k == 0 ? "" : ", ") << k << ": " << Fixed(v.cpu_percent_by_drone[k], 1);
@@ -633,6 +635,19 @@ void Launcher::ApplyNetworkFault(const Scheduled& due, double t) {
   applied_faults_.push_back(record);
 }
 
+int ControlPriorityFor(const Scenario& scenario, int asked, bool quiet) {
+  if (asked >= 0) return asked;
+  int drones = 0;
+  for (int k = 0; k < scenario.num_drones(); ++k) drones += scenario.IsExternal(k) ? 0 : 1;
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  if (drones <= kMaxRealtimeDronesPerCore * cores) return -1;
+  if (!quiet)
+    std::cout << "sprr_launch: " << drones << " drones on " << cores
+              << " cores: control loops normally scheduled (real-time ones would starve the "
+                 "middleware; --control-priority N forces it)\n";
+  return 0;
+}
+
 std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenario_file,
                                 const fs::path& bin_dir, const fs::path& run_dir, int domain,
                                 bool quiet, const HostNetwork* hosts, const fs::path& pki) {
@@ -930,9 +945,13 @@ int LaunchRun(const LaunchArgs& args) {
       return kExitBadInput;
     }
   }
+  const int control_priority = ControlPriorityFor(scenario, args.control_priority, args.quiet);
   for (Child& c : PlanChildren(scenario, scenario_file, bin_dir, run_dir, domain, args.quiet,
-                               hosts ? &*hosts : nullptr, pki))
+                               hosts ? &*hosts : nullptr, pki)) {
+    if (c.drone >= 0 && control_priority >= 0)
+      c.argv.insert(c.argv.end(), {"--control-priority", std::to_string(control_priority)});
     launcher->Add(std::move(c));
+  }
   if (!scenario.external.empty()) {
     try {
       WriteExternalFile(scenario, start, world, domain, run_dir, pki);

@@ -339,6 +339,7 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
           total.max_late_ms = std::max(total.max_late_ms, d.max_late_ms);
         }
       }
+      if (report.Has("control_priority") && report.control_priority > 0) ++view.realtime_drones;
       if (report.Has("cpu_percent")) {
         cpu_by_drone[key] = report.cpu_percent;
         cpu_values.push_back(report.cpu_percent);
@@ -420,6 +421,7 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
                              {"p99_late_ms_max", total.p99_late_ms},
                              {"max_late_ms", total.max_late_ms}};
   s["deadlines"] = deadline_totals;
+  s["realtime_control_drones"] = view.realtime_drones;
   s["deadlines_by_drone"] = deadlines_by_drone;
   view.missed_control = deadlines["control"].missed;
   view.missed_state = deadlines["state"].missed;

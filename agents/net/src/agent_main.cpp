@@ -3,6 +3,7 @@
 // system clock (core/mission_runner.h), its logs and report in --out.
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -17,7 +18,8 @@ namespace sprr::agents {
 namespace {
 
 int Run(int id, const std::string& role, const std::string& scenario_path, int domain_arg,
-        const std::string& out, double clock_offset_ms, const std::string& pki) {
+        const std::string& out, double clock_offset_ms, const std::string& pki,
+        int control_priority) {
   SetClockOffsetNs(SecondsToNs(clock_offset_ms * 1e-3));
   if (!out.empty()) CheckOutputFolder("--out", out);
   const Scenario scenario = LoadScenario(scenario_path);
@@ -53,6 +55,9 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
               p0.x(), p0.y(), p0.z(), domain);
   std::fflush(stdout);
   RunnerOptions options = RunnerOptionsFor(scenario.mission, name);
+  options.control_priority = control_priority;
+  // Spread over the period by id (the golden ratio's fraction: even for any team size).
+  options.tick_phase = std::fmod(0.6180339887 * id, 1.0);
   // Half the lease: the peers may drop it a little before a full lease (announcements come
   // every announcement_period_s), and a rejoin it did not need costs only a new handshake.
   options.rejoin_network_after_s = 0.5 * scenario.network.participant_lease_s;
@@ -74,7 +79,7 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
 
 int main(int argc, char** argv) {
   namespace agents = sprr::agents;
-  int id = -1, domain = -1;
+  int id = -1, domain = -1, control_priority = agents::kDefaultControlPriority;
   double clock_offset_ms = 0.0;
   std::string role, scenario, out, pki;
   CLI::App app{
@@ -92,9 +97,13 @@ int main(int argc, char** argv) {
                  "fault campaigns only: run this process's clock this far off the host's")
       ->check(agents::FiniteRange(-10000.0, 10000.0));
   agents::AddPkiOption(app, &pki);
+  app.add_option("--control-priority", control_priority,
+                 "SCHED_FIFO priority of the control loop, 1..99, 0 for the normal scheduler "
+                 "(default 20; without CAP_SYS_NICE the drone says so and flies normally)")
+      ->check(CLI::Range(0, 99));
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();
   return agents::RunTool("sprr_agent (drone " + std::to_string(id) + ")", [&] {
-    return agents::Run(id, role, scenario, domain, out, clock_offset_ms, pki);
+    return agents::Run(id, role, scenario, domain, out, clock_offset_ms, pki, control_priority);
   });
 }

@@ -5,10 +5,12 @@
 #include "sprr/agents/core/mission_runner.h"
 
 #include <gtest/gtest.h>
+#include <sched.h>
 
 #include <cmath>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "sprr/agents/core/mission_config.h"
@@ -56,9 +58,10 @@ struct Drone {
   Agent agent{AgentConfigFor(mission, 0, Eigen::Vector3d(5, 5, 2)), &map, &exchange};
   bool stop = false;
 
-  FlightResult Fly() {
+  FlightResult Fly(int control_priority = 0) {
     RunnerOptions options = RunnerOptionsFor(mission, "drone 0");
     options.out = nullptr;
+    options.control_priority = control_priority;
     options.stop = [this] { return stop; };
     return MissionRunner(&agent, &exchange, &clock, options).Run();
   }
@@ -277,6 +280,53 @@ TEST(MissionRunnerTest, AStopRequestEndsTheFlight) {
   EXPECT_EQ(r.exit_code, kExitMissionOver);
   EXPECT_EQ(r.report.exit_reason, "interrupted");
   EXPECT_EQ(d.exchange.states.back().health, Health::kDone);
+}
+
+// The flight's loop runs under SCHED_FIFO when asked (on its own thread here, so that the test
+// runner keeps its scheduling), and the report says at which priority; where the process may
+// not, the report says 0 and the drone flies on.
+TEST(MissionRunnerTest, FliesItsControlLoopAtTheRealTimePriorityAskedFor) {
+  Drone d;
+  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+  int policy_in_flight = -1;
+  d.clock.on_advance = [&](std::int64_t now) {
+    d.exchange.mission = Status(MissionPhase::kRunning, epoch, now);
+    if (now >= epoch) policy_in_flight = sched_getscheduler(0);
+    if (now >= epoch + kNsPerS / 10) d.stop = true;
+  };
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  FlightResult r;
+  std::thread flight([&] { r = d.Fly(3); });
+  flight.join();
+  std::string error;
+  std::thread probe([&] {
+    if (!SetRealtimePriority(1, &error)) return;
+    SetRealtimePriority(0, &error);
+  });
+  probe.join();
+  if (!error.empty()) {
+    EXPECT_EQ(r.report.control_priority, 0);
+    EXPECT_NE(policy_in_flight, SCHED_FIFO);
+    GTEST_SKIP() << "this process may not use SCHED_FIFO (" << error << ")";
+  }
+  EXPECT_EQ(r.report.control_priority, 3);
+  EXPECT_EQ(policy_in_flight, SCHED_FIFO);
+  EXPECT_EQ(r.report.exit_reason, "interrupted");
+}
+
+TEST(MissionRunnerTest, NormalScheduleWhenNoPriorityIsAsked) {
+  Drone d;
+  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+  int policy_in_flight = -1;
+  d.clock.on_advance = [&](std::int64_t now) {
+    d.exchange.mission = Status(MissionPhase::kRunning, epoch, now);
+    if (now >= epoch) policy_in_flight = sched_getscheduler(0);
+    if (now >= epoch + kNsPerS / 10) d.stop = true;
+  };
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  const FlightResult r = d.Fly();
+  EXPECT_EQ(r.report.control_priority, 0);
+  EXPECT_EQ(policy_in_flight, SCHED_OTHER);
 }
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "sprr/agents/core/run_files.h"
@@ -228,6 +229,25 @@ TEST(LauncherTest, AClockOffsetFaultIsTheDronesCommandLineFromItsStart) {
   ASSERT_EQ(f.launcher->Faults().size(), 1u);
   EXPECT_EQ(f.launcher->Faults()[0].action, "clock_offset");
   EXPECT_TRUE(f.processes.signals.empty());
+}
+
+TEST(LauncherTest, ControlLoopsAreRealTimeUnlessTooManyDronesShareTheHost) {
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  Scenario s;
+  // A few drones a core: sprr_agent's default (real time) stands; an explicit choice always.
+  s.mission.num_pursuers = 1;
+  EXPECT_EQ(ControlPriorityFor(s, -1, true), -1);
+  EXPECT_EQ(ControlPriorityFor(s, 7, true), 7);
+  EXPECT_EQ(ControlPriorityFor(s, 0, true), 0);
+  // More than kMaxRealtimeDronesPerCore drones a core on this host: normally scheduled.
+  if (kMaxRealtimeDronesPerCore * cores + 1 > kMaxPursuers + 1)
+    GTEST_SKIP() << cores << " cores take any team in real time";
+  s.mission.num_pursuers = kMaxRealtimeDronesPerCore * cores;  // + the evader
+  EXPECT_EQ(ControlPriorityFor(s, -1, true), 0);
+  EXPECT_EQ(ControlPriorityFor(s, 20, true), 20);
+  // Drones an outside program flies do not run on this host.
+  s.external = {0};
+  EXPECT_EQ(ControlPriorityFor(s, -1, true), -1);
 }
 
 TEST(LauncherTest, TellsACrashFromAnExitWithAReason) {

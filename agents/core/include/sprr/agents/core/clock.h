@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
 
 namespace sprr::agents {
 
@@ -28,6 +29,11 @@ std::int64_t SystemNowNs();
 void SetClockOffsetNs(std::int64_t offset_ns);
 /// CPU time of the whole process (every thread), seconds.
 double ProcessCpuSeconds();
+/// Puts the calling thread under SCHED_FIFO at `priority` (1..99), so that it preempts every
+/// normally scheduled thread of the host when it wakes: a flight controller's loop; 0 puts it
+/// back under the normal scheduler. Threads it starts afterwards inherit it. False with *error
+/// saying why (no CAP_SYS_NICE, say): the thread keeps its scheduling.
+bool SetRealtimePriority(int priority, std::string* error);
 
 /// What a life cycle reads the time from and sleeps on.
 class Clock {

@@ -52,6 +52,9 @@ class DroneLogs {
 
 /// The default RunnerOptions::wait_publish_period_s: ten ready states a second.
 inline constexpr double kWaitPublishPeriodS = 0.1;
+/// sprr_agent's default SCHED_FIFO priority of its control loop (RunnerOptions): above the
+/// normal scheduler, well below the kernel's own threads (50 for interrupt threads).
+inline constexpr int kDefaultControlPriority = 20;
 
 struct RunnerOptions {
   std::string name = "drone";  ///< prefix of progress lines
@@ -71,6 +74,16 @@ struct RunnerOptions {
   /// slower than in flight, so that a large team's authentication and discovery are not
   /// drowned in state samples nobody needs yet; within half the liveliness lease (agent_main).
   double wait_publish_period_s = kWaitPublishPeriodS;
+  /// > 0: the flight's loop (this thread: control, state, adopting replans; not the planner
+  /// thread, which the Agent started before) runs under SCHED_FIFO at this priority, so that
+  /// neither its own planner nor other processes on the host delay a control tick. Where the
+  /// process may not (no CAP_SYS_NICE) it says so once and flies on normally scheduled.
+  int control_priority = 0;
+  /// Where in its period this drone's control tick falls, as a fraction of the period in
+  /// [0, 1): tick k runs at epoch + (k + tick_phase) dt. Drones that share a computer spread
+  /// their ticks over the period (sprr_agent: by id) instead of all waking at once, which on a
+  /// small computer queues the last ones behind the others. Mission time is unchanged.
+  double tick_phase = 0.0;
   std::FILE* out = stdout;  ///< progress lines; null for none
   /// Polled once per tick and while waiting; a true ends the mission for this drone.
   std::function<bool()> stop = StopRequested;

@@ -169,6 +169,16 @@ std::filesystem::path PreparePki(const Scenario& scenario, const std::filesystem
                                  const std::filesystem::path& run_dir,
                                  const std::filesystem::path& make_pki, CommandRunner* commands);
 
+/// Drones per core of this host above which sprr_launch runs the control loops normally
+/// scheduled: on 2 cores, 17 drones with SCHED_FIFO control loops missed 77-92 control ticks
+/// instead of 9,217; 32 saturate the host (6 % of a core each), and real-time control loops then
+/// starve the middleware's threads (leases expire, Fast DDS aborted in 1 of 32 processes).
+inline constexpr int kMaxRealtimeDronesPerCore = 10;
+/// The --control-priority every drone of the scenario gets: `asked` if >= 0; else -1
+/// (sprr_agent's default) unless more than kMaxRealtimeDronesPerCore drones per core share this
+/// host, then 0 (normally scheduled), said on stdout unless quiet.
+int ControlPriorityFor(const Scenario& scenario, int asked, bool quiet);
+
 /// sprr_launch's command line.
 struct LaunchArgs {
   std::string scenario;
@@ -179,6 +189,9 @@ struct LaunchArgs {
   /// security: on only: an existing PKI folder (make-pki.sh); default a fresh one in the run
   /// folder.
   std::string pki;
+  /// >= 0: every drone's --control-priority (sprr_agent; 0 the normal scheduler); -1 leaves
+  /// sprr_agent's default.
+  int control_priority = -1;
 };
 
 /// The whole run: load and check everything the processes will load (a bad map, start or
