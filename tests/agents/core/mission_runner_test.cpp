@@ -282,51 +282,49 @@ TEST(MissionRunnerTest, AStopRequestEndsTheFlight) {
   EXPECT_EQ(d.exchange.states.back().health, Health::kDone);
 }
 
-// The flight's loop runs under SCHED_FIFO when asked (on its own thread here, so that the test
-// runner keeps its scheduling), and the report says at which priority; where the process may
-// not, the report says 0 and the drone flies on.
-TEST(MissionRunnerTest, FliesItsControlLoopAtTheRealTimePriorityAskedFor) {
+// A tenth of a second of flight on its own thread (so that the test runner keeps its
+// scheduling), asking for control_priority; *policy is the flight thread's scheduling policy
+// once the mission time has started.
+FlightResult FlyATenthOfASecond(int control_priority, int* policy) {
   Drone d;
   const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
-  int policy_in_flight = -1;
   d.clock.on_advance = [&](std::int64_t now) {
     d.exchange.mission = Status(MissionPhase::kRunning, epoch, now);
-    if (now >= epoch) policy_in_flight = sched_getscheduler(0);
+    if (now >= epoch) *policy = sched_getscheduler(0);
     if (now >= epoch + kNsPerS / 10) d.stop = true;
   };
   d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
   FlightResult r;
-  std::thread flight([&] { r = d.Fly(3); });
+  std::thread flight([&] { r = d.Fly(control_priority); });
   flight.join();
+  return r;
+}
+
+// The flight's loop runs under SCHED_FIFO when asked, and the report says at which priority;
+// where the process may not, the report says 0 and the drone flies on.
+TEST(MissionRunnerTest, FliesItsControlLoopAtTheRealTimePriorityAskedFor) {
+  int policy = -1;
+  const FlightResult r = FlyATenthOfASecond(3, &policy);
   std::string error;
   std::thread probe([&] {
-    if (!SetRealtimePriority(1, &error)) return;
-    SetRealtimePriority(0, &error);
+    if (SetRealtimePriority(1, &error)) SetRealtimePriority(0, &error);
   });
   probe.join();
   if (!error.empty()) {
     EXPECT_EQ(r.report.control_priority, 0);
-    EXPECT_NE(policy_in_flight, SCHED_FIFO);
+    EXPECT_NE(policy, SCHED_FIFO);
     GTEST_SKIP() << "this process may not use SCHED_FIFO (" << error << ")";
   }
   EXPECT_EQ(r.report.control_priority, 3);
-  EXPECT_EQ(policy_in_flight, SCHED_FIFO);
+  EXPECT_EQ(policy, SCHED_FIFO);
   EXPECT_EQ(r.report.exit_reason, "interrupted");
 }
 
 TEST(MissionRunnerTest, NormalScheduleWhenNoPriorityIsAsked) {
-  Drone d;
-  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
-  int policy_in_flight = -1;
-  d.clock.on_advance = [&](std::int64_t now) {
-    d.exchange.mission = Status(MissionPhase::kRunning, epoch, now);
-    if (now >= epoch) policy_in_flight = sched_getscheduler(0);
-    if (now >= epoch + kNsPerS / 10) d.stop = true;
-  };
-  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
-  const FlightResult r = d.Fly();
+  int policy = -1;
+  const FlightResult r = FlyATenthOfASecond(0, &policy);
   EXPECT_EQ(r.report.control_priority, 0);
-  EXPECT_EQ(policy_in_flight, SCHED_OTHER);
+  EXPECT_EQ(policy, SCHED_OTHER);
 }
 
 }  // namespace
