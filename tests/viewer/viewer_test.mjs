@@ -188,6 +188,15 @@ async function checkPage(browser, r, result) {
     await page.screenshot({ path: close });
     check(fs.statSync(close).size > 20000, `${r.name}: and following the evader: ${close}`);
     await page.select('#camera', 'box');
+    // The evader's region as pursuer 0 built it (its record keeps it), then its own again.
+    const faces = () => page.$eval('#evader-view', (e) => Number(e.dataset.faces));
+    const own = await faces();
+    await page.select('#evader-view', '0');
+    await frames(page);
+    const seen = await faces();
+    check(own > 0 && seen > 0, `${r.name}: the evader's region at the capture: its own ${own} ` +
+        `faces, as drone 0 built it ${seen}`);
+    await page.select('#evader-view', 'own');
     const early = await scrubTo(page, Math.min(referee.capture_time_s / 2, 5));
     check(early.capture > referee.r_capture_m,
       `${r.name}: before the capture the distance shown is larger (${early.captureText})`);

@@ -158,6 +158,19 @@ class Viewer {
     let pursuerIndex = 0;
     this.views = run.drones.map((d) => new DroneView(this.scene, d,
       d.role === 'evader' ? EVADER_COLOUR : pursuerColour(pursuerIndex++), run.rSafe));
+    // The evader's region as one pursuer built it (each pursuer's record keeps its own view).
+    this.evaderSeen = new RegionView(this.scene, EVADER_COLOUR, 0.16, 0.8);
+    this.evaderView = 'own';
+    for (const d of run.pursuers) {
+      const option = document.createElement('option');
+      option.value = String(d.id);
+      option.textContent = `as drone ${d.id} sees it`;
+      $('evader-view').append(option);
+    }
+    $('evader-view').addEventListener('change', () => {
+      this.evaderView = $('evader-view').value;
+      this.dirty = true;
+    });
     this.captureMark = new THREE.Mesh(new THREE.SphereGeometry(run.rCapture, 32, 16),
       new THREE.MeshBasicMaterial({ color: SHARED_COLOUR, wireframe: true }));
     this.captureMark.visible = false;
@@ -351,7 +364,8 @@ class Viewer {
       view.trail.visible = L['show-trails'];
       const plan = present ? run.planAt(d, t) : null;
       const evader = d.role === 'evader';
-      const showRegion = evader ? L['show-evader-region'] : L['show-regions'];
+      const showRegion = evader ? L['show-evader-region'] && this.evaderView === 'own'
+        : L['show-regions'];
       if (plan && showRegion) view.region.show(plan.own, plan);
       else view.region.hide();
       if (plan && !evader && L['show-shared'] && plan.sharedFace >= 0 &&
@@ -368,6 +382,16 @@ class Viewer {
         view.goal.position.set(...plan.goal);
       }
     });
+    const seer = this.evaderView === 'own' ? null
+      : run.pursuers.find((d) => String(d.id) === this.evaderView);
+    const seen = seer && L['show-evader-region'] && run.positionAt(seer, t) ? run.planAt(seer, t)
+      : null;
+    if (seen) this.evaderSeen.show(seen.evader, seen);
+    else this.evaderSeen.hide();
+    // What the evader-region layer shows, for scripts: its faces, and whose view it is.
+    const evaderPlan = run.evader && run.positionAt(run.evader, t) ? run.planAt(run.evader, t) : null;
+    const shown = seer ? seen?.evader : evaderPlan?.own;
+    $('evader-view').dataset.faces = String(shown && L['show-evader-region'] ? shown.faces.length : 0);
     this.captureMark.visible = run.captureTime !== null && t >= run.captureTime;
 
     const { capture, separation } = run.distancesAt(t);
