@@ -22,11 +22,12 @@ const EVADER_COLOUR = new THREE.Color('#ef5350');
 const SHARED_COLOUR = new THREE.Color('#ffd54f');
 const BACKGROUND = new THREE.Color('#10141a');
 
+// Ten well-separated hues (none the evader's red), then the same hues lighter and darker.
+const PURSUER_HUES = [0.58, 0.33, 0.08, 0.78, 0.5, 0.16, 0.67, 0.9, 0.25, 0.42];
 function pursuerColour(i) {
-  // Golden-ratio hues, kept away from the evader's red.
-  const hue = (0.55 + 0.618034 * i) % 1;
-  const safe = hue < 0.08 || hue > 0.92 ? (hue + 0.3) % 1 : hue;
-  return new THREE.Color().setHSL(safe, 0.75, 0.6);
+  const round = Math.floor(i / PURSUER_HUES.length) % 3;
+  return new THREE.Color().setHSL(PURSUER_HUES[i % PURSUER_HUES.length], 0.75,
+    [0.6, 0.78, 0.45][round]);
 }
 
 // Height colours, blue low to red high.
