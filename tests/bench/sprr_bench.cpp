@@ -399,14 +399,32 @@ Stats BenchHybridAStar(const Scene& scene, int configs) {
   return st;
 }
 
-// A MINCO local plan inside a real SPRR (r_s = 0.3, default params), from the drone's
-// position with a random velocity and acceleration to the region's closest point to a target
-// 3-5 m away, from the straight-line guess. Only Solve is timed.
-Stats BenchMinco(const Scene& scene, int configs) {
+// The MINCO stages' problem c: a local plan inside a real SPRR (r_s = 0.3, default params) of
+// drone c mod N of start configuration c, from its position with a random velocity and
+// acceleration to the region's closest point to a target 3-5 m away. False when that drone's
+// region is unusable.
+bool MincoProblem(const Scene& scene, int c, sprr::planner::SprrBuilder* builder,
+                  sprr::planner::Region* region, sprr::planner::TrajectoryRequest* request) {
   constexpr double kStartSpeedMaxMps = 0.8;
   constexpr double kStartAccelMaxMps2 = 1.0;
   constexpr double kTargetDistanceMinM = 3.0;
   constexpr double kTargetDistanceMaxM = 5.0;
+  const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
+  std::mt19937_64 rng(3000 + static_cast<std::uint64_t>(c));
+  const std::size_t k = static_cast<std::size_t>(c) % all.size();
+  builder->Build(all[k], PeersOf(all, k), region);
+  if (!region->usable()) return false;
+  std::uniform_real_distribution<double> ud(kTargetDistanceMinM, kTargetDistanceMaxM);
+  request->start_p = all[k].position;
+  request->start_v = RandomVector(rng, kStartSpeedMaxMps);
+  request->start_a = RandomVector(rng, kStartAccelMaxMps2);
+  request->goal_p = region->polytope.ClosestPoint(all[k].position + ud(rng) * RandomDirection(rng));
+  request->halfspaces = region->halfspaces;
+  return true;
+}
+
+// MINCO on MincoProblem's problems from the straight-line guess, 6 pieces. Only Solve is timed.
+Stats BenchMinco(const Scene& scene, int configs) {
   constexpr int kNumPieces = 6;
   Stats st;
   sprr::planner::SprrBuilder builder(&scene.map, {});
@@ -415,22 +433,12 @@ Stats BenchMinco(const Scene& scene, int configs) {
   oc.num_pieces = kNumPieces;
   sprr::planner::TrajectoryOptimizer optimizer(oc);
   sprr::planner::TrajectoryRequest request;
-  std::uniform_real_distribution<double> ud(kTargetDistanceMinM, kTargetDistanceMaxM);
   std::vector<double> iterations;
   std::vector<double> eval_fraction;
   double max_violation = 0.0;
   int converged = 0, infeasible = 0;
   for (int c = 0; c < configs; ++c) {
-    const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
-    std::mt19937_64 rng(3000 + static_cast<std::uint64_t>(c));
-    const std::size_t k = static_cast<std::size_t>(c) % all.size();
-    builder.Build(all[k], PeersOf(all, k), &region);
-    if (!region.usable()) continue;
-    request.start_p = all[k].position;
-    request.start_v = RandomVector(rng, kStartSpeedMaxMps);
-    request.start_a = RandomVector(rng, kStartAccelMaxMps2);
-    request.goal_p = region.polytope.ClosestPoint(all[k].position + ud(rng) * RandomDirection(rng));
-    request.halfspaces = region.halfspaces;
+    if (!MincoProblem(scene, c, &builder, &region, &request)) continue;
     sprr::planner::OptimizerResult result;
     st.ms.push_back(TimeMs([&] { result = optimizer.Solve(request); }));
     iterations.push_back(result.iterations);
@@ -464,10 +472,6 @@ Stats BenchMinco(const Scene& scene, int configs) {
 // own violation + 1 mm, 2 % over v_max, 5 % over a_max): converged_infeasible counts those
 // that MINCO reported converged and must be 0.
 Stats BenchMincoPieces(const Scene& scene, int configs) {
-  constexpr double kStartSpeedMaxMps = 0.8;
-  constexpr double kStartAccelMaxMps2 = 1.0;
-  constexpr double kTargetDistanceMinM = 3.0;
-  constexpr double kTargetDistanceMaxM = 5.0;
   constexpr int kMaxPieces = 6;
   constexpr double kWithin = 0.01;
   constexpr double kCheckDtS = 1e-3;
@@ -478,22 +482,11 @@ Stats BenchMincoPieces(const Scene& scene, int configs) {
   Stats st;
   sprr::planner::SprrBuilder builder(&scene.map, {});
   sprr::planner::Region region;
-  std::uniform_real_distribution<double> ud(kTargetDistanceMinM, kTargetDistanceMaxM);
   // The problems, shared by every M.
   std::vector<sprr::planner::TrajectoryRequest> requests;
   for (int c = 0; static_cast<int>(requests.size()) < problems && c < 10 * problems; ++c) {
-    const auto all = scene.Config(1000 + static_cast<std::uint64_t>(c));
-    std::mt19937_64 rng(3000 + static_cast<std::uint64_t>(c));
-    const std::size_t k = static_cast<std::size_t>(c) % all.size();
-    builder.Build(all[k], PeersOf(all, k), &region);
-    if (!region.usable()) continue;
     sprr::planner::TrajectoryRequest request;
-    request.start_p = all[k].position;
-    request.start_v = RandomVector(rng, kStartSpeedMaxMps);
-    request.start_a = RandomVector(rng, kStartAccelMaxMps2);
-    request.goal_p = region.polytope.ClosestPoint(all[k].position + ud(rng) * RandomDirection(rng));
-    request.halfspaces = region.halfspaces;
-    requests.push_back(std::move(request));
+    if (MincoProblem(scene, c, &builder, &region, &request)) requests.push_back(std::move(request));
   }
   const sprr::planner::LocalPlannerConfig acceptance;
   nlohmann::json per_m = nlohmann::json::array();

@@ -155,6 +155,15 @@ double Clearance(const PointCloud& points, const Eigen::Vector3d& p) {
   return best;
 }
 
+// The largest y the path reaches, sampled every kSampleDtS.
+double MaxY(const HybridAStarResult& result) {
+  std::vector<Eigen::Vector3d> samples;
+  result.path.SamplePositions(kSampleDtS, &samples);
+  double max_y = 0.0;
+  for (const Eigen::Vector3d& p : samples) max_y = std::max(max_y, p.y());
+  return max_y;
+}
+
 // Checks what a user of the front end relies on: the path starts at the start state, ends at
 // the goal at rest, is continuous in p and v, keeps the speed and acceleration limits and, if
 // points is given, keeps r_s - max_chord_deviation from every point along a 1 ms sampling.
@@ -279,11 +288,7 @@ TEST(HybridAStarTest, FindsAWayAroundAWall) {
   ASSERT_EQ(status, HybridAStarStatus::kSuccess) << ToString(status);
   EXPECT_EQ(result.status, status);
   ExpectValidPath(result, config, start_p, start_v, goal_p, &points);
-  std::vector<Eigen::Vector3d> samples;
-  result.path.SamplePositions(kSampleDtS, &samples);
-  double max_y = 0.0;
-  for (const Eigen::Vector3d& p : samples) max_y = std::max(max_y, p.y());
-  EXPECT_GT(max_y, 4.5 + kRSafeM);
+  EXPECT_GT(MaxY(result), 4.5 + kRSafeM);
   EXPECT_GE(result.cost_total, result.heuristic_start);
 }
 
@@ -330,11 +335,7 @@ TEST(HybridAStarTest, GoalBehindAWallTakesFarFewerExpansionsWithTheObstacleAware
   // THEN the aware search succeeds with a valid, free path around the wall's end
   ASSERT_EQ(status, HybridAStarStatus::kSuccess) << ToString(status);
   ExpectValidPath(aware_result, aware, start_p, start_v, goal_p, &points);
-  std::vector<Eigen::Vector3d> samples;
-  aware_result.path.SamplePositions(kSampleDtS, &samples);
-  double max_y = 0.0;
-  for (const Eigen::Vector3d& p : samples) max_y = std::max(max_y, p.y());
-  EXPECT_GT(max_y, 4.5 + kRSafeM);
+  EXPECT_GT(MaxY(aware_result), 4.5 + kRSafeM);
   EXPECT_GT(aware_result.field_cells_settled, 0);
   EXPECT_EQ(blind_result.field_cells_settled, 0);
   // AND it expands at most a quarter of the nodes, for a path no more than 10 % costlier
