@@ -12,9 +12,11 @@ checks what each case must show (the "expect" column). Exits 0 when every run me
 expectation, 1 when one did not, 77 when namespaces cannot be made here (a clean skip).
 """
 import argparse
+import csv
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -60,6 +62,10 @@ CASES = {
                           "capture", False),
     "freeze_evader_2s": ({"faults": [fault(10, "stop", drone=4), fault(12, "resume", drone=4)]},
                          "capture", False),
+    # "safe", not "capture": whether a 4-pursuer team catches within 120 s after one drone
+    # lost 5 s of planning is the mission's luck (seed 2 did not; its baseline takes 56 s).
+    "hang_planner_5s": ({"faults": [fault(10, "hang_planner", drone=1),
+                                    fault(15, "release_planner", drone=1)]}, "safe", True),
     "cut_far_3s": ({"faults": [fault(10, "cut", until_s=13, hosts=["far"])]}, "capture", True),
     "partition_far_3s": ({"faults": [fault(10, "partition", until_s=13, hosts=["far"])]},
                          "capture", True),
@@ -144,11 +150,64 @@ def stalls(run_dir, case):
     return out
 
 
-def judge(case, summary, offline, code, stalled):
+def replan_hz(run_dir):
+    """The run's replan rate (its copy of the scenario; the stack's default without one)."""
+    try:
+        with open(os.path.join(run_dir, "scenario.yaml")) as f:
+            return float((yaml.safe_load(f).get("rates") or {}).get("replan_hz", 10))
+    except (OSError, ValueError, AttributeError, yaml.YAMLError):
+        return 10.0
+
+
+def replanned_after(timing_csv, t_s):
+    """Whether a drone's timing log (drone_K_timing.csv) has a replan after mission time t_s."""
+    try:
+        with open(timing_csv) as f:
+            return any(float(row["t_s"]) > t_s for row in csv.DictReader(f))
+    except (OSError, ValueError, KeyError):
+        return False
+
+
+def hang_evidence(run_dir, case):
+    """For a case that hangs a planner: what the hung drone's own report and log lack of it
+    (its replans missed for the hang's length, the log lines), as reasons; [] when all there."""
+    faults = CASES[case][0].get("faults", [])
+    hangs = [f for f in faults if f["action"] == "hang_planner"]
+    why = []
+    for h in hangs:
+        end = next((f["at_s"] for f in faults
+                    if f["action"] == "release_planner" and f["drone"] == h["drone"]), None)
+        stem = os.path.join(run_dir, "drone_%d" % h["drone"])
+        try:
+            with open(stem + ".json") as f:
+                report = json.load(f)
+            replan = report["deadlines"]["replan"]
+            with open(stem + ".log") as f:
+                log = f.read()
+        except (OSError, ValueError, KeyError) as e:
+            why.append("drone %d: no report (%s)" % (h["drone"], e))
+            continue
+        # A replan a period: all but the one held and the one at each edge missed.
+        want = int((end - h["at_s"]) * replan_hz(run_dir)) - 3 if end is not None else 1
+        if replan["missed"] < want:
+            why.append("drone %d missed %d replans, the hang should cost %d" %
+                       (h["drone"], replan["missed"], want))
+        # Released, it plans again: a replan in its timing log after the release (mission time).
+        released = re.search(r"t = ([0-9.]+) s: planner released", log)
+        if (released and report.get("flight_s", 0) > float(released.group(1)) + 1 and
+                not replanned_after(stem + "_timing.csv", float(released.group(1)))):
+            why.append("drone %d did not plan again after its release" % h["drone"])
+        if "planner hung" not in log or (end is not None and "planner released" not in log):
+            why.append("drone %d's log does not say its planner hung and was released" %
+                       h["drone"])
+    return why
+
+
+def judge(case, summary, offline, code, stalled, run_dir=None):
     """(ok, why) against the case's expectation."""
     expect = CASES[case][1]
     ends = endings(summary)
-    why = []
+    why = hang_evidence(run_dir, case) if run_dir else []
     if stalled:
         why.append("drones %s fell behind the mission clock" % stalled)
     if not offline["separation_ok"] or not offline["clearance_ok"]:
@@ -203,7 +262,7 @@ def analyse(case, seed, run_dir, code, wall_s):
         offline = {"separation_ok": False, "clearance_ok": False, "error": str(e),
                    "min_pursuer_separation_m": None, "min_obstacle_clearance_m": None}
     stalled = stalls(run_dir, case) if os.path.isdir(run_dir) else []
-    ok, why = judge(case, summary, offline, code, stalled)
+    ok, why = judge(case, summary, offline, code, stalled, run_dir)
     lost, back = notice(summary)
     ends = endings(summary)
     return {
@@ -296,8 +355,8 @@ def main():
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog="Cases: " + ", ".join(CASES))
     parser.add_argument("--short", action="store_true",
-                        help="the short campaign of deploy/test.sh (baseline, cut 3 s, partition 3 s, "
-                             "loss 20 %%; one seed)")
+                        help="the short campaign of deploy/test.sh (baseline, planner hung 5 s, cut 3 s, "
+                             "partition 3 s, loss 20 %%; one seed)")
     parser.add_argument("--seeds", type=int, default=2, help="start seeds 1..N (default 2)")
     parser.add_argument("--cases", help="comma-separated case names (default all)")
     parser.add_argument("--out", default=None, help="campaign folder (default runs/faults-<time>)")

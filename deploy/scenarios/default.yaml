@@ -121,6 +121,8 @@ launch:
                               #   at_s   seconds after the drones were started, [0, 3600]
                               #   drone  drone id, [0, team.pursuers]
                               #   action kill (SIGKILL) | stop (SIGSTOP, freeze) | resume (SIGCONT) |
+                              #          hang_planner (SIGUSR1: the planner hangs, control flies on) |
+                              #          release_planner (SIGUSR2) |
                               #          clock_offset (the drone's clock runs offset_ms off from its
                               #          start, [-10000, 10000] ms, at_s 0: an unsynchronised host;
                               #          beyond 50 ms it refuses to fly and exits 4)

@@ -787,16 +787,22 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
     event.at_s = r.Number(f["at_s"], Join(prefix, "at_s"), Range{0.0, kMaxLaunchTimeS, "s"});
     const std::string action = r.String(f["action"], Join(prefix, "action"));
     const std::vector<std::pair<const char*, FaultEvent::Action>> actions = {
-        {"kill", FaultEvent::Action::kKill},     {"stop", FaultEvent::Action::kStop},
-        {"resume", FaultEvent::Action::kResume}, {"clock_offset", FaultEvent::Action::kClockOffset},
-        {"cut", FaultEvent::Action::kCut},       {"partition", FaultEvent::Action::kPartition},
-        {"loss", FaultEvent::Action::kLoss}};
+        {"kill", FaultEvent::Action::kKill},
+        {"stop", FaultEvent::Action::kStop},
+        {"resume", FaultEvent::Action::kResume},
+        {"clock_offset", FaultEvent::Action::kClockOffset},
+        {"cut", FaultEvent::Action::kCut},
+        {"partition", FaultEvent::Action::kPartition},
+        {"loss", FaultEvent::Action::kLoss},
+        {"hang_planner", FaultEvent::Action::kHangPlanner},
+        {"release_planner", FaultEvent::Action::kReleasePlanner}};
     const auto found = std::find_if(actions.begin(), actions.end(),
                                     [&](const auto& a) { return action == a.first; });
     if (found == actions.end())
       r.Fail(Join(prefix, "action"), "unknown action '" + Cut(action) +
-                                         "' (expected kill, stop, resume, clock_offset, cut, "
-                                         "partition or loss)");
+                                         "' (expected kill, stop, resume, hang_planner, "
+                                         "release_planner, clock_offset, cut, partition or "
+                                         "loss)");
     event.action = found->second;
     // Which keys each kind takes: the process faults a drone, the network faults hosts.
     const bool network = event.IsNetwork();
@@ -950,6 +956,10 @@ const char* ToString(FaultEvent::Action action) {
       return "stop";
     case FaultEvent::Action::kResume:
       return "resume";
+    case FaultEvent::Action::kHangPlanner:
+      return "hang_planner";
+    case FaultEvent::Action::kReleasePlanner:
+      return "release_planner";
     case FaultEvent::Action::kClockOffset:
       return "clock_offset";
     case FaultEvent::Action::kCut:

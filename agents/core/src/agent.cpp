@@ -1,6 +1,7 @@
 #include "sprr/agents/core/agent.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <limits>
@@ -353,12 +354,20 @@ class Agent::BackgroundPlanner {
       wake_.wait(lock, [this] { return stop_ || pending_; });
       if (stop_) return;
       lock.unlock();
+      // A hung planner (fault injection): the replan waits, the control loop flies on.
+      while (agent_->planner_stalled() && !stopping())
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
       // Only this thread touches the agent's logic and planner while a replan is pending.
       agent_->ComputeReplan(input_, &output_);
       lock.lock();
       pending_ = false;
       done_ = true;
     }
+  }
+
+  bool stopping() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return stop_;
   }
 
   Agent* agent_;
@@ -393,7 +402,23 @@ void Agent::Publish(std::int64_t tick, std::int64_t epoch_ns) {
 void Agent::Advance(std::int64_t tick, std::int64_t epoch_ns) {
   const bool due = tick % config_.replan_every_ticks == config_.replan_phase_ticks;
   if (background_ == nullptr) {
-    if (due) Replan(tick, epoch_ns);
+    // A hung planner (StallPlanner) is modelled as the planner thread meets it: the replan
+    // due first is held and handed back when the stall ends, later ones are skipped.
+    if (held_replan_ && !planner_stalled()) {
+      held_replan_ = false;
+      if (input_.generation == generation_) AdoptReplan(input_, output_, 0.0);
+    }
+    if (due && planner_stalled()) {
+      if (held_replan_) {
+        ++stats_.skipped_replans;
+      } else {
+        TakeReplanInput(tick, epoch_ns, &input_);
+        ComputeReplan(input_, &output_);
+        held_replan_ = true;
+      }
+    } else if (due) {
+      Replan(tick, epoch_ns);
+    }
   } else {
     // The control tick never waits for the planner: a finished replan is adopted, a due one
     // is handed over if the last is done, or else skipped (counted).

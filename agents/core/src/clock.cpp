@@ -17,6 +17,10 @@ namespace {
 volatile std::sig_atomic_t g_stop_signals = 0;
 std::int64_t g_clock_offset_ns = 0;
 
+volatile std::sig_atomic_t g_planner_hung = 0;
+
+extern "C" void OnPlannerFaultSignal(int signal) { g_planner_hung = signal == SIGUSR1 ? 1 : 0; }
+
 extern "C" void OnStopSignal(int /*signal*/) {
   if (g_stop_signals < 2) g_stop_signals = g_stop_signals + 1;
 }
@@ -86,6 +90,23 @@ void InstallStopHandlers() {
 }
 
 bool StopRequested() { return g_stop_signals != 0; }
+
+void InstallPlannerFaultHandlers() {
+  struct sigaction sa = {};
+  sa.sa_handler = OnPlannerFaultSignal;
+  sa.sa_flags = SA_RESTART;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGUSR1, &sa, nullptr);
+  sigaction(SIGUSR2, &sa, nullptr);
+  // sprr_launch starts its children with these blocked; one sent early is delivered now.
+  sigset_t faults;
+  sigemptyset(&faults);
+  sigaddset(&faults, SIGUSR1);
+  sigaddset(&faults, SIGUSR2);
+  sigprocmask(SIG_UNBLOCK, &faults, nullptr);
+}
+
+bool PlannerHangRequested() { return g_planner_hung != 0; }
 
 int StopSignals() { return g_stop_signals; }
 

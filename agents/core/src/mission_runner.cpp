@@ -233,6 +233,14 @@ FlightResult MissionRunner::Run() {
           if (report.control_priority > 0) SetRealtimePriority(report.control_priority, &error);
         }
       }
+      if (options_.planner_hung) {
+        const bool hung = options_.planner_hung();
+        if (hung != agent.planner_stalled()) {
+          Say("t = %.2f s: planner %s (fault injection)",
+              static_cast<double>(tick) * config.control_dt_s, hung ? "hung" : "released");
+          agent.StallPlanner(hung);
+        }
+      }
       const std::size_t replans_before = agent.timing().size();
       agent.Tick(tick, epoch);
       // After a resume the tick is the current one: what is late is this tick's own work.

@@ -102,6 +102,10 @@ int FaultSignal(FaultEvent::Action action) {
       return SIGSTOP;
     case FaultEvent::Action::kResume:
       return SIGCONT;
+    case FaultEvent::Action::kHangPlanner:  // sprr_agent's InstallPlannerFaultHandlers
+      return SIGUSR1;
+    case FaultEvent::Action::kReleasePlanner:
+      return SIGUSR2;
     case FaultEvent::Action::kClockOffset:  // the drone's command line (PlanChildren)
     case FaultEvent::Action::kCut:          // the network (HostNetwork)
     case FaultEvent::Action::kPartition:
@@ -286,9 +290,13 @@ pid_t SystemProcesses::Spawn(const std::vector<std::string>& argv, const std::st
   if (getppid() != parent) _exit(kExecFailedCode);
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
-  sigset_t none;
-  sigemptyset(&none);
-  sigprocmask(SIG_SETMASK, &none, nullptr);
+  // The planner-fault signals stay blocked (pending) until sprr_agent has its handlers
+  // (InstallPlannerFaultHandlers): a hang_planner at at_s 0 must not kill a drone still starting.
+  sigset_t held;
+  sigemptyset(&held);
+  sigaddset(&held, SIGUSR1);
+  sigaddset(&held, SIGUSR2);
+  sigprocmask(SIG_SETMASK, &held, nullptr);
   const int null_fd = open("/dev/null", O_RDONLY);
   if (null_fd >= 0) {
     dup2(null_fd, STDIN_FILENO);

@@ -456,7 +456,9 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
     const std::string kind = f.action == "resume" || f.undo ? "peer_regained" : "peer_lost";
     json noticed = json::object();
     json unnoticed = json::object();
-    for (int k = 0; k < num_drones; ++k) {
+    // A hung planner is the drone's own trouble: it stays in sight, nobody is to notice.
+    const bool seen = f.action != "hang_planner" && f.action != "release_planner";
+    for (int k = 0; seen && k < num_drones; ++k) {
       if (k == f.drone || !has_report[static_cast<std::size_t>(k)]) continue;
       const DroneReport& report = reports[static_cast<std::size_t>(k)];
       noticed[std::to_string(k)] = NoticeDelay(report, k, f, kind);

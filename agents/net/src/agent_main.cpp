@@ -103,6 +103,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 99));
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();
+  agents::InstallPlannerFaultHandlers();
   return agents::RunTool("sprr_agent (drone " + std::to_string(id) + ")", [&] {
     return agents::Run(id, role, scenario, domain, out, clock_offset_ms, pki, control_priority);
   });

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -229,7 +230,25 @@ BatchPlan PlanBatch(const SimArgs& a) {
                        ": the batch has trials 0.." + std::to_string(b.trials - 1));
     b.record_trial = *a.record_trial;
   }
+  const int smallest_team = *std::min_element(b.pursuers.begin(), b.pursuers.end());
+  for (const std::string& text : a.planner_stalls)
+    b.planner_stalls.push_back(ParsePlannerStall(text, smallest_team + 1));
   return plan;
+}
+
+PlannerStall ParsePlannerStall(const std::string& text, int num_drones) {
+  const std::string what = "--stall-planner " + text;
+  PlannerStall s;
+  char tail = 0;
+  if (std::sscanf(text.c_str(), "%d:%lf:%lf%c", &s.drone, &s.from_s, &s.until_s, &tail) != 3)
+    throw InputError(what + ": want ID:FROM:UNTIL, e.g. 1:10:15");
+  if (s.drone < 0 || s.drone >= num_drones)
+    throw InputError(what + ": drone " + std::to_string(s.drone) + " is not in the team (0.." +
+                     std::to_string(num_drones - 1) + ")");
+  if (!std::isfinite(s.from_s) || !std::isfinite(s.until_s) || s.from_s < 0.0 ||
+      !(s.until_s > s.from_s))
+    throw InputError(what + ": want 0 <= FROM < UNTIL, in seconds");
+  return s;
 }
 
 int RunBatch(const Batch& batch, const perception::World& world) {
@@ -278,6 +297,7 @@ int RunBatch(const Batch& batch, const perception::World& world) {
       mission.method = job.method;
       mission.policy = job.policy;
       TrialOptions options;
+      options.planner_stalls = batch.planner_stalls;
       const fs::path record_dir = out / "replay" / fs::path(HistoryName(job)).stem();
       if (job.trial == batch.record_trial) options.replay_dir = record_dir.string();
       const auto t0 = SteadyClock::now();
@@ -347,6 +367,10 @@ int RunBatch(const Batch& batch, const perception::World& world) {
   meta["policies"] = nlohmann::json::array();
   for (auto p : batch.policies) meta["policies"].push_back(Slug(planner::ToString(p)));
   meta["machine"] = {{"cpus", std::thread::hardware_concurrency()}, {"cpu_model", CpuModel()}};
+  meta["planner_stalls"] = nlohmann::json::array();
+  for (const PlannerStall& st : batch.planner_stalls)
+    meta["planner_stalls"].push_back(
+        {{"drone", st.drone}, {"from_s", st.from_s}, {"until_s", st.until_s}});
   meta["errors"] = errors;
   meta["rejected_messages"] = rejected;
   std::ofstream(out / "sim.json") << meta.dump(2) << "\n";

@@ -99,6 +99,14 @@ TrialResult RunAgents(const PlanningMap& map, const MissionConfig& mission,
   bool captured = recorder.Measure(0.0, pos, 0.0, true);
   for (std::int64_t k = 0; k < ticks && !captured; ++k) {
     board.now_ns = StampNs(kSimEpochNs, static_cast<double>(k) * dt_s);
+    const double t_s = static_cast<double>(k) * dt_s;
+    for (const PlannerStall& s : options.planner_stalls)
+      if (s.drone >= 0 && static_cast<std::size_t>(s.drone) < count)
+        agents[static_cast<std::size_t>(s.drone)]->StallPlanner(false);
+    for (const PlannerStall& s : options.planner_stalls)
+      if (s.drone >= 0 && static_cast<std::size_t>(s.drone) < count && t_s >= s.from_s &&
+          t_s < s.until_s)
+        agents[static_cast<std::size_t>(s.drone)]->StallPlanner(true);
     for (auto& a : agents) a->Publish(k, kSimEpochNs);
     for (auto& a : agents) a->Advance(k, kSimEpochNs);
     for (std::size_t id = 0; id < count; ++id) pos[id] = agents[id]->position();
@@ -115,6 +123,7 @@ TrialResult RunAgents(const PlanningMap& map, const MissionConfig& mission,
     result.unusable_regions += st.unusable_regions;
     result.failed_plans += st.failed_plans;
     result.braking_plans += st.braking_plans;
+    result.skipped_replans += st.skipped_replans;
     result.vehicle_faults += st.vehicle_faults;
     result.rejected_messages += exchanges[id]->Rejected().total();
     if (mission.fidelity != dynamics::Fidelity::kKinematic)

@@ -64,6 +64,9 @@ int main(int argc, char** argv) {
                  "also record trial TRIAL of every group for a replay: "
                  "OUT/replay/<method>_<policy>_<pursuers>p_<trial>/")
       ->check(CLI::Range(0, 100000));
+  app.add_option("--stall-planner", a.planner_stalls,
+                 "fault injection, repeatable: drone ID's planner hangs from FROM to UNTIL s of "
+                 "mission time (ID:FROM:UNTIL) while it flies on its last trajectory");
   app.add_option("--out", a.out, "output folder")->required();
   app.add_flag("--quiet", a.quiet, "no progress line");
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;

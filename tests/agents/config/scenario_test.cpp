@@ -251,7 +251,7 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
       {"bad fault action",
        team + base + "launch: {faults: [{at_s: 5, drone: 1, action: explode}]}\n",
        {"launch.faults[0].action", "'explode'",
-        "kill, stop, resume, clock_offset, cut, partition or loss"}},
+        "kill, stop, resume, hang_planner, release_planner, clock_offset, cut, partition or loss"}},
       {"fault without a drone",
        team + base + "launch: {faults: [{at_s: 5, action: kill}]}\n",
        {"launch.faults[0].drone", "missing required key"}},
@@ -428,17 +428,24 @@ TEST_F(ScenarioTest, UnreadableMapFileNamesKeyAndFile) {
 }
 
 TEST_F(ScenarioTest, LaunchScheduleIsRead) {
-  // GIVEN a scenario that delays drone 2 and schedules a freeze and a resume of drone 1
+  // GIVEN a scenario that delays drone 2, schedules a freeze and a resume of drone 1 and a
+  // hung planner of drone 0
   const Scenario s = LoadScenario(
       Write("s.yaml", std::string(kMinimal) + "launch:\n"
                                               "  start_delay_s: {2: 5.5}\n"
                                               "  faults:\n"
                                               "    - {at_s: 10, drone: 1, action: stop}\n"
                                               "    - {at_s: 12.5, drone: 1, action: resume}\n"
+                                              "    - {at_s: 14, drone: 0, action: hang_planner}\n"
+                                              "    - {at_s: 16, drone: 0, action: "
+                                              "release_planner}\n"
                                               "network: {domain_id: 7, initial_peers: []}\n"));
   // THEN the delays are per drone id and the faults keep their order
   EXPECT_EQ(s.launch.start_delay_s, (std::vector<double>{0.0, 0.0, 5.5}));
-  ASSERT_EQ(s.launch.faults.size(), 2u);
+  ASSERT_EQ(s.launch.faults.size(), 4u);
+  EXPECT_EQ(s.launch.faults[2].action, FaultEvent::Action::kHangPlanner);
+  EXPECT_EQ(s.launch.faults[3].action, FaultEvent::Action::kReleasePlanner);
+  EXPECT_EQ(s.launch.faults[3].drone, 0);
   EXPECT_EQ(s.launch.faults[0].action, FaultEvent::Action::kStop);
   EXPECT_EQ(s.launch.faults[1].action, FaultEvent::Action::kResume);
   EXPECT_DOUBLE_EQ(s.launch.faults[1].at_s, 12.5);

@@ -58,6 +58,33 @@ TEST(ClosedLoopTest, BaselinesRunSafely) {
   }
 }
 
+TEST(ClosedLoopTest, HungPlannersKeepTheTeamSafe) {
+  // GIVEN six pursuers at full fidelity, and the same trial with the planners of pursuers 0
+  // and 1 hung for most of the flight, and every pursuer's planner hung 0.3 s in every second
+  MissionConfig config = MissionConfig::ForFidelity(dynamics::Fidelity::kFull);
+  config.num_pursuers = 6;
+  config.t_limit_s = 40.0;
+  const StartConfig start = SampleStart(Map().world, Map().map.tree, config.num_pursuers, 1);
+  const TrialResult plain = RunTrial(Map().map, config, start, kNoHistory);
+  TrialOptions hung = kNoHistory;
+  hung.planner_stalls = {{0, 2.0, 60.0}, {1, 5.0, 30.0}};
+  TrialOptions stutter = kNoHistory;
+  for (int d = 0; d < config.num_pursuers; ++d)
+    for (int t = 1; t < 40; ++t)
+      stutter.planner_stalls.push_back({d, t + 0.13 * d, t + 0.13 * d + 0.3});
+  for (const TrialOptions* options : {&hung, &stutter}) {
+    const TrialResult r = RunTrial(Map().map, config, start, *options);
+    // THEN the stalls took effect: replans were skipped and the trial is not the plain one
+    EXPECT_GT(r.skipped_replans, 0);
+    EXPECT_NE(r.capture_time_s, plain.capture_time_s);
+    // AND the team stays safe while drones fly on their last trajectories (holding at their
+    // ends) and then adopt the plans their planners hand back late
+    EXPECT_GT(r.min_pursuer_separation_m, 2 * config.r_safe_m);
+    EXPECT_GE(r.min_obstacle_clearance_m, config.r_safe_m);
+    EXPECT_EQ(r.vehicle_faults, 0);
+  }
+}
+
 TEST(ClosedLoopTest, StartsAreSeededAndFree) {
   const StartConfig a = SampleStart(Map().world, Map().map.tree, 4, 42);
   const StartConfig b = SampleStart(Map().world, Map().map.tree, 4, 42);

@@ -101,6 +101,10 @@ struct FaultEvent {
     kKill,    ///< SIGKILL: the drone vanishes without a word
     kStop,    ///< SIGSTOP: the drone freezes
     kResume,  ///< SIGCONT
+    /// SIGUSR1: the drone's planner hangs while its control loop flies on (the current
+    /// trajectory to its end, then holding there); kReleasePlanner (SIGUSR2) ends it.
+    kHangPlanner,
+    kReleasePlanner,
     /// The drone's process runs with its clock offset_ms off the host's (sprr_agent
     /// --clock-offset-ms), from its start: a host whose clock is not synchronised. at_s is 0.
     kClockOffset,

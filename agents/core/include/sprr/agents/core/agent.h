@@ -20,6 +20,7 @@
 // (StaggeredReplanPhase in mission_config.h, which also builds an AgentConfig from a mission).
 
 #include <Eigen/Core>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -138,6 +139,11 @@ class Agent {
   std::vector<PeerEvent> TakeEvents();
   /// The trajectory being flown and its start tick (empty before the first plan).
   const planner::Trajectory& trajectory() const { return flying_; }
+  /// Fault injection (a hung planner): while stalled, due replans are skipped (counted) and a
+  /// replan the planner thread has not started waits, while the control loop keeps flying the
+  /// current trajectory. Any thread may call it.
+  void StallPlanner(bool stalled) { planner_stalled_.store(stalled, std::memory_order_relaxed); }
+  bool planner_stalled() const { return planner_stalled_.load(std::memory_order_relaxed); }
   /// Records every published state and adopted replan into replay (replay.h) from now on;
   /// null stops. Set it before the flight: the planner thread reads it.
   void SetReplay(ReplayWriter* replay) { replay_ = replay; }
@@ -229,6 +235,8 @@ class Agent {
   ReplanInput input_;  // the control thread's buffers
   ReplanOutput output_;
   ReplayWriter* replay_ = nullptr;
+  std::atomic<bool> planner_stalled_{false};
+  bool held_replan_ = false;  // lockstep: input_/output_ hold a replan until the stall ends
   std::unique_ptr<BackgroundPlanner> background_;  // last: its thread stops first
 };
 

@@ -74,4 +74,11 @@ bool StopRequested();
 /// How many have arrived (capped at 2: the launcher kills everything on the second).
 int StopSignals();
 
+/// Fault injection (launch.faults hang_planner / release_planner): SIGUSR1 hangs the drone's
+/// planner, SIGUSR2 releases it; the handlers only set a flag (async-signal-safe). Unblocks
+/// both (sprr_launch starts its children with them blocked); call it before any thread starts.
+void InstallPlannerFaultHandlers();
+/// Whether the last of those signals was SIGUSR1.
+bool PlannerHangRequested();
+
 }  // namespace sprr::agents

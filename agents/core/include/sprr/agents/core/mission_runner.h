@@ -87,6 +87,9 @@ struct RunnerOptions {
   std::FILE* out = stdout;  ///< progress lines; null for none
   /// Polled once per tick and while waiting; a true ends the mission for this drone.
   std::function<bool()> stop = StopRequested;
+  /// Polled once per tick: while true the drone's planner hangs (Agent::StallPlanner), a
+  /// fault injection; the drone says when it starts and ends.
+  std::function<bool()> planner_hung = PlannerHangRequested;
 };
 
 /// The options of drone `name` in a mission (its waits and limits), the rest default.

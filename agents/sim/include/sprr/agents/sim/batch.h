@@ -13,6 +13,7 @@
 #include "sprr/agents/core/mission_config.h"
 #include "sprr/agents/core/planning_map.h"
 #include "sprr/agents/core/start.h"
+#include "sprr/agents/sim/closed_loop.h"
 #include "sprr/perception/world.h"
 
 namespace sprr::agents {
@@ -36,6 +37,8 @@ struct Batch {
   /// >= 0: this trial of every group is also recorded as a run folder a replay opens,
   /// out/replay/<method>_<policy>_<N>p_<trial>/ (RunBatch's comment).
   int record_trial = -1;
+  /// Fault injection in every trial: these drones' planners hang (--stall-planner).
+  std::vector<PlannerStall> planner_stalls;
 };
 
 /// sprr_sim's command line as given; empty lists and unset optionals take the defaults of the
@@ -54,7 +57,8 @@ struct SimArgs {
   std::optional<double> t_limit_s;
   std::string out;
   bool quiet = false;
-  std::optional<int> record_trial;  ///< --record TRIAL
+  std::optional<int> record_trial;          ///< --record TRIAL
+  std::vector<std::string> planner_stalls;  ///< --stall-planner ID:FROM:UNTIL, as given
 };
 
 /// A batch and its map from the command line. Throws InputError (config/cli.h) naming the
@@ -64,6 +68,9 @@ struct BatchPlan {
   perception::World world;
 };
 BatchPlan PlanBatch(const SimArgs& args);
+/// One --stall-planner value, ID:FROM:UNTIL, for a team of num_drones (evader included).
+/// Throws InputError naming the option and what is wrong.
+PlannerStall ParsePlannerStall(const std::string& text, int num_drones);
 
 /// Plays the batch on world and writes its files into batch.out. A recorded trial's folder
 /// holds what a drone process run's folder holds for a replay: drone_<K>_replay.bin per drone,

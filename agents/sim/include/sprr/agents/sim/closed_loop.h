@@ -28,12 +28,21 @@
 
 namespace sprr::agents {
 
+/// Fault injection: drone `drone`'s planner hangs from from_s to until_s (mission time): its
+/// replans are skipped while it keeps flying its last trajectory (Agent::StallPlanner).
+struct PlannerStall {
+  int drone = 0;
+  double from_s = 0.0;
+  double until_s = 0.0;
+};
+
 /// What a trial records besides its verdict.
 struct TrialOptions {
   bool record_history = true;  ///< TrialResult::history and paths, once per decision period
   /// Non-empty: every drone's replay record (core/replay.h), drone_<K>_replay.bin in this
   /// existing folder, as the drones' processes write it into their run folder.
   std::string replay_dir;
+  std::vector<PlannerStall> planner_stalls;
 };
 /// TrialOptions without the history (a batch's trials).
 inline TrialOptions WithoutHistory() {
@@ -60,6 +69,7 @@ struct TrialResult {
   int unusable_regions = 0;  ///< drone-decisions without a usable region (the drone holds)
   int failed_plans = 0;      ///< replans with no checked trajectory (the old one is kept)
   int braking_plans = 0;     ///< replans that could only brake
+  int skipped_replans = 0;   ///< replans not made while a planner hung (planner_stalls)
   int vehicle_faults = 0;    ///< vehicle steps that reported a non-ok status
   std::uint64_t rejected_messages = 0;  ///< samples the drones' gates refused (intake.h)
   std::vector<double> plan_ms;  ///< per drone and replan: its whole cycle (decision + local plan)
