@@ -586,6 +586,17 @@ TEST_F(ScenarioTest, TheShippedSwarmScenarioIsTheLargestTeamOnFourHosts) {
   EXPECT_DOUBLE_EQ(s.mission.state_rate_hz, 20.0);
 }
 
+TEST_F(ScenarioTest, TheShippedSixteenPursuerScenarioIsOneLoopbackHost) {
+  // GIVEN deploy/scenarios/swarm16.yaml THEN it loads: 16 pursuers and the evader, no hosts
+  // (every process on this one), states at 20 Hz, security off
+  const Scenario s = LoadScenario((test::RepoRoot() / "deploy/scenarios/swarm16.yaml").string());
+  EXPECT_EQ(s.mission.num_pursuers, 16);
+  EXPECT_EQ(s.num_drones(), 17);
+  EXPECT_TRUE(s.hosts.empty());
+  EXPECT_DOUBLE_EQ(s.mission.state_rate_hz, 20.0);
+  EXPECT_FALSE(s.security);
+}
+
 TEST_F(ScenarioTest, TheDefaultScenarioDocumentsEveryNumericKeyWithItsDefault) {
   // GIVEN the reference scenario file and the key table
   std::ifstream in(DefaultScenarioPath());

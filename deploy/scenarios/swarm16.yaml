@@ -1,0 +1,16 @@
+# 16 pursuers and the MCP evader as 17 processes on this one host (loopback): the 16-pursuer run
+# of README "Large swarms". Every key not given is default.yaml's:
+#   build/bin/sprr_launch deploy/scenarios/swarm16.yaml
+# States go out at 20 Hz instead of 50 and security is off, as in swarm32.yaml (see its header):
+# on a 2-core machine carrying every process, these two halve a drone's CPU. The control loops
+# run SCHED_FIFO (sprr_agent's default) where the machine can take it (up to 10 drones a core).
+name: swarm16
+team:
+  pursuers: 16
+world:
+  map:
+    seed: 1
+rates:
+  state_hz: 20
+airframe: ../airframes/default.yaml
+security: off
