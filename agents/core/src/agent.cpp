@@ -1,5 +1,7 @@
 #include "sprr/agents/core/agent.h"
 
+#include <pthread.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -309,7 +311,10 @@ void Agent::Replan(std::int64_t tick, std::int64_t epoch_ns) {
 /// handed over whole in each direction under one mutex.
 class Agent::BackgroundPlanner {
  public:
-  explicit BackgroundPlanner(Agent* agent) : agent_(agent), thread_([this] { Loop(); }) {}
+  explicit BackgroundPlanner(Agent* agent) : agent_(agent), thread_([this] { Loop(); }) {
+    // Named, so that top -H, perf and /proc tell it from the middleware's threads.
+    pthread_setname_np(thread_.native_handle(), "sprr_planner");
+  }
   ~BackgroundPlanner() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -321,6 +326,7 @@ class Agent::BackgroundPlanner {
   BackgroundPlanner(const BackgroundPlanner&) = delete;
   BackgroundPlanner& operator=(const BackgroundPlanner&) = delete;
 
+  pthread_t native_handle() { return thread_.native_handle(); }
   /// Whether a replan is queued or running (its result not yet taken).
   bool busy() {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -387,6 +393,14 @@ Agent::~Agent() = default;
 void Agent::Tick(std::int64_t tick, std::int64_t epoch_ns) {
   Publish(tick, epoch_ns);
   Advance(tick, epoch_ns);
+}
+
+bool Agent::SetPlannerPriority(int priority, std::string* error) {
+  if (background_ == nullptr) {
+    *error = "no planner thread (replans run on the control thread)";
+    return false;
+  }
+  return SetThreadRealtimePriority(background_->native_handle(), priority, error);
 }
 
 void Agent::Publish(std::int64_t tick, std::int64_t epoch_ns) {

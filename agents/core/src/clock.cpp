@@ -53,10 +53,13 @@ double ProcessCpuSeconds() {
 }
 
 bool SetRealtimePriority(int priority, std::string* error) {
+  return SetThreadRealtimePriority(pthread_self(), priority, error);
+}
+
+bool SetThreadRealtimePriority(pthread_t thread, int priority, std::string* error) {
   sched_param param{};
   param.sched_priority = priority;
-  const int code =
-      pthread_setschedparam(pthread_self(), priority > 0 ? SCHED_FIFO : SCHED_OTHER, &param);
+  const int code = pthread_setschedparam(thread, priority > 0 ? SCHED_FIFO : SCHED_OTHER, &param);
   if (code == 0) return true;
   *error =
       std::string("SCHED_FIFO priority ") + std::to_string(priority) + ": " + std::strerror(code);

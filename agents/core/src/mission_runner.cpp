@@ -189,6 +189,13 @@ FlightResult MissionRunner::Run() {
       else
         Say("control loop normally scheduled: %s", error.c_str());
     }
+    if (report.control_priority > options_.planner_priority && options_.planner_priority > 0) {
+      std::string error;
+      if (agent.SetPlannerPriority(options_.planner_priority, &error))
+        report.planner_priority = options_.planner_priority;
+      else
+        Say("planner normally scheduled: %s", error.c_str());
+    }
     const double cpu0 = ProcessCpuSeconds();
     const std::int64_t wall0 = clock.NowNs();
     std::size_t timing_logged = 0;

@@ -184,7 +184,8 @@ void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::pat
   out << "  missed deadlines        control " << v.missed_control << ", state " << v.missed_state
       << ", replan " << v.missed_replan << " (control p99 late "
       << Fixed(v.control_p99_late_ms, 2, " ms") << "; control loop SCHED_FIFO on "
-      << v.realtime_drones << " of " << v.cpu_percent_by_drone.size() << " drones)\n";
+      << v.realtime_drones << " of " << v.cpu_percent_by_drone.size() << " drones, planner on "
+      << v.realtime_planner_drones << ")\n";
   out << "  CPU per drone           mean " << Fixed(v.mean_cpu_percent, 1, " %") << " (";
   for (std::size_t k = 0; k < v.cpu_percent_by_drone.size(); ++k)
     out << (k == 0 ? "" : ", ") << k << ": " << Fixed(v.cpu_percent_by_drone[k], 1);

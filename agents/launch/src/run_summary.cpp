@@ -340,6 +340,8 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
         }
       }
       if (report.Has("control_priority") && report.control_priority > 0) ++view.realtime_drones;
+      if (report.Has("planner_priority") && report.planner_priority > 0)
+        ++view.realtime_planner_drones;
       if (report.Has("cpu_percent")) {
         cpu_by_drone[key] = report.cpu_percent;
         cpu_values.push_back(report.cpu_percent);
@@ -422,6 +424,7 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
                              {"max_late_ms", total.max_late_ms}};
   s["deadlines"] = deadline_totals;
   s["realtime_control_drones"] = view.realtime_drones;
+  s["realtime_planner_drones"] = view.realtime_planner_drones;
   s["deadlines_by_drone"] = deadlines_by_drone;
   view.missed_control = deadlines["control"].missed;
   view.missed_state = deadlines["state"].missed;

@@ -19,7 +19,7 @@ namespace {
 
 int Run(int id, const std::string& role, const std::string& scenario_path, int domain_arg,
         const std::string& out, double clock_offset_ms, const std::string& pki,
-        int control_priority) {
+        int control_priority, int planner_priority) {
   SetClockOffsetNs(SecondsToNs(clock_offset_ms * 1e-3));
   if (!out.empty()) CheckOutputFolder("--out", out);
   const Scenario scenario = LoadScenario(scenario_path);
@@ -56,6 +56,7 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   std::fflush(stdout);
   RunnerOptions options = RunnerOptionsFor(scenario.mission, name);
   options.control_priority = control_priority;
+  options.planner_priority = planner_priority;
   // Spread over the period by id (the golden ratio's fraction: even for any team size).
   options.tick_phase = std::fmod(0.6180339887 * id, 1.0);
   // Half the lease: the peers may drop it a little before a full lease (announcements come
@@ -80,6 +81,7 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
 int main(int argc, char** argv) {
   namespace agents = sprr::agents;
   int id = -1, domain = -1, control_priority = agents::kDefaultControlPriority;
+  int planner_priority = agents::kDefaultPlannerPriority;
   double clock_offset_ms = 0.0;
   std::string role, scenario, out, pki;
   CLI::App app{
@@ -101,10 +103,20 @@ int main(int argc, char** argv) {
                  "SCHED_FIFO priority of the control loop, 1..99, 0 for the normal scheduler "
                  "(default 20; without CAP_SYS_NICE the drone says so and flies normally)")
       ->check(CLI::Range(0, 99));
+  app.add_option("--planner-priority", planner_priority,
+                 "SCHED_FIFO priority of the planner thread while the control loop is real time, "
+                 "below --control-priority; 0 for the normal scheduler (default 1)")
+      ->check(CLI::Range(0, 98));
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();
   agents::InstallPlannerFaultHandlers();
   return agents::RunTool("sprr_agent (drone " + std::to_string(id) + ")", [&] {
-    return agents::Run(id, role, scenario, domain, out, clock_offset_ms, pki, control_priority);
+    if (control_priority > 0 && planner_priority >= control_priority)
+      throw agents::InputError("--planner-priority " + std::to_string(planner_priority) +
+                               ": must be below --control-priority " +
+                               std::to_string(control_priority) +
+                               " (a planner must never delay a control tick)");
+    return agents::Run(id, role, scenario, domain, out, clock_offset_ms, pki, control_priority,
+                       planner_priority);
   });
 }

@@ -8,6 +8,8 @@
 #include <sched.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <optional>
 #include <string>
 #include <thread>
@@ -55,13 +57,24 @@ struct Drone {
   PlanningMap map{perception::PointCloud{}, mission.world};
   ScriptedExchange exchange;
   ManualClock clock{kT0_ns};
-  Agent agent{AgentConfigFor(mission, 0, Eigen::Vector3d(5, 5, 2)), &map, &exchange};
+  Agent agent;
   bool stop = false;
 
-  FlightResult Fly(int control_priority = 0) {
+  /// background: replans on a planner thread, as sprr_agent makes them.
+  explicit Drone(bool background = false)
+      : agent(
+            [&] {
+              AgentConfig c = AgentConfigFor(mission, 0, Eigen::Vector3d(5, 5, 2));
+              c.plan_in_background = background;
+              return c;
+            }(),
+            &map, &exchange) {}
+
+  FlightResult Fly(int control_priority = 0, int planner_priority = 0) {
     RunnerOptions options = RunnerOptionsFor(mission, "drone 0");
     options.out = nullptr;
     options.control_priority = control_priority;
+    options.planner_priority = planner_priority;
     options.stop = [this] { return stop; };
     return MissionRunner(&agent, &exchange, &clock, options).Run();
   }
@@ -285,19 +298,44 @@ TEST(MissionRunnerTest, AStopRequestEndsTheFlight) {
 // A tenth of a second of flight on its own thread (so that the test runner keeps its
 // scheduling), asking for control_priority; *policy is the flight thread's scheduling policy
 // once the mission time has started.
-FlightResult FlyATenthOfASecond(int control_priority, int* policy) {
-  Drone d;
+// The scheduling policy of this process's planner thread (Agent names it sprr_planner), or -1
+// when there is none.
+int PlannerThreadPolicy() {
+  namespace fs = std::filesystem;
+  for (const fs::directory_entry& task : fs::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string name;
+    std::getline(comm, name);
+    if (name == "sprr_planner") return sched_getscheduler(std::stoi(task.path().filename()));
+  }
+  return -1;
+}
+
+// With a planner thread (planner_priority >= 0), *planner_policy is its policy in flight.
+FlightResult FlyATenthOfASecond(int control_priority, int* policy, int planner_priority = -1,
+                                int* planner_policy = nullptr) {
+  Drone d(planner_priority >= 0);
   const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
   d.clock.on_advance = [&](std::int64_t now) {
     d.exchange.mission = Status(MissionPhase::kRunning, epoch, now);
     if (now >= epoch) *policy = sched_getscheduler(0);
+    if (now >= epoch && planner_policy != nullptr) *planner_policy = PlannerThreadPolicy();
     if (now >= epoch + kNsPerS / 10) d.stop = true;
   };
   d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
   FlightResult r;
-  std::thread flight([&] { r = d.Fly(control_priority); });
+  std::thread flight([&] { r = d.Fly(control_priority, std::max(planner_priority, 0)); });
   flight.join();
   return r;
+}
+
+// Whether this process may use SCHED_FIFO (*error says why not).
+bool MayUseRealtime(std::string* error) {
+  std::thread probe([&] {
+    if (SetRealtimePriority(1, error)) SetRealtimePriority(0, error);
+  });
+  probe.join();
+  return error->empty();
 }
 
 // The flight's loop runs under SCHED_FIFO when asked, and the report says at which priority;
@@ -306,11 +344,7 @@ TEST(MissionRunnerTest, FliesItsControlLoopAtTheRealTimePriorityAskedFor) {
   int policy = -1;
   const FlightResult r = FlyATenthOfASecond(3, &policy);
   std::string error;
-  std::thread probe([&] {
-    if (SetRealtimePriority(1, &error)) SetRealtimePriority(0, &error);
-  });
-  probe.join();
-  if (!error.empty()) {
+  if (!MayUseRealtime(&error)) {
     EXPECT_EQ(r.report.control_priority, 0);
     EXPECT_NE(policy, SCHED_FIFO);
     GTEST_SKIP() << "this process may not use SCHED_FIFO (" << error << ")";
@@ -318,6 +352,26 @@ TEST(MissionRunnerTest, FliesItsControlLoopAtTheRealTimePriorityAskedFor) {
   EXPECT_EQ(r.report.control_priority, 3);
   EXPECT_EQ(policy, SCHED_FIFO);
   EXPECT_EQ(r.report.exit_reason, "interrupted");
+}
+
+// A real-time control loop's planner thread runs under SCHED_FIFO too when asked, below it;
+// under a normally scheduled control loop, or at or above its priority, it never does.
+TEST(MissionRunnerTest, RunsItsPlannerThreadRealTimeBelowTheControlLoopOnly) {
+  std::string error;
+  if (!MayUseRealtime(&error))
+    GTEST_SKIP() << "this process may not use SCHED_FIFO (" << error << ")";
+  int policy = -1;
+  int planner_policy = -2;
+  FlightResult r = FlyATenthOfASecond(3, &policy, 2, &planner_policy);
+  EXPECT_EQ(r.report.control_priority, 3);
+  EXPECT_EQ(r.report.planner_priority, 2);
+  EXPECT_EQ(planner_policy, SCHED_FIFO);
+  for (const auto& [control, planner] : {std::pair{0, 2}, std::pair{3, 3}, std::pair{3, 0}}) {
+    planner_policy = -2;
+    r = FlyATenthOfASecond(control, &policy, planner, &planner_policy);
+    EXPECT_EQ(r.report.planner_priority, 0) << control << " " << planner;
+    EXPECT_EQ(planner_policy, SCHED_OTHER) << control << " " << planner;
+  }
 }
 
 TEST(MissionRunnerTest, NormalScheduleWhenNoPriorityIsAsked) {

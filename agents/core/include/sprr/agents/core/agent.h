@@ -144,6 +144,10 @@ class Agent {
   /// current trajectory. Any thread may call it.
   void StallPlanner(bool stalled) { planner_stalled_.store(stalled, std::memory_order_relaxed); }
   bool planner_stalled() const { return planner_stalled_.load(std::memory_order_relaxed); }
+  /// Puts the planner thread (plan_in_background) under SCHED_FIFO at `priority`, 0 back to
+  /// the normal scheduler (SetThreadRealtimePriority). False with *error when it cannot, or
+  /// when there is no planner thread.
+  bool SetPlannerPriority(int priority, std::string* error);
   /// Records every published state and adopted replan into replay (replay.h) from now on;
   /// null stops. Set it before the flight: the planner thread reads it.
   void SetReplay(ReplayWriter* replay) { replay_ = replay; }

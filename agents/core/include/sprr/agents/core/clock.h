@@ -4,6 +4,8 @@
 // cycles (MissionRunner, RefereeNode, Launcher) sleep on, so that their tests run on a
 // ManualClock without waiting.
 
+#include <pthread.h>
+
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -34,6 +36,8 @@ double ProcessCpuSeconds();
 /// back under the normal scheduler. Threads it starts afterwards inherit it. False with *error
 /// saying why (no CAP_SYS_NICE, say): the thread keeps its scheduling.
 bool SetRealtimePriority(int priority, std::string* error);
+/// The same for another thread of this process (a std::thread's native_handle()).
+bool SetThreadRealtimePriority(pthread_t thread, int priority, std::string* error);
 
 /// What a life cycle reads the time from and sleeps on.
 class Clock {

@@ -55,6 +55,9 @@ inline constexpr double kWaitPublishPeriodS = 0.1;
 /// sprr_agent's default SCHED_FIFO priority of its control loop (RunnerOptions): above the
 /// normal scheduler, well below the kernel's own threads (50 for interrupt threads).
 inline constexpr int kDefaultControlPriority = 20;
+/// sprr_agent's default SCHED_FIFO priority of its planner thread when the control loop is
+/// real time: the lowest, below every control loop, above every normally scheduled thread.
+inline constexpr int kDefaultPlannerPriority = 1;
 
 struct RunnerOptions {
   std::string name = "drone";  ///< prefix of progress lines
@@ -79,6 +82,11 @@ struct RunnerOptions {
   /// neither its own planner nor other processes on the host delay a control tick. Where the
   /// process may not (no CAP_SYS_NICE) it says so once and flies on normally scheduled.
   int control_priority = 0;
+  /// > 0, with control_priority above it: the planner thread runs under SCHED_FIFO at this
+  /// priority too, so that a replan waits for control loops only, not behind the middleware's
+  /// threads and other processes (on a shared computer they held the in-flight replan_cycle
+  /// p99 at 4-5 ms against 2 ms alone). Ignored (normal) when the control loop is not real time.
+  int planner_priority = 0;
   /// Where in its period this drone's control tick falls, as a fraction of the period in
   /// [0, 1): tick k runs at epoch + (k + tick_phase) dt. Drones that share a computer spread
   /// their ticks over the period (sprr_agent: by id) instead of all waking at once, which on a

@@ -97,7 +97,8 @@ struct RunSummaryView {
   std::uint64_t missed_state = 0;
   std::uint64_t missed_replan = 0;
   double control_p99_late_ms = 0.0;
-  int realtime_drones = 0;  ///< drones whose control loop ran under SCHED_FIFO
+  int realtime_drones = 0;          ///< drones whose control loop ran under SCHED_FIFO
+  int realtime_planner_drones = 0;  ///< drones whose planner thread ran under SCHED_FIFO
   /// By drone id 0..n (NaN for a drone that did not report).
   std::vector<double> cpu_percent_by_drone;
   std::vector<std::string> missing_files;
@@ -115,7 +116,8 @@ struct RunSummaryView {
 /// [{..., ending}], timing_ms {stage: {p50, p99, max,
 /// count}}, timing_ms_by_drone, deadlines {control|state|replan: {runs, missed,
 /// p99_late_ms_max, max_late_ms}}, deadlines_by_drone, realtime_control_drones (drones whose
-/// control loop ran under SCHED_FIFO), cpu_percent {mean, max, by_drone},
+/// control loop ran under SCHED_FIFO), realtime_planner_drones (the same of their planner
+/// threads), cpu_percent {mean, max, by_drone},
 /// drones, faults [{wall_ns,
 /// drone, action, noticed_by {K: s}, not_noticed_because {K: text}}], lost_drones,
 /// missing_at_start, missing_files, truncated_files.
