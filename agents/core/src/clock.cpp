@@ -19,7 +19,9 @@ std::int64_t g_clock_offset_ns = 0;
 
 volatile std::sig_atomic_t g_planner_hung = 0;
 
-extern "C" void OnPlannerFaultSignal(int signal) { g_planner_hung = signal == SIGUSR1 ? 1 : 0; }
+extern "C" void OnPlannerFaultSignal(int signal) {
+  g_planner_hung = signal == kHangPlannerSignal ? 1 : 0;
+}
 
 extern "C" void OnStopSignal(int /*signal*/) {
   if (g_stop_signals < 2) g_stop_signals = g_stop_signals + 1;
@@ -99,14 +101,19 @@ void InstallPlannerFaultHandlers() {
   sa.sa_handler = OnPlannerFaultSignal;
   sa.sa_flags = SA_RESTART;
   sigemptyset(&sa.sa_mask);
-  sigaction(SIGUSR1, &sa, nullptr);
-  sigaction(SIGUSR2, &sa, nullptr);
-  // sprr_launch starts its children with these blocked; one sent early is delivered now.
-  sigset_t faults;
-  sigemptyset(&faults);
-  sigaddset(&faults, SIGUSR1);
-  sigaddset(&faults, SIGUSR2);
+  sigaction(kHangPlannerSignal, &sa, nullptr);
+  sigaction(kReleasePlannerSignal, &sa, nullptr);
+  // One sent while they were blocked (PlannerFaultSignals) is delivered now.
+  const sigset_t faults = PlannerFaultSignals();
   sigprocmask(SIG_UNBLOCK, &faults, nullptr);
+}
+
+sigset_t PlannerFaultSignals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, kHangPlannerSignal);
+  sigaddset(&set, kReleasePlannerSignal);
+  return set;
 }
 
 bool PlannerHangRequested() { return g_planner_hung != 0; }

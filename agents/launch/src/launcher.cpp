@@ -28,6 +28,7 @@
 #include <thread>
 
 #include "sprr/agents/config/cli.h"
+#include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/run_files.h"
 #include "sprr/perception/kdtree.h"
 #include "sprr/perception/map_io.h"
@@ -103,9 +104,9 @@ int FaultSignal(FaultEvent::Action action) {
     case FaultEvent::Action::kResume:
       return SIGCONT;
     case FaultEvent::Action::kHangPlanner:  // sprr_agent's InstallPlannerFaultHandlers
-      return SIGUSR1;
+      return kHangPlannerSignal;
     case FaultEvent::Action::kReleasePlanner:
-      return SIGUSR2;
+      return kReleasePlannerSignal;
     case FaultEvent::Action::kClockOffset:  // the drone's command line (PlanChildren)
     case FaultEvent::Action::kCut:          // the network (HostNetwork)
     case FaultEvent::Action::kPartition:
@@ -293,10 +294,7 @@ pid_t SystemProcesses::Spawn(const std::vector<std::string>& argv, const std::st
   std::signal(SIGTERM, SIG_DFL);
   // The planner-fault signals stay blocked (pending) until sprr_agent has its handlers
   // (InstallPlannerFaultHandlers): a hang_planner at at_s 0 must not kill a drone still starting.
-  sigset_t held;
-  sigemptyset(&held);
-  sigaddset(&held, SIGUSR1);
-  sigaddset(&held, SIGUSR2);
+  const sigset_t held = PlannerFaultSignals();
   sigprocmask(SIG_SETMASK, &held, nullptr);
   const int null_fd = open("/dev/null", O_RDONLY);
   if (null_fd >= 0) {

@@ -99,14 +99,17 @@ TrialResult RunAgents(const PlanningMap& map, const MissionConfig& mission,
   bool captured = recorder.Measure(0.0, pos, 0.0, true);
   for (std::int64_t k = 0; k < ticks && !captured; ++k) {
     board.now_ns = StampNs(kSimEpochNs, static_cast<double>(k) * dt_s);
-    const double t_s = static_cast<double>(k) * dt_s;
-    for (const PlannerStall& s : options.planner_stalls)
-      if (s.drone >= 0 && static_cast<std::size_t>(s.drone) < count)
-        agents[static_cast<std::size_t>(s.drone)]->StallPlanner(false);
-    for (const PlannerStall& s : options.planner_stalls)
-      if (s.drone >= 0 && static_cast<std::size_t>(s.drone) < count && t_s >= s.from_s &&
-          t_s < s.until_s)
-        agents[static_cast<std::size_t>(s.drone)]->StallPlanner(true);
+    if (!options.planner_stalls.empty()) {
+      // A drone's planner hangs while one of its stalls covers this tick.
+      const double t_s = static_cast<double>(k) * dt_s;
+      for (std::size_t id = 0; id < count; ++id) {
+        agents[id]->StallPlanner(std::any_of(
+            options.planner_stalls.begin(), options.planner_stalls.end(),
+            [&](const PlannerStall& s) {
+              return static_cast<std::size_t>(s.drone) == id && t_s >= s.from_s && t_s < s.until_s;
+            }));
+      }
+    }
     for (auto& a : agents) a->Publish(k, kSimEpochNs);
     for (auto& a : agents) a->Advance(k, kSimEpochNs);
     for (std::size_t id = 0; id < count; ++id) pos[id] = agents[id]->position();

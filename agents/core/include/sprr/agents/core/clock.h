@@ -6,6 +6,7 @@
 
 #include <pthread.h>
 
+#include <csignal>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -78,11 +79,17 @@ bool StopRequested();
 /// How many have arrived (capped at 2: the launcher kills everything on the second).
 int StopSignals();
 
-/// Fault injection (launch.faults hang_planner / release_planner): SIGUSR1 hangs the drone's
-/// planner, SIGUSR2 releases it; the handlers only set a flag (async-signal-safe). Unblocks
-/// both (sprr_launch starts its children with them blocked); call it before any thread starts.
+/// Fault injection (launch.faults hang_planner / release_planner): the signal that hangs a
+/// drone's planner and the one that releases it.
+inline constexpr int kHangPlannerSignal = SIGUSR1;
+inline constexpr int kReleasePlannerSignal = SIGUSR2;
+/// Those two as a set: sprr_launch starts its children with it blocked, so that one sent before
+/// the handlers exist stays pending instead of killing the drone. Async-signal-safe.
+sigset_t PlannerFaultSignals();
+/// Installs their handlers (they only set a flag, async-signal-safe) and unblocks them; call
+/// it before any thread starts.
 void InstallPlannerFaultHandlers();
-/// Whether the last of those signals was SIGUSR1.
+/// Whether the last of those signals was kHangPlannerSignal.
 bool PlannerHangRequested();
 
 }  // namespace sprr::agents
