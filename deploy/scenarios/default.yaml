@@ -89,6 +89,11 @@ network:
                               #   process its client; with hosts: one host runs discovery)
   discovery_server: 127.0.0.1 # server: its address without hosts: (with hosts, its host's)
   discovery_port: 11811       # server: its UDP port, [1024, 65535]
+  state_multicast: ""         # "" = each state sample goes to every reader by unicast (N - 1
+                              #   sends a sample) | an IPv4 multicast group, e.g. 239.255.0.1:
+                              #   state readers also listen there (port 7401 + 250 domain_id) and
+                              #   a drone sends each sample once; for large teams on a network
+                              #   that carries multicast (loopback, one switch)
 
 # DDS Security (README, "Security"): on | off. On: every process authenticates with its own
 # certificate (PKI-DH), drone K may publish only as drone K and only the referee the mission

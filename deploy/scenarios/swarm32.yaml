@@ -3,7 +3,11 @@
 #   sudo build/bin/sprr_launch deploy/scenarios/swarm32.yaml
 # States go out at 20 Hz instead of 50: a drone uses its peers' states at each replan (10 Hz)
 # and to notice a lost peer (0.5 s), and at 32 drones the receivers' cost (every drone reads
-# every state) is the largest share of a drone's CPU. The referee waits up to 60 s for the team.
+# every state) is the largest share of a drone's CPU. For the same reason a drone sends each
+# state sample once, to a multicast group on the hosts' switch, instead of once to each of its
+# 31 peers, and participants announce themselves every 1 s instead of 0.25 s (the participant
+# lease stays 2 s; a lost drone is seen by its states' age and liveliness within 1 s either way).
+# The referee waits up to 60 s for the team.
 # Security is off: on a 2-core machine carrying all 33 processes, 33 secured participants do not
 # finish authenticating each other pairwise within that wait (README, "Large swarms"); with a
 # computer per drone, or fewer drones per machine, set it on.
@@ -24,3 +28,6 @@ hosts:
   - {name: charlie, runs: [16, 17, 18, 19, 20, 21, 22, 23]}
   - {name: delta, runs: [24, 25, 26, 27, 28, 29, 30, 31]}
 security: off
+network:
+  announcement_period_s: 1.0
+  state_multicast: 239.255.0.1

@@ -356,6 +356,11 @@ bool ValidIpv4(const std::string& text) {
   return inet_pton(AF_INET, text.c_str(), &address) == 1;
 }
 
+bool ValidIpv4Multicast(const std::string& text) {
+  in_addr address{};
+  return inet_pton(AF_INET, text.c_str(), &address) == 1 && IN_MULTICAST(ntohl(address.s_addr));
+}
+
 bool IntegerMultiple(double big, double small) {
   const double ratio = big / small;
   return std::abs(ratio - std::round(ratio)) <= kRatioTolerance * ratio;
@@ -568,7 +573,7 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
   const YAML::Node n =
       r.Section(root, "", p,
                 SectionKeys(p, {"transport", "interface", "initial_peers", "domain_id", "discovery",
-                                "discovery_server", "discovery_port"}));
+                                "discovery_server", "discovery_port", "state_multicast"}));
   NetworkConfig& net = s->network;
   if (Reader::Present(n, "transport")) {
     const std::string text = r.String(n["transport"], "network.transport");
@@ -582,9 +587,13 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
       r.Fail("network.transport",
              "unknown transport '" + Cut(text) + "' (expected udp, shm or builtin)");
   }
-  if (n.IsDefined() && n.IsMap() && n["interface"].IsDefined()) {
-    net.interface =
-        n["interface"].IsNull() ? std::string() : r.String(n["interface"], "network.interface");
+  // A string key that may be null or "" (both: empty), or absent (the default stays).
+  const auto emptiable = [&](const char* key, std::string* value) {
+    if (!n.IsDefined() || !n.IsMap() || !n[key].IsDefined()) return false;
+    *value = n[key].IsNull() ? std::string() : r.String(n[key], p + "." + key);
+    return true;
+  };
+  if (emptiable("interface", &net.interface)) {
     if (!net.interface.empty() && !ValidIpv4(net.interface))
       r.Fail("network.interface", "must be an IPv4 address (or empty for every interface), got '" +
                                       Cut(net.interface) + "'");
@@ -629,6 +638,14 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
              "must be an IPv4 address, got '" + Cut(net.discovery_server) + "'");
   }
   net.discovery_port = r.Integer(n, p, "discovery_port", 1024, 65535, net.discovery_port);
+  if (emptiable("state_multicast", &net.state_multicast)) {
+    if (!net.state_multicast.empty() && !ValidIpv4Multicast(net.state_multicast))
+      r.Fail("network.state_multicast",
+             "must be an IPv4 multicast address (224.0.0.0 to 239.255.255.255) or empty, got '" +
+                 Cut(net.state_multicast) + "'");
+    if (!net.state_multicast.empty() && net.transport == NetworkConfig::Transport::kShm)
+      r.Fail("network.state_multicast", "needs UDP: network.transport udp or builtin, not shm");
+  }
   if (net.discovery == NetworkConfig::Discovery::kServer &&
       net.transport != NetworkConfig::Transport::kUdp)
     r.Fail("network.discovery", "server discovery needs network.transport: udp");

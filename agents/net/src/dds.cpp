@@ -347,8 +347,22 @@ dds::DataWriterQos StateWriterQos(const NetworkConfig& network) {
   return ManualByTopic(KeepLastBestEffort(dds::DATAWRITER_QOS_DEFAULT), network);
 }
 
-dds::DataReaderQos StateReaderQos(const NetworkConfig& network) {
-  return PerDroneReader(ManualByTopic(KeepLastBestEffort(dds::DATAREADER_QOS_DEFAULT), network));
+dds::DataReaderQos StateReaderQos(const NetworkConfig& network, int domain_id) {
+  dds::DataReaderQos qos =
+      PerDroneReader(ManualByTopic(KeepLastBestEffort(dds::DATAREADER_QOS_DEFAULT), network));
+  if (!network.state_multicast.empty()) {
+    // Every state reader announces the same group, and a writer whose readers share a multicast
+    // locator sends each sample there once (Fast DDS prefers a locator shared by several
+    // readers); a reader without it, an outside drone, still gets its own unicast copy.
+    rtps::Locator_t group;
+    if (!rtps::IPLocator::setIPv4(group, network.state_multicast) ||
+        !rtps::IPLocator::isMulticast(group))
+      throw std::runtime_error("DDS: state multicast group '" + network.state_multicast +
+                               "' is not an IPv4 multicast address");
+    group.port = static_cast<std::uint32_t>(UserMulticastPort(domain_id));
+    qos.endpoint().multicast_locator_list.push_back(group);
+  }
+  return qos;
 }
 
 dds::DataWriterQos BestEffortWriterQos() { return KeepLastBestEffort(dds::DATAWRITER_QOS_DEFAULT); }
@@ -795,8 +809,8 @@ void DdsNode::Impl::Create() {
   // Readers last: from here on samples flow, and everything they touch exists.
   dds::DataReader* unused = nullptr;
   if (options.subscribe_state) {
-    MakeReader(TeamOnly(state), StateReaderQos(net), &state_in, "state", &handlers.on_state,
-               &state_reader);
+    MakeReader(TeamOnly(state), StateReaderQos(net, options.domain_id), &state_in, "state",
+               &handlers.on_state, &state_reader);
   }
   if (options.subscribe_region) {
     MakeReader(TeamOnly(region), BestEffortReaderQos(), &region_in, "region", &handlers.on_region,

@@ -97,6 +97,7 @@ TEST_F(ScenarioTest, DefaultFileLoadsWithTheDocumentedValues) {
   EXPECT_DOUBLE_EQ(s.network.participant_lease_s, 2.0);
   EXPECT_DOUBLE_EQ(s.network.announcement_period_s, 0.25);
   EXPECT_DOUBLE_EQ(s.network.liveliness_lease_s, 0.5);
+  EXPECT_EQ(s.network.state_multicast, "");
   EXPECT_EQ(s.launch.start_delay_s, std::vector<double>(5, 0.0));
   EXPECT_DOUBLE_EQ(s.launch.shutdown_grace_s, 10.0);
   EXPECT_TRUE(s.launch.faults.empty());
@@ -227,6 +228,12 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
        team + base + "network: {transport: tcp}\n",
        {"network.transport", "'tcp'", "udp, shm or builtin"}},
       {"bad domain", team + base + "network: {domain_id: 300}\n", {"network.domain_id", "300"}},
+      {"state multicast not a multicast group",
+       team + base + "network: {state_multicast: 10.0.0.1}\n",
+       {"network.state_multicast", "multicast address", "'10.0.0.1'"}},
+      {"state multicast over shared memory",
+       team + base + "network: {transport: shm, state_multicast: 239.255.0.1}\n",
+       {"network.state_multicast", "needs UDP"}},
       {"liveliness lease too long",
        team + base + "network: {liveliness_lease_s: 2}\n",
        {"network.liveliness_lease_s", "[0.05, 1] s"}},
@@ -584,6 +591,9 @@ TEST_F(ScenarioTest, TheShippedSwarmScenarioIsTheLargestTeamOnFourHosts) {
   ASSERT_EQ(s.hosts.size(), 4u);
   for (const auto& host : s.hosts) EXPECT_EQ(host.drones.size(), 8u) << host.name;
   EXPECT_DOUBLE_EQ(s.mission.state_rate_hz, 20.0);
+  // AND each state goes to the peers as one multicast datagram, participants announce 1 s apart
+  EXPECT_EQ(s.network.state_multicast, "239.255.0.1");
+  EXPECT_DOUBLE_EQ(s.network.announcement_period_s, 1.0);
 }
 
 TEST_F(ScenarioTest, TheShippedSixteenPursuerScenarioIsOneLoopbackHost) {
@@ -595,6 +605,8 @@ TEST_F(ScenarioTest, TheShippedSixteenPursuerScenarioIsOneLoopbackHost) {
   EXPECT_TRUE(s.hosts.empty());
   EXPECT_DOUBLE_EQ(s.mission.state_rate_hz, 20.0);
   EXPECT_FALSE(s.security);
+  EXPECT_EQ(s.network.state_multicast, "239.255.0.1");
+  EXPECT_DOUBLE_EQ(s.network.announcement_period_s, 1.0);
 }
 
 TEST_F(ScenarioTest, TheDefaultScenarioDocumentsEveryNumericKeyWithItsDefault) {

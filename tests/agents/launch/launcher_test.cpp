@@ -527,6 +527,7 @@ TEST(ExternalLaunchTest, TheLauncherLeavesExternalDronesOutAndWritesHowToJoin) {
   EXPECT_EQ(me["start_m"], nlohmann::json::array({20.0, 21.5, 2.25}));
   EXPECT_EQ(j["team"].size(), 3u);
   EXPECT_EQ(j["network"]["state_liveliness_lease_s"], s.network.liveliness_lease_s);
+  EXPECT_TRUE(j["network"]["state_multicast"].is_null());  // unicast unless the scenario says
   EXPECT_EQ(j["limits"]["v_max_mps"], s.mission.v_max_mps);
   EXPECT_EQ(j["security"], false);
   EXPECT_EQ(perception::LoadPcd((dir / kExternalMapFile).string(), s.world.bounds).size(), 2u);

@@ -5,12 +5,18 @@
 
 #include "sprr/agents/net/dds.h"
 
+#include <arpa/inet.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <sprr_msgsPubSubTypes.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -21,6 +27,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -424,6 +431,87 @@ TEST(DdsExchange, ReturnsPeersAndMissionButNeverItsOwnState) {
   EXPECT_EQ(drone0.Rejected().total(), 0u);
   EXPECT_EQ(drone1.Rejected().total(), 0u);
   EXPECT_EQ(drone0.node().MatchedPeers(), 1);
+}
+
+/// A plain UDP socket that joins `group` on loopback at `port`, as a state reader's multicast
+/// channel does (Fast DDS binds it with SO_REUSEADDR too, so both get every datagram).
+class GroupListener {
+ public:
+  GroupListener(const std::string& group, int port) : fd_(socket(AF_INET, SOCK_DGRAM, 0)) {
+    const int on = 1;
+    setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &on, sizeof(on));
+    sockaddr_in any{};
+    any.sin_family = AF_INET;
+    any.sin_port = htons(static_cast<std::uint16_t>(port));
+    ip_mreq join{};
+    inet_pton(AF_INET, group.c_str(), &join.imr_multiaddr);
+    inet_pton(AF_INET, "127.0.0.1", &join.imr_interface);
+    ok_ = fd_ >= 0 && bind(fd_, reinterpret_cast<sockaddr*>(&any), sizeof(any)) == 0 &&
+          setsockopt(fd_, IPPROTO_IP, IP_ADD_MEMBERSHIP, &join, sizeof(join)) == 0;
+  }
+  ~GroupListener() {
+    if (fd_ >= 0) close(fd_);
+  }
+  GroupListener(const GroupListener&) = delete;
+  GroupListener& operator=(const GroupListener&) = delete;
+  bool ok() const { return ok_; }
+  /// RTPS messages waiting on the socket (read without blocking).
+  int TakeRtpsMessages() {
+    int n = 0;
+    char buffer[65536];
+    for (ssize_t got; (got = recv(fd_, buffer, sizeof(buffer), MSG_DONTWAIT)) > 0;)
+      n += got >= 4 && std::memcmp(buffer, "RTPS", 4) == 0;
+    return n;
+  }
+
+ private:
+  int fd_;
+  bool ok_ = false;
+};
+
+TEST(DdsExchange, WithStateMulticastAStateGoesToTheGroupOnceAndReachesEveryPeer) {
+  // GIVEN three drones whose state readers also listen on a multicast group
+  // (network.state_multicast), and a socket of the test's own in that group
+  constexpr int kDomain = 226;
+  const std::string group = "239.255.0.77";
+  GroupListener listener(group, UserMulticastPort(kDomain));
+  ASSERT_TRUE(listener.ok()) << std::strerror(errno);
+  std::vector<std::unique_ptr<DdsExchange>> drones;
+  for (int id = 0; id < 3; ++id) {
+    DdsOptions o = Options(kDomain, "drone" + std::to_string(id));
+    o.participant_id = id;
+    o.network.state_multicast = group;
+    drones.push_back(std::make_unique<DdsExchange>(o, Limits(id)));
+  }
+  ASSERT_TRUE(RetryUntil([&] { return drones[0]->node().MatchedPeers() == 2; }));
+  listener.TakeRtpsMessages();
+
+  // WHEN only drone 0 publishes (again until both peers have it: the path is best effort)
+  std::uint32_t seq = 0;
+  std::vector<StateMsg> peers1, peers2;
+  int sent = 0, on_group = 0;
+  const bool heard = RetryUntil(
+      [&] {
+        drones[1]->PeerStates(&peers1);
+        drones[2]->PeerStates(&peers2);
+        return peers1.size() == 1 && peers2.size() == 1;
+      },
+      [&] {
+        ++sent;
+        drones[0]->Publish(GoodState(0, ++seq));
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        on_group += listener.TakeRtpsMessages();
+      });
+
+  // THEN both peers have drone 0's state, and its samples went out on the group, at most one
+  // datagram a sample for both readers (without the key, nothing reaches the group)
+  ASSERT_TRUE(heard);
+  EXPECT_EQ(peers1.front().id, 0);
+  EXPECT_EQ(peers2.front().id, 0);
+  EXPECT_GE(on_group, 1);
+  EXPECT_LE(on_group, sent);
+  EXPECT_EQ(drones[1]->Rejected().total(), 0u);
+  EXPECT_EQ(drones[2]->Rejected().total(), 0u);
 }
 
 /// Whether two drones' exchanges at participant ids a and b, built for teams of team_a and team_b

@@ -32,6 +32,8 @@ class ScenarioError : public std::runtime_error {
 
 /// The largest DDS domain id whose RTPS ports (default port mapping) fit in 16 bits.
 inline constexpr int kMaxDomainId = 232;
+/// The RTPS user multicast port of a domain (port base 7400, domain gain 250, offset d2 = 1).
+inline constexpr int UserMulticastPort(int domain_id) { return 7400 + 250 * domain_id + 1; }
 
 /// The most pursuers a scenario may have (team.pursuers): 32 drones in all with the evader.
 inline constexpr int kMaxPursuers = 31;
@@ -69,6 +71,10 @@ struct NetworkConfig {
   double announcement_period_s = 0.25;  ///< participant announcements
   /// MANUAL_BY_TOPIC liveliness lease of the state writers (every sample asserts it).
   double liveliness_lease_s = 0.5;
+  /// An IPv4 multicast group the state readers also listen on (at the domain's user multicast
+  /// port, 7401 + 250 domain_id), so that a drone sends each state sample once instead of once
+  /// to each peer; empty = unicast to every reader.
+  std::string state_multicast;
   enum class Discovery : std::uint8_t {
     kPeers,   ///< each participant announces itself to the initial peers (or multicast)
     kServer,  ///< Fast DDS discovery server (fast-discovery-server); every process its client
