@@ -10,6 +10,7 @@
 #include <csignal>
 #include <cstring>
 #include <limits>
+#include <system_error>
 
 namespace sprr::agents {
 namespace {
@@ -67,6 +68,25 @@ bool SetThreadRealtimePriority(pthread_t thread, int priority, std::string* erro
       std::string("SCHED_FIFO priority ") + std::to_string(priority) + ": " + std::strerror(code);
   return false;
 }
+
+PiMutex::PiMutex() {
+  pthread_mutexattr_t attr;
+  pthread_mutexattr_init(&attr);
+  // Supported by every Linux libc; should it fail, the mutex is a plain one, which is still a
+  // mutex (inheritance is a scheduling aid, not a correctness one).
+  pthread_mutexattr_setprotocol(&attr, PTHREAD_PRIO_INHERIT);
+  pthread_mutex_init(&mutex_, &attr);
+  pthread_mutexattr_destroy(&attr);
+}
+
+PiMutex::~PiMutex() { pthread_mutex_destroy(&mutex_); }
+
+void PiMutex::lock() {
+  const int code = pthread_mutex_lock(&mutex_);
+  if (code != 0) throw std::system_error(code, std::generic_category(), "PiMutex::lock");
+}
+
+void PiMutex::unlock() { pthread_mutex_unlock(&mutex_); }
 
 void SystemClock::SleepUntilNs(std::int64_t wall_ns) {
   const std::int64_t host_ns = wall_ns - g_clock_offset_ns;  // the kernel's clock has no offset

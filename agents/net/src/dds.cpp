@@ -1056,7 +1056,7 @@ int DdsNode::MatchedPeers() const {
 const DdsOptions& DdsNode::options() const { return impl_->options; }
 
 struct DdsExchange::Store {
-  std::mutex mutex;
+  PiMutex mutex;  ///< the control loop's reads against the middleware's receive thread
   std::array<std::optional<StateMsg>, kMaxDrones> peers;
   std::optional<MissionMsg> mission;
 };
@@ -1078,11 +1078,11 @@ DdsExchange::DdsExchange(const DdsOptions& options, const ValidationLimits& limi
   Store* store = store_.get();
   DdsHandlers& handlers = handlers_;
   handlers.on_state = [store](const StateMsg& m, std::int64_t /*received_ns*/) {
-    std::lock_guard<std::mutex> lock(store->mutex);
+    std::lock_guard<PiMutex> lock(store->mutex);
     store->peers[static_cast<std::size_t>(m.id)] = m;
   };
   handlers.on_mission = [store](const MissionMsg& m, std::int64_t /*received_ns*/) {
-    std::lock_guard<std::mutex> lock(store->mutex);
+    std::lock_guard<PiMutex> lock(store->mutex);
     store->mission = m;
   };
   node_ = std::make_unique<DdsNode>(options_, limits_, handlers_);
@@ -1103,14 +1103,14 @@ void DdsExchange::Publish(const TrajectoryMsg& m) { node_->Publish(m); }
 
 void DdsExchange::PeerStates(std::vector<StateMsg>* out) {
   out->clear();
-  std::lock_guard<std::mutex> lock(store_->mutex);
+  std::lock_guard<PiMutex> lock(store_->mutex);
   for (const std::optional<StateMsg>& s : store_->peers) {
     if (s) out->push_back(*s);
   }
 }
 
 std::optional<MissionMsg> DdsExchange::Mission() {
-  std::lock_guard<std::mutex> lock(store_->mutex);
+  std::lock_guard<PiMutex> lock(store_->mutex);
   return store_->mission;
 }
 

@@ -40,6 +40,23 @@ bool SetRealtimePriority(int priority, std::string* error);
 /// The same for another thread of this process (a std::thread's native_handle()).
 bool SetThreadRealtimePriority(pthread_t thread, int priority, std::string* error);
 
+/// A mutex with priority inheritance (PTHREAD_PRIO_INHERIT), for data a real-time thread shares
+/// with normally scheduled ones: while the control loop waits on it, its holder (a middleware
+/// thread, say, that any real-time thread of the host may otherwise preempt for milliseconds)
+/// runs at the loop's priority until it lets go. BasicLockable: std::lock_guard takes it.
+class PiMutex {
+ public:
+  PiMutex();
+  ~PiMutex();
+  PiMutex(const PiMutex&) = delete;
+  PiMutex& operator=(const PiMutex&) = delete;
+  void lock();
+  void unlock();
+
+ private:
+  pthread_mutex_t mutex_;
+};
+
 /// What a life cycle reads the time from and sleeps on.
 class Clock {
  public:
