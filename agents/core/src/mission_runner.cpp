@@ -15,6 +15,10 @@ namespace {
 // link's repair.
 constexpr int kClockJudgeStatuses = 5;
 
+// How long before mission time zero a drone stops waiting to set up its flight (real-time
+// priorities, the meters): 17 drones on two cores took up to 8 ms for it together.
+constexpr double kSetupLeadS = 0.05;
+
 const char* RoleName(Role r) { return r == Role::kEvader ? "evader" : "pursuer"; }
 
 }  // namespace
@@ -82,18 +86,23 @@ void MissionRunner::Say(const char* fmt, ...) const {
 
 DeadlineMeter::DeadlineMeter(double period_s, double max_runs) : period_s_(period_s) {
   late_ms_.reserve(static_cast<std::size_t>(std::max(0.0, std::ceil(max_runs))));
+  missed_at_s_.reserve(kMaxMissTimes);
 }
 
-void DeadlineMeter::Record(double late_s) {
+void DeadlineMeter::Record(double late_s, double t_s) {
   ++runs_;
   if (late_ms_.size() < late_ms_.capacity()) late_ms_.push_back(static_cast<float>(1e3 * late_s));
-  if (late_s > period_s_) ++missed_;
+  if (late_s > period_s_) {
+    ++missed_;
+    if (missed_at_s_.size() < kMaxMissTimes) missed_at_s_.push_back(t_s);
+  }
 }
 
 DeadlineReport DeadlineMeter::Report() const {
   DeadlineReport r;
   r.runs = runs_;
   r.missed = missed_;
+  r.missed_at_s = missed_at_s_;
   if (late_ms_.empty()) return r;
   r.p99_late_ms = Percentile(std::vector<double>(late_ms_.begin(), late_ms_.end()), 99.0);
   r.max_late_ms = *std::max_element(late_ms_.begin(), late_ms_.end());
@@ -176,11 +185,14 @@ FlightResult MissionRunner::Run() {
       Say("joining the mission in flight at t = %.2f s",
           static_cast<double>(tick) * config.control_dt_s);
     }
-    // Until mission time zero the drone keeps saying it is ready (the validator bounds how far
-    // ahead an epoch may lie; the wait limit bounds it again).
-    while (!stop() && clock.NowNs() < epoch && clock.NowNs() - wait_start_ns < wait_limit_ns) {
+    // Until just before mission time zero the drone keeps saying it is ready (the validator
+    // bounds how far ahead an epoch may lie; the wait limit bounds it again). It stops
+    // kSetupLeadS early: every drone of the team wakes for the start at the same instant, and
+    // its set-up below must be done before its first tick, not queued behind the others'.
+    const std::int64_t setup_ns = epoch - SecondsToNs(kSetupLeadS);
+    while (!stop() && clock.NowNs() < setup_ns && clock.NowNs() - wait_start_ns < wait_limit_ns) {
       agent.PublishWaiting(clock.NowNs());
-      clock.SleepUntilNs(std::min(epoch, clock.NowNs() + wait_period_ns));
+      clock.SleepUntilNs(std::min(setup_ns, clock.NowNs() + wait_period_ns));
     }
     if (options_.control_priority > 0) {
       std::string error;
@@ -220,7 +232,8 @@ FlightResult MissionRunner::Run() {
       // tick, hovering where it was, and says so.
       const std::int64_t due_ns = tick0 + tick * dt_ns;
       const std::int64_t behind_ns = clock.NowNs() - due_ns;
-      control_deadlines.Record(NsToSeconds(behind_ns));
+      control_deadlines.Record(NsToSeconds(behind_ns),
+                               static_cast<double>(tick) * config.control_dt_s);
       if (behind_ns > lost_ns) {
         const std::int64_t now_tick = (clock.NowNs() - tick0) / dt_ns;
         const double t_now_s = static_cast<double>(now_tick) * config.control_dt_s;
@@ -253,13 +266,15 @@ FlightResult MissionRunner::Run() {
       // After a resume the tick is the current one: what is late is this tick's own work.
       const double done_late_s =
           NsToSeconds(clock.NowNs() - std::max(due_ns, tick0 + tick * dt_ns));
-      if (agent.published_state()) state_deadlines.Record(done_late_s);
+      const double t_s = static_cast<double>(tick) * config.control_dt_s;
+      if (agent.published_state()) state_deadlines.Record(done_late_s, t_s);
       // A replan is due at its own tick, however many ticks later the planner thread
       // handed it back.
-      if (agent.timing().size() > replans_before)
-        replan_deadlines.Record(
-            NsToSeconds(clock.NowNs() - StampNs(tick0, agent.timing().back().t_s)));
-      const double t_s = static_cast<double>(tick) * config.control_dt_s;
+      if (agent.timing().size() > replans_before) {
+        const double replan_t_s = agent.timing().back().t_s;
+        replan_deadlines.Record(NsToSeconds(clock.NowNs() - StampNs(tick0, replan_t_s)),
+                                replan_t_s);
+      }
       if (agent.published_state()) {
         if (logs_ != nullptr) logs_->State(agent, t_s);
         for (const PeerEvent& e : agent.TakeEvents()) {

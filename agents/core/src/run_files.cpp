@@ -79,7 +79,8 @@ void to_json(json& j, const DeadlineReport& d) {
   j = {{"runs", d.runs},
        {"missed", d.missed},
        {"p99_late_ms", d.p99_late_ms},
-       {"max_late_ms", d.max_late_ms}};
+       {"max_late_ms", d.max_late_ms},
+       {"missed_at_s", d.missed_at_s}};
 }
 
 void to_json(json& j, const DeadlineReports& d) {
@@ -93,6 +94,15 @@ bool FromJson(const json& j, DeadlineReport* d) {
   Take(j, "missed", &d->missed, &missing);
   Take(j, "p99_late_ms", &d->p99_late_ms, &missing);
   Take(j, "max_late_ms", &d->max_late_ms, &missing);
+  // Optional: reports of older runs have no miss times.
+  const auto times = j.find("missed_at_s");
+  if (times != j.end() && times->is_array()) {
+    for (const json& t : *times) {
+      if (d->missed_at_s.size() >= kMaxMissTimes) break;
+      if (t.is_number() && std::isfinite(t.get<double>()))
+        d->missed_at_s.push_back(t.get<double>());
+    }
+  }
   return missing.empty();
 }
 

@@ -28,6 +28,32 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Misses this close in mission time are one event (a stall of tens of ms makes each drone late
+// for that long; the drones' ticks lie within 2 ms of each other).
+constexpr double kTogetherS = 0.05;
+
+/// The misses (mission times, one list per drone that reported its deadlines) that came with
+/// misses of at least half of the other drones within kTogetherS: a stall of the machine that
+/// carries them (its hypervisor, its kernel), not anything one drone did. None below 3 drones.
+std::uint64_t MissedTogether(std::vector<std::vector<double>> times) {
+  const std::size_t n = times.size();
+  if (n < 3) return 0;
+  for (std::vector<double>& v : times) std::sort(v.begin(), v.end());
+  const std::size_t need = n / 2;  // half of the n - 1 others, rounded up
+  std::uint64_t together = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    for (const double t : times[k]) {
+      std::size_t others = 0;
+      for (std::size_t j = 0; j < n; ++j) {
+        const std::vector<double>& v = times[j];
+        const auto near = std::lower_bound(v.begin(), v.end(), t - kTogetherS);
+        others += j != k && near != v.end() && *near <= t + kTogetherS;
+      }
+      together += others >= need;
+    }
+  }
+  return together;
+}
 constexpr const char* kMsSuffix = "_ms";
 
 /// A file read from the run folder: absent, present but unusable, or parsed.
@@ -302,6 +328,7 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
   // Per loop, over the drones: runs and misses summed, lateness the worst drone's.
   std::map<std::string, DeadlineReport> deadlines = {
       {"control", {}}, {"state", {}}, {"replan", {}}};
+  std::map<std::string, std::vector<std::vector<double>>> miss_times;  // per loop, per drone
   std::vector<double> cpu_values;
   view.cpu_percent_by_drone.assign(static_cast<std::size_t>(num_drones), kNaN);
   for (int k = 0; k < num_drones; ++k) {
@@ -337,6 +364,7 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
           total.missed += d.missed;
           total.p99_late_ms = std::max(total.p99_late_ms, d.p99_late_ms);
           total.max_late_ms = std::max(total.max_late_ms, d.max_late_ms);
+          miss_times[loop].push_back(d.missed_at_s);
         }
       }
       if (report.Has("control_priority") && report.control_priority > 0) ++view.realtime_drones;
@@ -417,16 +445,21 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
   s["timing_ms"] = timing;
   s["timing_ms_by_drone"] = timing_by_drone;
   json deadline_totals = json::object();
-  for (const auto& [loop, total] : deadlines)
+  std::map<std::string, std::uint64_t> together;
+  for (const auto& [loop, total] : deadlines) {
+    together[loop] = MissedTogether(miss_times[loop]);
     deadline_totals[loop] = {{"runs", total.runs},
                              {"missed", total.missed},
+                             {"missed_together", together[loop]},
                              {"p99_late_ms_max", total.p99_late_ms},
                              {"max_late_ms", total.max_late_ms}};
+  }
   s["deadlines"] = deadline_totals;
   s["realtime_control_drones"] = view.realtime_drones;
   s["realtime_planner_drones"] = view.realtime_planner_drones;
   s["deadlines_by_drone"] = deadlines_by_drone;
   view.missed_control = deadlines["control"].missed;
+  view.missed_control_together = together["control"];
   view.missed_state = deadlines["state"].missed;
   view.missed_replan = deadlines["replan"].missed;
   view.control_p99_late_ms = deadlines["control"].p99_late_ms;

@@ -145,6 +145,10 @@ TEST(MissionRunnerTest, CountsTheControlTicksThatRanLaterThanAPeriod) {
   EXPECT_NEAR(control.max_late_ms, 2.5e3 * dt_s, 1e-6);
   EXPECT_NEAR(static_cast<double>(control.runs), 30.0 / dt_s, 2.0);
   EXPECT_LT(control.p99_late_ms, 1e3 * dt_s);  // 3 late ticks of 300
+  // AND it says when: the two missed ticks were due 1 s into the mission, one tick apart
+  ASSERT_EQ(control.missed_at_s.size(), 2u);
+  EXPECT_NEAR(control.missed_at_s[0], 1.0, 2 * dt_s);
+  EXPECT_NEAR(control.missed_at_s[1] - control.missed_at_s[0], dt_s, 1e-9);
   // AND every loop ran, the replans at their rate
   EXPECT_EQ(r.report.deadlines.replan.runs, static_cast<std::uint64_t>(r.report.replans));
   EXPECT_GT(r.report.deadlines.state.runs, 0u);

@@ -319,6 +319,30 @@ TEST_F(RunSummaryTest, MissedDeadlinesAreSummedAndTheWorstLatenessKept) {
   EXPECT_DOUBLE_EQ(view.control_p99_late_ms, 0.4);
 }
 
+TEST_F(RunSummaryTest, MissesThatHalfTheTeamSharesAreCountedAsTheMachines) {
+  // GIVEN three drones (the evader's report there too): drones 0 and 1 both late at t = 5 s,
+  // 10 ms apart (a stall of the machine), drone 0 alone again at t = 7 s, drone 2 never
+  const auto report = [&](int id, const json& missed_at) {
+    json deadlines = Deadlines(1000, static_cast<int>(missed_at.size()), 0.2, 9.0);
+    deadlines["control"]["missed_at_s"] = missed_at;
+    dir_.Write("drone_" + std::to_string(id) + ".json",
+               json{{"id", id}, {"deadlines", deadlines}}.dump());
+  };
+  report(0, {5.000, 7.000});
+  report(1, {5.010});
+  report(2, json::array());
+  const RunSummaryView view = Write();
+  const json s = ReadSummary(dir_.path());
+  // THEN of the 3 misses, the 2 at t = 5 s came with half the others late too: the machine's
+  EXPECT_EQ(s["deadlines"]["control"]["missed"], 3);
+  EXPECT_EQ(s["deadlines"]["control"]["missed_together"], 2);
+  EXPECT_EQ(view.missed_control_together, 2u);
+  // AND with the times 100 ms apart none did
+  report(1, {5.100});
+  Write();
+  EXPECT_EQ(ReadSummary(dir_.path())["deadlines"]["control"]["missed_together"], 0);
+}
+
 TEST_F(RunSummaryTest, CpuIsAveragedOverTheDronesThatReported) {
   // GIVEN 20 % and 30 % from drones 0 and 1, and no report from drone 2
   const RunSummaryView view = Write();

@@ -114,13 +114,15 @@ class DeadlineMeter {
   /// max_runs: the most runs the flight can have; reserved up front, so that recording never
   /// allocates inside the loop it measures (a growing buffer's copy would itself be late).
   DeadlineMeter(double period_s, double max_runs);
-  void Record(double late_s);
+  /// A run due at mission time t_s, late_s after it was due.
+  void Record(double late_s, double t_s);
   DeadlineReport Report() const;
 
  private:
   double period_s_;
-  std::vector<float> late_ms_;  ///< float: 4 bytes a control tick
-  std::uint64_t runs_ = 0;      ///< counted on beyond the reserve (lateness is not kept then)
+  std::vector<float> late_ms_;       ///< float: 4 bytes a control tick
+  std::vector<double> missed_at_s_;  ///< reserved kMaxMissTimes
+  std::uint64_t runs_ = 0;           ///< counted on beyond the reserve (lateness is not kept then)
   std::uint64_t missed_ = 0;
 };
 

@@ -66,7 +66,11 @@ struct DeadlineReport {
   std::uint64_t missed = 0;
   double p99_late_ms = 0.0;
   double max_late_ms = 0.0;
+  /// Mission time of each missed run, s, the first kMaxMissTimes of them: whether a miss was
+  /// the drone's own or the whole machine's (every drone late at once) is told by comparing them.
+  std::vector<double> missed_at_s;
 };
+inline constexpr std::size_t kMaxMissTimes = 512;
 
 /// A drone's three loops (DeadlineMeter in mission_runner.h says what "missed" is).
 struct DeadlineReports {
