@@ -183,8 +183,12 @@ void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::pat
   out << "  replan_cycle            p50 " << Fixed(v.replan_p50_ms, 2, " ms") << ", p99 "
       << Fixed(v.replan_p99_ms, 2, " ms") << "\n";
   out << "  missed deadlines        control " << v.missed_control;
-  if (v.missed_control_together > 0)
-    out << " (" << v.missed_control_together << " with half the team late at once: the machine)";
+  if (v.missed_control_together > 0) {
+    out << " (" << v.missed_control_together;
+    if (v.missed_control_timed < v.missed_control)
+      out << " of the " << v.missed_control_timed << " timed";
+    out << " with half the team late at once)";
+  }
   out << ", state " << v.missed_state << ", replan " << v.missed_replan << " (control p99 late "
       << Fixed(v.control_p99_late_ms, 2, " ms") << "; control loop SCHED_FIFO on "
       << v.realtime_drones << " of " << v.cpu_percent_by_drone.size() << " drones, planner on "

@@ -33,8 +33,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kTogetherS = 0.05;
 
 /// The misses (mission times, one list per drone that reported its deadlines) that came with
-/// misses of at least half of the other drones within kTogetherS: a stall of the machine that
-/// carries them (its hypervisor, its kernel), not anything one drone did. None below 3 drones.
+/// misses of at least half of the other drones within kTogetherS: a cause they share (the
+/// machine that carries them stalling, or overloaded), not one drone's own. None below 3 drones.
 std::uint64_t MissedTogether(std::vector<std::vector<double>> times) {
   const std::size_t n = times.size();
   if (n < 3) return 0;
@@ -448,8 +448,12 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
   std::map<std::string, std::uint64_t> together;
   for (const auto& [loop, total] : deadlines) {
     together[loop] = MissedTogether(miss_times[loop]);
+    std::uint64_t timed = 0;
+    for (const std::vector<double>& times : miss_times[loop]) timed += times.size();
+    if (loop == "control") view.missed_control_timed = timed;
     deadline_totals[loop] = {{"runs", total.runs},
                              {"missed", total.missed},
+                             {"missed_timed", timed},
                              {"missed_together", together[loop]},
                              {"p99_late_ms_max", total.p99_late_ms},
                              {"max_late_ms", total.max_late_ms}};

@@ -336,6 +336,7 @@ TEST_F(RunSummaryTest, MissesThatHalfTheTeamSharesAreCountedAsTheMachines) {
   // THEN of the 3 misses, the 2 at t = 5 s came with half the others late too: the machine's
   EXPECT_EQ(s["deadlines"]["control"]["missed"], 3);
   EXPECT_EQ(s["deadlines"]["control"]["missed_together"], 2);
+  EXPECT_EQ(s["deadlines"]["control"]["missed_timed"], 3);
   EXPECT_EQ(view.missed_control_together, 2u);
   // AND with the times 100 ms apart none did
   report(1, {5.100});
