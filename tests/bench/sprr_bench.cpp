@@ -28,6 +28,7 @@
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "sprr/agents/config/cli.h"
@@ -970,6 +971,44 @@ Stats BenchDdsSecurity(const Scene&, int configs) {
   return st;
 }
 
+// host_timer: what this host does to a lone real-time loop, the yardstick for the control loops'
+// missed deadlines (README, "Large swarms"). One thread at the control loop's SCHED_FIFO
+// priority (normally scheduled where that is refused: "scheduler" says) sleeps on a 500 Hz
+// grid with the drones' own clock, configs x 25 ticks (10,000, 20 s, by default); a sample
+// is how late a tick woke, and a tick later than the period is missed, as DeadlineMeter
+// counts them. Nothing else of the benchmark runs meanwhile.
+constexpr double kTimerPeriodS = 0.002;
+constexpr int kTimerTicksPerConfig = 25;
+constexpr int kTimerPriority = 20;  // sprr_agent's --control-priority default
+
+Stats BenchHostTimer(const Scene&, int configs) {
+  Stats st;
+  const int ticks = configs * kTimerTicksPerConfig;
+  st.ms.reserve(static_cast<std::size_t>(ticks));
+  std::string scheduler = "SCHED_FIFO " + std::to_string(kTimerPriority);
+  std::thread loop([&] {
+    std::string error;
+    if (!sprr::agents::SetRealtimePriority(kTimerPriority, &error)) scheduler = "normal: " + error;
+    sprr::agents::SystemClock clock;
+    const std::int64_t period_ns = sprr::agents::SecondsToNs(kTimerPeriodS);
+    const std::int64_t t0 = clock.NowNs() + period_ns;
+    for (int k = 0; k < ticks; ++k) {
+      const std::int64_t due = t0 + k * period_ns;
+      clock.SleepUntilNs(due);
+      st.ms.push_back(1e-6 * static_cast<double>(clock.NowNs() - due));
+    }
+  });
+  loop.join();
+  const auto missed = std::count_if(st.ms.begin(), st.ms.end(),
+                                    [](double late_ms) { return late_ms > 1e3 * kTimerPeriodS; });
+  st.extra["period_ms"] = 1e3 * kTimerPeriodS;
+  st.extra["ticks"] = ticks;
+  st.extra["missed"] = missed;
+  st.extra["missed_fraction"] = ticks > 0 ? static_cast<double>(missed) / ticks : 0.0;
+  st.extra["scheduler"] = scheduler;
+  return st;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -1009,6 +1048,7 @@ int main(int argc, char** argv) {
       {"dynamics", BenchDynamics},
       {"dds_state_latency", BenchDdsStateLatency},
       {"dds_security", BenchDdsSecurity},
+      {"host_timer", BenchHostTimer},
   };
   for (const auto& wanted : stages) {
     const auto known = [&](const auto& stage) { return stage.first == wanted; };
