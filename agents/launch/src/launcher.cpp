@@ -187,7 +187,7 @@ void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::pat
     out << " (" << v.missed_control_together;
     if (v.missed_control_timed < v.missed_control)
       out << " of the " << v.missed_control_timed << " timed";
-    out << " with half the team late at once)";
+    out << " with a quarter of the team late at once)";
   }
   out << ", state " << v.missed_state << ", replan " << v.missed_replan << " (control p99 late "
       << Fixed(v.control_p99_late_ms, 2, " ms") << "; control loop SCHED_FIFO on "

@@ -33,13 +33,14 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kTogetherS = 0.05;
 
 /// The misses (mission times, one list per drone that reported its deadlines) that came with
-/// misses of at least half of the other drones within kTogetherS: a cause they share (the
-/// machine that carries them stalling, or overloaded), not one drone's own. None below 3 drones.
+/// misses of at least a quarter of the other drones (one at least) within kTogetherS: a cause
+/// they share (the machine carrying them stalling, or overloaded; on two cores one core's stall
+/// makes about half the team late), not one drone's own. None below 3 drones.
 std::uint64_t MissedTogether(std::vector<std::vector<double>> times) {
   const std::size_t n = times.size();
   if (n < 3) return 0;
   for (std::vector<double>& v : times) std::sort(v.begin(), v.end());
-  const std::size_t need = n / 2;  // half of the n - 1 others, rounded up
+  const std::size_t need = std::max<std::size_t>(1, (n - 1 + 3) / 4);  // a quarter, rounded up
   std::uint64_t together = 0;
   for (std::size_t k = 0; k < n; ++k) {
     for (const double t : times[k]) {

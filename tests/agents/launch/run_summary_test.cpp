@@ -319,7 +319,7 @@ TEST_F(RunSummaryTest, MissedDeadlinesAreSummedAndTheWorstLatenessKept) {
   EXPECT_DOUBLE_EQ(view.control_p99_late_ms, 0.4);
 }
 
-TEST_F(RunSummaryTest, MissesThatHalfTheTeamSharesAreCountedAsTheMachines) {
+TEST_F(RunSummaryTest, MissesThatAQuarterOfTheTeamSharesAreCountedApart) {
   // GIVEN three drones (the evader's report there too): drones 0 and 1 both late at t = 5 s,
   // 10 ms apart (a stall of the machine), drone 0 alone again at t = 7 s, drone 2 never
   const auto report = [&](int id, const json& missed_at) {
@@ -333,10 +333,10 @@ TEST_F(RunSummaryTest, MissesThatHalfTheTeamSharesAreCountedAsTheMachines) {
   report(2, json::array());
   const RunSummaryView view = Write();
   const json s = ReadSummary(dir_.path());
-  // THEN of the 3 misses, the 2 at t = 5 s came with half the others late too: the machine's
+  // THEN of the 3 misses (all timed), the 2 at t = 5 s came with another drone's: shared
   EXPECT_EQ(s["deadlines"]["control"]["missed"], 3);
-  EXPECT_EQ(s["deadlines"]["control"]["missed_together"], 2);
   EXPECT_EQ(s["deadlines"]["control"]["missed_timed"], 3);
+  EXPECT_EQ(s["deadlines"]["control"]["missed_together"], 2);
   EXPECT_EQ(view.missed_control_together, 2u);
   // AND with the times 100 ms apart none did
   report(1, {5.100});

@@ -94,7 +94,7 @@ struct RunSummaryView {
   /// Missed deadlines summed over the drones (DeadlineMeter), and the worst drone's p99
   /// lateness of its control ticks.
   std::uint64_t missed_control = 0;
-  /// Of those, the ticks missed with at least half the other drones late too (MissedTogether),
+  /// Of those, the ticks missed with a quarter of the other drones late too (MissedTogether),
   /// out of the ones whose times the drones recorded (the first kMaxMissTimes of each drone's).
   std::uint64_t missed_control_together = 0;
   std::uint64_t missed_control_timed = 0;
