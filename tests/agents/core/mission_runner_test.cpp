@@ -315,9 +315,10 @@ int PlannerThreadPolicy() {
   return -1;
 }
 
-// With a planner thread (planner_priority >= 0), *planner_policy is its policy in flight.
+// With a planner thread (planner_priority >= 0), *planner_policy is its policy in flight;
+// *policy_after, if given, the flight thread's once the runner has returned.
 FlightResult FlyATenthOfASecond(int control_priority, int* policy, int planner_priority = -1,
-                                int* planner_policy = nullptr) {
+                                int* planner_policy = nullptr, int* policy_after = nullptr) {
   Drone d(planner_priority >= 0);
   const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
   d.clock.on_advance = [&](std::int64_t now) {
@@ -328,7 +329,10 @@ FlightResult FlyATenthOfASecond(int control_priority, int* policy, int planner_p
   };
   d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
   FlightResult r;
-  std::thread flight([&] { r = d.Fly(control_priority, std::max(planner_priority, 0)); });
+  std::thread flight([&] {
+    r = d.Fly(control_priority, std::max(planner_priority, 0));
+    if (policy_after != nullptr) *policy_after = sched_getscheduler(0);
+  });
   flight.join();
   return r;
 }
@@ -346,7 +350,8 @@ bool MayUseRealtime(std::string* error) {
 // where the process may not, the report says 0 and the drone flies on.
 TEST(MissionRunnerTest, FliesItsControlLoopAtTheRealTimePriorityAskedFor) {
   int policy = -1;
-  const FlightResult r = FlyATenthOfASecond(3, &policy);
+  int policy_after = -1;
+  const FlightResult r = FlyATenthOfASecond(3, &policy, -1, nullptr, &policy_after);
   std::string error;
   if (!MayUseRealtime(&error)) {
     EXPECT_EQ(r.report.control_priority, 0);
@@ -356,6 +361,9 @@ TEST(MissionRunnerTest, FliesItsControlLoopAtTheRealTimePriorityAskedFor) {
   EXPECT_EQ(r.report.control_priority, 3);
   EXPECT_EQ(policy, SCHED_FIFO);
   EXPECT_EQ(r.report.exit_reason, "interrupted");
+  // AND once the flight is over the rest (reports, goodbye, teardown) is normally scheduled:
+  // real time, it held back the last ticks of the drones still flying
+  EXPECT_EQ(policy_after, SCHED_OTHER);
 }
 
 // A real-time control loop's planner thread runs under SCHED_FIFO too when asked, below it;
