@@ -4,6 +4,7 @@
 #include <sched.h>
 #include <time.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -66,6 +67,32 @@ bool SetThreadRealtimePriority(pthread_t thread, int priority, std::string* erro
   if (code == 0) return true;
   *error =
       std::string("SCHED_FIFO priority ") + std::to_string(priority) + ": " + std::strerror(code);
+  return false;
+}
+
+std::vector<int> AllowedCpus() {
+  std::vector<int> cpus;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) != 0) return cpus;
+  for (int cpu = 0; cpu < CPU_SETSIZE; ++cpu)
+    if (CPU_ISSET(cpu, &set)) cpus.push_back(cpu);
+  return cpus;
+}
+
+bool PinToCpu(int cpu, std::string* error) {
+  const std::vector<int> allowed = AllowedCpus();
+  if (std::find(allowed.begin(), allowed.end(), cpu) == allowed.end()) {
+    std::string list;
+    for (const int c : allowed) list += (list.empty() ? "" : " ") + std::to_string(c);
+    *error = "CPU " + std::to_string(cpu) + " is not one this process may run on (" + list + ")";
+    return false;
+  }
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  if (sched_setaffinity(0, sizeof(set), &set) == 0) return true;
+  *error = "CPU " + std::to_string(cpu) + ": " + std::strerror(errno);
   return false;
 }
 

@@ -117,6 +117,7 @@ void to_json(json& j, const DroneReport& r) {
   j["cpu_percent"] = r.cpu_percent;
   j["control_priority"] = r.control_priority;
   j["planner_priority"] = r.planner_priority;
+  j["cpu"] = r.cpu;
   j["replans"] = r.replans;
   j["unusable_regions"] = r.unusable_regions;
   j["failed_plans"] = r.failed_plans;
@@ -183,6 +184,7 @@ bool FromJson(const json& j, DroneReport* r) {
   Take(j, "cpu_percent", &r->cpu_percent, a);
   Take(j, "control_priority", &r->control_priority, a);
   Take(j, "planner_priority", &r->planner_priority, a);
+  Take(j, "cpu", &r->cpu, a);
   Take(j, "replans", &r->replans, a);
   Take(j, "unusable_regions", &r->unusable_regions, a);
   Take(j, "failed_plans", &r->failed_plans, a);

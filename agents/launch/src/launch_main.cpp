@@ -1,6 +1,8 @@
 // sprr_launch: runs one scenario of the distributed stack on this host, or on simulated hosts
 // (agents/launch/launcher.h, host_network.h).
 
+#include <string>
+
 #include "sprr/agents/config/cli.h"
 #include "sprr/agents/core/clock.h"
 #include "sprr/agents/launch/launcher.h"
@@ -69,8 +71,17 @@ int main(int argc, char** argv) {
                  "every drone's SCHED_FIFO control-loop priority, 1..99, 0 for the normal "
                  "scheduler (default: sprr_agent's, 20)")
       ->check(CLI::Range(0, 99));
+  std::string pin = "auto";
+  app.add_option("--pin", pin,
+                 "each drone's process on one CPU (drone k on the k-th of this host's, modulo "
+                 "their number): auto (while the control loops run real time), on or off "
+                 "(default auto)")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
   app.footer(kFooter);
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
+  args.pin = pin == "on"    ? agents::LaunchArgs::Pin::kOn
+             : pin == "off" ? agents::LaunchArgs::Pin::kOff
+                            : agents::LaunchArgs::Pin::kAuto;
   agents::InstallStopHandlers();
   return agents::LaunchRun(args);
 }

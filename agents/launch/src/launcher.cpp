@@ -192,7 +192,7 @@ void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::pat
   out << ", state " << v.missed_state << ", replan " << v.missed_replan << " (control p99 late "
       << Fixed(v.control_p99_late_ms, 2, " ms") << "; control loop SCHED_FIFO on "
       << v.realtime_drones << " of " << v.cpu_percent_by_drone.size() << " drones, planner on "
-      << v.realtime_planner_drones << ")\n";
+      << v.realtime_planner_drones << ", pinned " << v.pinned_drones << ")\n";
   out << "  CPU per drone           mean " << Fixed(v.mean_cpu_percent, 1, " %") << " (";
   for (std::size_t k = 0; k < v.cpu_percent_by_drone.size(); ++k)
     out << (k == 0 ? "" : ", ") << k << ": " << Fixed(v.cpu_percent_by_drone[k], 1);
@@ -961,10 +961,20 @@ int LaunchRun(const LaunchArgs& args) {
     }
   }
   const int control_priority = ControlPriorityFor(scenario, args.control_priority, args.quiet);
+  // Real-time control loops pinned, one drone to a core in turn: otherwise the scheduler
+  // moves them between cores to run each at once, and on a virtual machine every move is an
+  // interrupt to the other core (16 pursuers on 2 cores: 2.8 % of a core a drone, not 3.1).
+  const bool pin = args.pin == LaunchArgs::Pin::kOn ||
+                   (args.pin == LaunchArgs::Pin::kAuto && control_priority != 0);
+  const std::vector<int> cpus = AllowedCpus();
   for (Child& c : PlanChildren(scenario, scenario_file, bin_dir, run_dir, domain, args.quiet,
                                hosts ? &*hosts : nullptr, pki)) {
     if (c.drone >= 0 && control_priority >= 0)
       c.argv.insert(c.argv.end(), {"--control-priority", std::to_string(control_priority)});
+    if (c.drone >= 0 && pin && !cpus.empty())
+      c.argv.insert(
+          c.argv.end(),
+          {"--cpu", std::to_string(cpus[static_cast<std::size_t>(c.drone) % cpus.size()])});
     launcher->Add(std::move(c));
   }
   if (!scenario.external.empty()) {

@@ -369,6 +369,7 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
         }
       }
       if (report.Has("control_priority") && report.control_priority > 0) ++view.realtime_drones;
+      if (report.Has("cpu") && report.cpu >= 0) ++view.pinned_drones;
       if (report.Has("planner_priority") && report.planner_priority > 0)
         ++view.realtime_planner_drones;
       if (report.Has("cpu_percent")) {
@@ -462,6 +463,7 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
   s["deadlines"] = deadline_totals;
   s["realtime_control_drones"] = view.realtime_drones;
   s["realtime_planner_drones"] = view.realtime_planner_drones;
+  s["pinned_drones"] = view.pinned_drones;
   s["deadlines_by_drone"] = deadlines_by_drone;
   view.missed_control = deadlines["control"].missed;
   view.missed_control_together = together["control"];

@@ -19,8 +19,13 @@ namespace {
 
 int Run(int id, const std::string& role, const std::string& scenario_path, int domain_arg,
         const std::string& out, double clock_offset_ms, const std::string& pki,
-        int control_priority, int planner_priority) {
+        int control_priority, int planner_priority, int cpu) {
   SetClockOffsetNs(SecondsToNs(clock_offset_ms * 1e-3));
+  // First, before the middleware starts its threads: they inherit the CPU.
+  if (cpu >= 0) {
+    std::string error;
+    if (!PinToCpu(cpu, &error)) throw InputError("--cpu " + std::to_string(cpu) + ": " + error);
+  }
   if (!out.empty()) CheckOutputFolder("--out", out);
   const Scenario scenario = LoadScenario(scenario_path);
   if (id < 0 || id >= scenario.num_drones())
@@ -67,7 +72,8 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
       std::min({kWaitPublishPeriodS, 0.5 * scenario.network.liveliness_lease_s,
                 1.0 / scenario.mission.state_rate_hz});
   SystemClock clock;
-  const FlightResult flight = MissionRunner(&agent, &exchange, &clock, options, logs.get()).Run();
+  FlightResult flight = MissionRunner(&agent, &exchange, &clock, options, logs.get()).Run();
+  flight.report.cpu = cpu;
   if (!out.empty()) WriteReport(out + "/" + DroneReportFile(id), nlohmann::json(flight.report));
   std::printf("%s: %s; %d replans, CPU %.1f %% of one core, %llu samples rejected\n", name.c_str(),
               flight.report.exit_reason.c_str(), flight.report.replans, flight.report.cpu_percent,
@@ -82,6 +88,7 @@ int main(int argc, char** argv) {
   namespace agents = sprr::agents;
   int id = -1, domain = -1, control_priority = agents::kDefaultControlPriority;
   int planner_priority = agents::kDefaultPlannerPriority;
+  int cpu = -1;
   double clock_offset_ms = 0.0;
   std::string role, scenario, out, pki;
   CLI::App app{
@@ -107,6 +114,11 @@ int main(int argc, char** argv) {
                  "SCHED_FIFO priority of the planner thread while the control loop is real time, "
                  "below --control-priority; 0 for the normal scheduler (default 1)")
       ->check(CLI::Range(0, 98));
+  app.add_option("--cpu", cpu,
+                 "run the whole process (control loop, planner, middleware) on this one CPU, "
+                 "one of those it may run on; default any (sprr_launch gives each drone one "
+                 "while their control loops run real time)")
+      ->check(CLI::NonNegativeNumber);
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();
   agents::InstallPlannerFaultHandlers();
@@ -117,6 +129,6 @@ int main(int argc, char** argv) {
                                std::to_string(control_priority) +
                                " (a planner must never delay a control tick)");
     return agents::Run(id, role, scenario, domain, out, clock_offset_ms, pki, control_priority,
-                       planner_priority);
+                       planner_priority, cpu);
   });
 }

@@ -386,6 +386,33 @@ TEST(MissionRunnerTest, RunsItsPlannerThreadRealTimeBelowTheControlLoopOnly) {
   }
 }
 
+// sprr_agent --cpu: the process's threads (the ones started after it too) on one CPU.
+TEST(PinToCpuTest, PinsTheThreadAndWhatItStartsOrSaysWhyNot) {
+  const std::vector<int> cpus = AllowedCpus();
+  ASSERT_FALSE(cpus.empty());
+  int before = -1, pinned = -1, child = -1;
+  bool ok = false;
+  std::string error;
+  std::thread probe([&] {
+    before = static_cast<int>(AllowedCpus().size());
+    ok = PinToCpu(cpus.back(), &error);
+    pinned = sched_getcpu();
+    std::thread inner([&] { child = static_cast<int>(AllowedCpus().size()); });
+    inner.join();
+  });
+  probe.join();
+  ASSERT_TRUE(ok) << error;
+  EXPECT_EQ(before, static_cast<int>(cpus.size()));
+  EXPECT_EQ(pinned, cpus.back());
+  EXPECT_EQ(child, 1);  // inherited
+  // AND a CPU this process may not use is refused, naming it and the ones it may
+  std::thread refused([&] { ok = PinToCpu(cpus.back() + 1000, &error); });
+  refused.join();
+  EXPECT_FALSE(ok);
+  EXPECT_NE(error.find("CPU " + std::to_string(cpus.back() + 1000)), std::string::npos) << error;
+  EXPECT_NE(error.find(std::to_string(cpus.front())), std::string::npos) << error;
+}
+
 TEST(MissionRunnerTest, NormalScheduleWhenNoPriorityIsAsked) {
   int policy = -1;
   const FlightResult r = FlyATenthOfASecond(0, &policy);

@@ -22,6 +22,7 @@
 #include <utility>
 #include <vector>
 
+#include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/replay.h"
 #include "sprr/agents/core/run_files.h"
 #include "support/process.h"
@@ -246,6 +247,12 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
     }
     const nlohmann::json report = nlohmann::json::parse(ReadFile(run.dir / DroneReportFile(id)));
     EXPECT_EQ(static_cast<int>(replay.plans.size()), report.value("replans", -1)) << id;
+    // AND, its control loop real time, each drone ran on one CPU: drone k on the k-th of the
+    // host's (sprr_launch --pin auto)
+    if (report.value("control_priority", 0) > 0) {
+      const std::vector<int> cpus = AllowedCpus();
+      EXPECT_EQ(report.value("cpu", -2), cpus[static_cast<std::size_t>(id) % cpus.size()]) << id;
+    }
   }
 }
 

@@ -130,6 +130,7 @@ class RunSummaryTest : public ::testing::Test {
                                     {"cpu_percent", 20.0},
                                     {"control_priority", 20},
                                     {"planner_priority", 1},
+                                    {"cpu", 0},
                                     {"deadlines", Deadlines(5000, 0, 0.2, 1.0)},
                                     {"replans", 10},
                                     {"min_obstacle_clearance_m", 0.45},
@@ -147,6 +148,7 @@ class RunSummaryTest : public ::testing::Test {
                                     {"cpu_percent", 30.0},
                                     {"control_priority", 20},
                                     {"planner_priority", 0},
+                                    {"cpu", -1},
                                     {"deadlines", Deadlines(4000, 3, 0.4, 27.0)},
                                     {"replans", 10},
                                     {"min_obstacle_clearance_m", 0.35},
@@ -359,13 +361,15 @@ TEST_F(RunSummaryTest, CpuIsAveragedOverTheDronesThatReported) {
 
 TEST_F(RunSummaryTest, CountsTheDronesWhoseLoopsRanRealTime) {
   // GIVEN drones 0 and 1 with real-time control loops, only drone 0 with a real-time planner
-  // thread, and no report from drone 2
+  // thread and pinned to a CPU, and no report from drone 2
   const RunSummaryView view = Write();
   const json s = ReadSummary(dir_.path());
   EXPECT_EQ(s["realtime_control_drones"].get<int>(), 2);
   EXPECT_EQ(s["realtime_planner_drones"].get<int>(), 1);
   EXPECT_EQ(view.realtime_drones, 2);
   EXPECT_EQ(view.realtime_planner_drones, 1);
+  EXPECT_EQ(s["pinned_drones"].get<int>(), 1);
+  EXPECT_EQ(view.pinned_drones, 1);
 }
 
 TEST_F(RunSummaryTest, NoticedByIsTheDelayToEachDronesFirstPeerLostAfterTheFault) {

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace sprr::agents {
 
@@ -39,6 +40,12 @@ double ProcessCpuSeconds();
 bool SetRealtimePriority(int priority, std::string* error);
 /// The same for another thread of this process (a std::thread's native_handle()).
 bool SetThreadRealtimePriority(pthread_t thread, int priority, std::string* error);
+/// The CPUs this process may run on (its affinity), ascending.
+std::vector<int> AllowedCpus();
+/// Runs the calling thread on CPU `cpu` only; threads it starts afterwards inherit it, so a
+/// process that calls it first has all its threads there. False with *error saying why (not
+/// one of AllowedCpus(), say): the thread keeps its affinity.
+bool PinToCpu(int cpu, std::string* error);
 
 /// A mutex with priority inheritance (PTHREAD_PRIO_INHERIT), for data a real-time thread shares
 /// with normally scheduled ones: while the control loop waits on it, its holder (a middleware

@@ -192,6 +192,11 @@ struct LaunchArgs {
   /// >= 0: every drone's --control-priority (sprr_agent; 0 the normal scheduler); -1 leaves
   /// sprr_agent's default.
   int control_priority = -1;
+  /// Each drone on one CPU of this host's (sprr_agent --cpu; drone k on the k-th modulo their
+  /// number): kAuto while the control loops run real time, where it spares the scheduler's
+  /// migrations of real-time threads between cores.
+  enum class Pin : std::uint8_t { kAuto, kOn, kOff };
+  Pin pin = Pin::kAuto;
 };
 
 /// The whole run: load and check everything the processes will load (a bad map, start or

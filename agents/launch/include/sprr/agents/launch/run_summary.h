@@ -103,6 +103,7 @@ struct RunSummaryView {
   double control_p99_late_ms = 0.0;
   int realtime_drones = 0;          ///< drones whose control loop ran under SCHED_FIFO
   int realtime_planner_drones = 0;  ///< drones whose planner thread ran under SCHED_FIFO
+  int pinned_drones = 0;            ///< drones whose process ran on one CPU (sprr_agent --cpu)
   /// By drone id 0..n (NaN for a drone that did not report).
   std::vector<double> cpu_percent_by_drone;
   std::vector<std::string> missing_files;
@@ -118,10 +119,11 @@ struct RunSummaryView {
 /// clearance_breaches}, rejected_messages, rejected_by_reason, rejected_by_process,
 /// crashed_processes [{name, ending, exit_code, signal}], without_verdict [name], processes
 /// [{..., ending}], timing_ms {stage: {p50, p99, max,
-/// count}}, timing_ms_by_drone, deadlines {control|state|replan: {runs, missed,
-/// p99_late_ms_max, max_late_ms}}, deadlines_by_drone, realtime_control_drones (drones whose
-/// control loop ran under SCHED_FIFO), realtime_planner_drones (the same of their planner
-/// threads), cpu_percent {mean, max, by_drone},
+/// count}}, timing_ms_by_drone, deadlines {control|state|replan: {runs, missed, missed_timed,
+/// missed_together, p99_late_ms_max, max_late_ms}}, deadlines_by_drone,
+/// realtime_control_drones (drones whose control loop ran under SCHED_FIFO),
+/// realtime_planner_drones (the same of their planner threads), pinned_drones (whose process
+/// ran on one CPU), cpu_percent {mean, max, by_drone},
 /// drones, faults [{wall_ns,
 /// drone, action, noticed_by {K: s}, not_noticed_because {K: text}}], lost_drones,
 /// missing_at_start, missing_files, truncated_files.
