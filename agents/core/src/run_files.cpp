@@ -118,6 +118,7 @@ void to_json(json& j, const DroneReport& r) {
   j["control_priority"] = r.control_priority;
   j["planner_priority"] = r.planner_priority;
   j["cpu"] = r.cpu;
+  j["tick_phase"] = r.tick_phase;
   j["replans"] = r.replans;
   j["unusable_regions"] = r.unusable_regions;
   j["failed_plans"] = r.failed_plans;
@@ -185,6 +186,7 @@ bool FromJson(const json& j, DroneReport* r) {
   Take(j, "control_priority", &r->control_priority, a);
   Take(j, "planner_priority", &r->planner_priority, a);
   Take(j, "cpu", &r->cpu, a);
+  Take(j, "tick_phase", &r->tick_phase, a);
   Take(j, "replans", &r->replans, a);
   Take(j, "unusable_regions", &r->unusable_regions, a);
   Take(j, "failed_plans", &r->failed_plans, a);

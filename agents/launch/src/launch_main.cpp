@@ -77,11 +77,18 @@ int main(int argc, char** argv) {
                  "their number): auto (while the control loops run real time), on or off "
                  "(default auto)")
       ->check(CLI::IsMember({"auto", "on", "off"}));
+  std::string phases = "spread";
+  app.add_option("--phases", phases,
+                 "pinned drones' control tick phases: spread (each drone its own, by id) or "
+                 "per-core (each core's drones together, the cores apart: less CPU, later "
+                 "ticks; README, Large swarms); default spread")
+      ->check(CLI::IsMember({"spread", "per-core"}));
   app.footer(kFooter);
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   args.pin = pin == "on"    ? agents::LaunchArgs::Pin::kOn
              : pin == "off" ? agents::LaunchArgs::Pin::kOff
                             : agents::LaunchArgs::Pin::kAuto;
+  args.phases_per_core = phases == "per-core";
   agents::InstallStopHandlers();
   return agents::LaunchRun(args);
 }

@@ -964,6 +964,10 @@ int LaunchRun(const LaunchArgs& args) {
   // Real-time control loops pinned, one drone to a core in turn: otherwise the scheduler
   // moves them between cores to run each at once, and on a virtual machine every move is an
   // interrupt to the other core (16 pursuers on 2 cores: 2.8 % of a core a drone, not 3.1).
+  // With --phases per-core the drones of one core tick together, the cores a fraction of the
+  // period apart: a core then wakes once a tick for all its drones, not once for each (16
+  // pursuers: 2.1-2.6 %), and each drone's tick starts its place in the core's queue later
+  // (p99 0.7-0.9 ms instead of 0.2-0.5).
   const bool pin = args.pin == LaunchArgs::Pin::kOn ||
                    (args.pin == LaunchArgs::Pin::kAuto && control_priority != 0);
   const std::vector<int> cpus = AllowedCpus();
@@ -971,10 +975,14 @@ int LaunchRun(const LaunchArgs& args) {
                                hosts ? &*hosts : nullptr, pki)) {
     if (c.drone >= 0 && control_priority >= 0)
       c.argv.insert(c.argv.end(), {"--control-priority", std::to_string(control_priority)});
-    if (c.drone >= 0 && pin && !cpus.empty())
-      c.argv.insert(
-          c.argv.end(),
-          {"--cpu", std::to_string(cpus[static_cast<std::size_t>(c.drone) % cpus.size()])});
+    if (c.drone >= 0 && pin && !cpus.empty()) {
+      const std::size_t core = static_cast<std::size_t>(c.drone) % cpus.size();
+      c.argv.insert(c.argv.end(), {"--cpu", std::to_string(cpus[core])});
+      if (args.phases_per_core)
+        c.argv.insert(c.argv.end(),
+                      {"--tick-phase", std::to_string(static_cast<double>(core) /
+                                                      static_cast<double>(cpus.size()))});
+    }
     launcher->Add(std::move(c));
   }
   if (!scenario.external.empty()) {

@@ -19,7 +19,7 @@ namespace {
 
 int Run(int id, const std::string& role, const std::string& scenario_path, int domain_arg,
         const std::string& out, double clock_offset_ms, const std::string& pki,
-        int control_priority, int planner_priority, int cpu) {
+        int control_priority, int planner_priority, int cpu, double tick_phase) {
   SetClockOffsetNs(SecondsToNs(clock_offset_ms * 1e-3));
   // First, before the middleware starts its threads: they inherit the CPU.
   if (cpu >= 0) {
@@ -62,8 +62,9 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   RunnerOptions options = RunnerOptionsFor(scenario.mission, name);
   options.control_priority = control_priority;
   options.planner_priority = planner_priority;
-  // Spread over the period by id (the golden ratio's fraction: even for any team size).
-  options.tick_phase = std::fmod(0.6180339887 * id, 1.0);
+  // Given (sprr_launch gives each core's drones one phase), or else spread over the period by
+  // id (the golden ratio's fraction: even for any team size).
+  options.tick_phase = tick_phase >= 0.0 ? tick_phase : std::fmod(0.6180339887 * id, 1.0);
   // Half the lease: the peers may drop it a little before a full lease (announcements come
   // every announcement_period_s), and a rejoin it did not need costs only a new handshake.
   options.rejoin_network_after_s = 0.5 * scenario.network.participant_lease_s;
@@ -74,6 +75,7 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   SystemClock clock;
   FlightResult flight = MissionRunner(&agent, &exchange, &clock, options, logs.get()).Run();
   flight.report.cpu = cpu;
+  flight.report.tick_phase = options.tick_phase;
   if (!out.empty()) WriteReport(out + "/" + DroneReportFile(id), nlohmann::json(flight.report));
   std::printf("%s: %s; %d replans, CPU %.1f %% of one core, %llu samples rejected\n", name.c_str(),
               flight.report.exit_reason.c_str(), flight.report.replans, flight.report.cpu_percent,
@@ -89,6 +91,7 @@ int main(int argc, char** argv) {
   int id = -1, domain = -1, control_priority = agents::kDefaultControlPriority;
   int planner_priority = agents::kDefaultPlannerPriority;
   int cpu = -1;
+  double tick_phase = -1.0;
   double clock_offset_ms = 0.0;
   std::string role, scenario, out, pki;
   CLI::App app{
@@ -119,6 +122,11 @@ int main(int argc, char** argv) {
                  "one of those it may run on; default any (sprr_launch gives each drone one "
                  "while their control loops run real time)")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--tick-phase", tick_phase,
+                 "where in the control period this drone's ticks fall, a fraction in [0, 1); "
+                 "default spread by id (sprr_launch gives the drones pinned to one CPU one phase, "
+                 "the CPUs phases apart)")
+      ->check(agents::FiniteRange(0.0, 0.999999));
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();
   agents::InstallPlannerFaultHandlers();
@@ -129,6 +137,6 @@ int main(int argc, char** argv) {
                                std::to_string(control_priority) +
                                " (a planner must never delay a control tick)");
     return agents::Run(id, role, scenario, domain, out, clock_offset_ms, pki, control_priority,
-                       planner_priority, cpu);
+                       planner_priority, cpu, tick_phase);
   });
 }

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -248,10 +249,11 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
     const nlohmann::json report = nlohmann::json::parse(ReadFile(run.dir / DroneReportFile(id)));
     EXPECT_EQ(static_cast<int>(replay.plans.size()), report.value("replans", -1)) << id;
     // AND, its control loop real time, each drone ran on one CPU: drone k on the k-th of the
-    // host's (sprr_launch --pin auto)
+    // host's (sprr_launch --pin auto), at its own phase by id (--phases spread)
     if (report.value("control_priority", 0) > 0) {
       const std::vector<int> cpus = AllowedCpus();
       EXPECT_EQ(report.value("cpu", -2), cpus[static_cast<std::size_t>(id) % cpus.size()]) << id;
+      EXPECT_NEAR(report.value("tick_phase", -1.0), std::fmod(0.6180339887 * id, 1.0), 1e-9) << id;
     }
   }
 }

@@ -90,6 +90,7 @@ struct DroneReport {
   int control_priority = 0;  ///< SCHED_FIFO priority the control loop ran at, 0 normal
   int planner_priority = 0;  ///< SCHED_FIFO priority the planner thread ran at, 0 normal
   int cpu = -1;              ///< the one CPU the process ran on (sprr_agent --cpu), -1 any
+  double tick_phase = 0.0;   ///< where in the control period its ticks fell, a fraction
   int replans = 0;
   int unusable_regions = 0;
   int failed_plans = 0;

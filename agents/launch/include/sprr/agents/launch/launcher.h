@@ -197,6 +197,11 @@ struct LaunchArgs {
   /// migrations of real-time threads between cores.
   enum class Pin : std::uint8_t { kAuto, kOn, kOff };
   Pin pin = Pin::kAuto;
+  /// Pinned drones: each core's drones on one tick phase, the cores a fraction of the period
+  /// apart (sprr_agent --tick-phase), instead of every drone's own phase by id: less CPU (a
+  /// core wakes once a tick for all its drones), later ticks (each waits for its place in the
+  /// core's queue).
+  bool phases_per_core = false;
 };
 
 /// The whole run: load and check everything the processes will load (a bad map, start or
