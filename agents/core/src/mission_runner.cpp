@@ -306,11 +306,9 @@ FlightResult MissionRunner::Run() {
     // The flight is over, and what is left (the reports, the goodbye, the middleware's
     // teardown: milliseconds) runs normally scheduled: at real-time priority it held back
     // the ticks of the drones still flying the mission's last instant, which end a tick later.
-    if (report.control_priority > 0 || report.planner_priority > 0) {
-      std::string error;
-      if (report.planner_priority > 0) agent.SetPlannerPriority(0, &error);
-      if (report.control_priority > 0) SetRealtimePriority(0, &error);
-    }
+    std::string error;
+    if (report.planner_priority > 0) agent.SetPlannerPriority(0, &error);
+    if (report.control_priority > 0) SetRealtimePriority(0, &error);
     report.deadlines = {control_deadlines.Report(), state_deadlines.Report(),
                         replan_deadlines.Report()};
     // A replan skipped because the last still ran missed its deadline as surely.

@@ -25,7 +25,6 @@
 #include <optional>
 #include <sstream>
 #include <system_error>
-#include <thread>
 
 #include "sprr/agents/config/cli.h"
 #include "sprr/agents/core/clock.h"
@@ -652,7 +651,9 @@ int ControlPriorityFor(const Scenario& scenario, int asked, bool quiet) {
   if (asked >= 0) return asked;
   int drones = 0;
   for (int k = 0; k < scenario.num_drones(); ++k) drones += scenario.IsExternal(k) ? 0 : 1;
-  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  // The CPUs this process may use, the ones its drones are pinned to (under taskset, fewer
+  // than the machine's).
+  const int cores = std::max(1, static_cast<int>(AllowedCpus().size()));
   if (drones <= kMaxRealtimeDronesPerCore * cores) return -1;
   if (!quiet)
     std::cout << "sprr_launch: " << drones << " drones on " << cores

@@ -55,6 +55,7 @@ std::uint64_t MissedTogether(std::vector<std::vector<double>> times) {
   }
   return together;
 }
+
 constexpr const char* kMsSuffix = "_ms";
 
 /// A file read from the run folder: absent, present but unusable, or parsed.

@@ -19,9 +19,9 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
+#include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/run_files.h"
 #include "sprr/perception/map_io.h"
 
@@ -232,7 +232,7 @@ TEST(LauncherTest, AClockOffsetFaultIsTheDronesCommandLineFromItsStart) {
 }
 
 TEST(LauncherTest, ControlLoopsAreRealTimeUnlessTooManyDronesShareTheHost) {
-  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int cores = std::max(1, static_cast<int>(AllowedCpus().size()));
   Scenario s;
   // A few drones a core: sprr_agent's default (real time) stands; an explicit choice always.
   s.mission.num_pursuers = 1;
