@@ -77,18 +77,17 @@ int main(int argc, char** argv) {
                  "their number): auto (while the control loops run real time), on or off "
                  "(default auto)")
       ->check(CLI::IsMember({"auto", "on", "off"}));
-  std::string phases = "spread";
-  app.add_option("--phases", phases,
-                 "pinned drones' control tick phases: spread (each drone its own, by id) or "
-                 "per-core (each core's drones together, the cores apart: less CPU, later "
-                 "ticks; README, Large swarms); default spread")
-      ->check(CLI::IsMember({"spread", "per-core"}));
+  app.add_option("--tick-group", args.tick_group,
+                 "pinned drones tick this many of a core at a time, each group at its own phase "
+                 "of the period: fewer wake-ups, a group's later drones a little later (1: each "
+                 "drone its own phase; README, Deadlines)")
+      ->check(CLI::Range(1, agents::kMaxDrones))
+      ->capture_default_str();
   app.footer(kFooter);
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   args.pin = pin == "on"    ? agents::LaunchArgs::Pin::kOn
              : pin == "off" ? agents::LaunchArgs::Pin::kOff
                             : agents::LaunchArgs::Pin::kAuto;
-  args.phases_per_core = phases == "per-core";
   agents::InstallStopHandlers();
   return agents::LaunchRun(args);
 }

@@ -647,6 +647,14 @@ void Launcher::ApplyNetworkFault(const Scheduled& due, double t) {
   applied_faults_.push_back(record);
 }
 
+double GroupTickPhase(int drone, int num_drones, int num_cpus, int group) {
+  const int per_core = (num_drones + num_cpus - 1) / num_cpus;
+  const int groups_per_core = (per_core + group - 1) / group;
+  const int g = (drone / num_cpus) / group;
+  return static_cast<double>(g * num_cpus + drone % num_cpus) /
+         static_cast<double>(groups_per_core * num_cpus);
+}
+
 int ControlPriorityFor(const Scenario& scenario, int asked, bool quiet) {
   if (asked >= 0) return asked;
   int drones = 0;
@@ -965,10 +973,8 @@ int LaunchRun(const LaunchArgs& args) {
   // Real-time control loops pinned, one drone to a core in turn: otherwise the scheduler
   // moves them between cores to run each at once, and on a virtual machine every move is an
   // interrupt to the other core (16 pursuers on 2 cores: 2.8 % of a core a drone, not 3.1).
-  // With --phases per-core the drones of one core tick together, the cores a fraction of the
-  // period apart: a core then wakes once a tick for all its drones, not once for each (16
-  // pursuers: 2.1-2.6 %), and each drone's tick starts its place in the core's queue later
-  // (p99 0.7-0.9 ms instead of 0.2-0.5).
+  // And they tick in groups of --tick-group a core (GroupTickPhase): a core wakes once a tick
+  // for each group, not for each drone.
   const bool pin = args.pin == LaunchArgs::Pin::kOn ||
                    (args.pin == LaunchArgs::Pin::kAuto && control_priority != 0);
   const std::vector<int> cpus = AllowedCpus();
@@ -979,10 +985,10 @@ int LaunchRun(const LaunchArgs& args) {
     if (c.drone >= 0 && pin && !cpus.empty()) {
       const std::size_t core = static_cast<std::size_t>(c.drone) % cpus.size();
       c.argv.insert(c.argv.end(), {"--cpu", std::to_string(cpus[core])});
-      if (args.phases_per_core)
-        c.argv.insert(c.argv.end(),
-                      {"--tick-phase", std::to_string(static_cast<double>(core) /
-                                                      static_cast<double>(cpus.size()))});
+      c.argv.insert(c.argv.end(),
+                    {"--tick-phase", std::to_string(GroupTickPhase(c.drone, scenario.num_drones(),
+                                                                   static_cast<int>(cpus.size()),
+                                                                   args.tick_group))});
     }
     launcher->Add(std::move(c));
   }

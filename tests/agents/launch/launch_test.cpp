@@ -26,6 +26,7 @@
 #include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/replay.h"
 #include "sprr/agents/core/run_files.h"
+#include "sprr/agents/launch/launcher.h"
 #include "support/process.h"
 #include "support/repo.h"
 
@@ -249,11 +250,13 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
     const nlohmann::json report = nlohmann::json::parse(ReadFile(run.dir / DroneReportFile(id)));
     EXPECT_EQ(static_cast<int>(replay.plans.size()), report.value("replans", -1)) << id;
     // AND, its control loop real time, each drone ran on one CPU: drone k on the k-th of the
-    // host's (sprr_launch --pin auto), at its own phase by id (--phases spread)
+    // host's (sprr_launch --pin auto), at its core's share of the period (--tick-group)
     if (report.value("control_priority", 0) > 0) {
       const std::vector<int> cpus = AllowedCpus();
       EXPECT_EQ(report.value("cpu", -2), cpus[static_cast<std::size_t>(id) % cpus.size()]) << id;
-      EXPECT_NEAR(report.value("tick_phase", -1.0), std::fmod(0.6180339887 * id, 1.0), 1e-9) << id;
+      EXPECT_NEAR(report.value("tick_phase", -1.0),
+                  GroupTickPhase(id, 5, static_cast<int>(cpus.size()), kDefaultTickGroup), 1e-6)
+          << id;
     }
   }
 }

@@ -231,6 +231,46 @@ TEST(LauncherTest, AClockOffsetFaultIsTheDronesCommandLineFromItsStart) {
   EXPECT_TRUE(f.processes.signals.empty());
 }
 
+TEST(LauncherTest, PinnedDronesTickInGroupsOfTheirCoreEvenlyApart) {
+  // GIVEN 17 drones on 2 CPUs (drone k on CPU k mod 2: 9 and 8 a core)
+  for (const int group : {1, 2, 3, 5, 9, 17}) {
+    std::map<double, std::vector<int>> by_phase;
+    for (int k = 0; k < 17; ++k) {
+      const double phase = GroupTickPhase(k, 17, 2, group);
+      ASSERT_GE(phase, 0.0) << k;
+      ASSERT_LT(phase, 1.0) << k;
+      by_phase[phase].push_back(k);
+    }
+    // THEN a phase's drones share one core, at most `group` of them, and each core's drones
+    // fill as few phases as that allows (9 drones a core in groups of 3: 3 phases)
+    const int per_phase_max = std::min(group, 9);
+    const std::size_t phases = 2 * static_cast<std::size_t>((9 + group - 1) / group);
+    std::size_t used = 0;
+    for (const auto& [phase, drones] : by_phase) {
+      EXPECT_LE(static_cast<int>(drones.size()), per_phase_max) << group << " at " << phase;
+      for (const int k : drones) EXPECT_EQ(k % 2, drones.front() % 2) << group << " at " << phase;
+      ++used;
+    }
+    EXPECT_GE(used, phases - 1) << group;  // the smaller core may leave its last group empty
+    EXPECT_LE(used, phases) << group;
+    // AND the phases are evenly apart: the possible ones are multiples of 1 / phases
+    for (const auto& entry : by_phase) {
+      const double slots = entry.first * static_cast<double>(phases);
+      EXPECT_NEAR(slots, std::round(slots), 1e-9) << group;
+    }
+  }
+  // AND the cores' groups interleave: in groups of 3, core 0's at 0, 1/3, 2/3, core 1's at
+  // 1/6, 1/2, 5/6
+  EXPECT_DOUBLE_EQ(GroupTickPhase(0, 17, 2, 3), 0.0);
+  EXPECT_DOUBLE_EQ(GroupTickPhase(1, 17, 2, 3), 1.0 / 6.0);
+  EXPECT_DOUBLE_EQ(GroupTickPhase(6, 17, 2, 3), 2.0 / 6.0);
+  EXPECT_DOUBLE_EQ(GroupTickPhase(16, 17, 2, 3), 4.0 / 6.0);
+  EXPECT_DOUBLE_EQ(GroupTickPhase(15, 17, 2, 3), 5.0 / 6.0);
+  // AND one group a core is all of a core's drones on one phase, the cores half a period apart
+  EXPECT_DOUBLE_EQ(GroupTickPhase(4, 5, 2, 3), 0.0);
+  EXPECT_DOUBLE_EQ(GroupTickPhase(3, 5, 2, 3), 0.5);
+}
+
 TEST(LauncherTest, ControlLoopsAreRealTimeUnlessTooManyDronesShareTheHost) {
   const int cores = std::max(1, static_cast<int>(AllowedCpus().size()));
   Scenario s;

@@ -179,6 +179,22 @@ inline constexpr int kMaxRealtimeDronesPerCore = 10;
 /// host, then 0 (normally scheduled), said on stdout unless quiet.
 int ControlPriorityFor(const Scenario& scenario, int asked, bool quiet);
 
+/// The tick phase (sprr_agent --tick-phase) of pinned drone `drone` of `num_drones`, drone k on
+/// the (k mod num_cpus)-th CPU: a core's drones tick `group` at a time (the k-th of a core in
+/// group k / group), every group of every core at its own phase, the groups evenly apart over the
+/// period and the cores' interleaved. A core wakes once a tick for a group, not once for each
+/// drone, and a group's last drone waits for group - 1 ticks ahead of it only. group >= the
+/// drones of a core: all of a core's drones on one phase. Requires num_drones, num_cpus and
+/// group >= 1 and drone in [0, num_drones).
+double GroupTickPhase(int drone, int num_drones, int num_cpus, int group);
+
+/// Pinned drones ticking together by default: one, each drone its own phase. On 2 cores, 16
+/// pursuers, runs of the same hour: 2.7-2.9 % of a core a drone, control ticks missed 2-173
+/// (p99 0.12-0.15 ms late; nine runs); in groups of 3, 2.4-2.6 % but 24-499 missed (p99
+/// 0.27-0.56 ms; thirteen runs): a group's later drones start nearer the deadline, and more of
+/// the host's hiccups push them past it (README, Deadlines).
+inline constexpr int kDefaultTickGroup = 1;
+
 /// sprr_launch's command line.
 struct LaunchArgs {
   std::string scenario;
@@ -197,11 +213,9 @@ struct LaunchArgs {
   /// migrations of real-time threads between cores.
   enum class Pin : std::uint8_t { kAuto, kOn, kOff };
   Pin pin = Pin::kAuto;
-  /// Pinned drones: each core's drones on one tick phase, the cores a fraction of the period
-  /// apart (sprr_agent --tick-phase), instead of every drone's own phase by id: less CPU (a
-  /// core wakes once a tick for all its drones), later ticks (each waits for its place in the
-  /// core's queue).
-  bool phases_per_core = false;
+  /// Pinned drones tick this many of a core at a time (GroupTickPhase): fewer wake-ups of a
+  /// core, each group's later drones a little later. 1: each drone its own phase.
+  int tick_group = kDefaultTickGroup;
 };
 
 /// The whole run: load and check everything the processes will load (a bad map, start or
