@@ -45,6 +45,7 @@ WITH_SERVER = [
 ]
 ALL = ["ground", "relay", "far"]
 END_S = 3600  # a loss for the whole run
+MULTICAST = {"state_multicast": "239.255.0.1"}
 
 
 def fault(at, action, **kw):
@@ -82,6 +83,14 @@ CASES = {
     "discovery_server": ({"network": {"discovery": "server"}, "hosts": WITH_SERVER},
                          "capture", False),
     "five_hosts": ({"hosts": FIVE_HOSTS}, "capture", False),
+    # States as one multicast datagram to the group (network.state_multicast, as the swarms
+    # run): the partition must cut the group's traffic as it cuts unicast, and loss thin it.
+    "multicast_partition_far_3s": ({"network": MULTICAST,
+                                    "faults": [fault(10, "partition", until_s=13, hosts=["far"])]},
+                                   "capture", True),
+    "multicast_loss_20": ({"network": MULTICAST,
+                           "faults": [fault(0, "loss", until_s=END_S, hosts=ALL, percent=20)]},
+                          "capture", False),
 }
 
 
@@ -96,7 +105,7 @@ def scenario_for(case, seed, folder):
     if "faults" in add:
         s["launch"] = {"faults": add["faults"]}
     if "network" in add:
-        s["network"] = add["network"]
+        s.setdefault("network", {}).update(add["network"])
     if "hosts" in add:
         s["hosts"] = add["hosts"]
     path = os.path.join(folder, s["name"] + ".yaml")
@@ -224,6 +233,12 @@ def judge(case, summary, offline, code, stalled, run_dir=None):
         why.append("processes ended %s" % bad)
     if len(ends) == 0:
         why.append("no process outcomes (launcher exit %d)" % code)
+    for f in summary.get("faults", []):
+        # A drone out of sight that no drone lost sight of: the fault did not act (a partition
+        # that let the state multicast through, say), and the case proved nothing.
+        if f["action"] in NOTICED and not any(
+                v is not None for v in (f.get("noticed_by") or {}).values()):
+            why.append("no drone noticed the %s (%s)" % (f["action"], f.get("detail")))
     if expect in ("capture", "refused") and not summary.get("captured"):
         why.append("not captured (%s)" % summary.get("reason"))
     if expect == "safe" and summary.get("phase") == "aborted":
@@ -356,7 +371,7 @@ def main():
                                      epilog="Cases: " + ", ".join(CASES))
     parser.add_argument("--short", action="store_true",
                         help="the short campaign of deploy/test.sh (baseline, planner hung 5 s, cut 3 s, "
-                             "partition 3 s, loss 20 %%; one seed)")
+                             "partition 3 s, with state multicast too, loss 20 %%; one seed)")
     parser.add_argument("--seeds", type=int, default=2, help="start seeds 1..N (default 2)")
     parser.add_argument("--cases", help="comma-separated case names (default all)")
     parser.add_argument("--out", default=None, help="campaign folder (default runs/faults-<time>)")
