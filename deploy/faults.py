@@ -212,6 +212,29 @@ def hang_evidence(run_dir, case):
     return why
 
 
+def unnoticed(case, summary):
+    """A drone out of sight that no drone lost sight of, or a cut or partition one side of it
+    never noticed: the fault did not act (a partition that let the state multicast through one
+    way, say), and the case proved nothing. A mission over within a second of the fault is
+    excused: nobody had the time."""
+    at = {f["action"]: f["at_s"] for f in CASES[case][0].get("faults", [])}
+    ended = summary.get("capture_time_s")
+    why = []
+    for f in summary.get("faults", []):
+        if f["action"] not in NOTICED or (ended is not None and ended < at[f["action"]] + 1.0):
+            continue
+        noticers = {int(k) for k, v in (f.get("noticed_by") or {}).items() if v is not None}
+        what = f.get("detail") or "drone %s" % f.get("drone")
+        if not noticers:
+            why.append("no drone noticed the %s (%s)" % (f["action"], what))
+        elif f.get("drones_on_hosts") is not None:
+            inside = set(f["drones_on_hosts"])
+            if not noticers & inside or not noticers - inside:
+                why.append("only drones %s noticed the %s (%s)" %
+                           (sorted(noticers), f["action"], what))
+    return why
+
+
 def judge(case, summary, offline, code, stalled, run_dir=None):
     """(ok, why) against the case's expectation."""
     expect = CASES[case][1]
@@ -233,12 +256,7 @@ def judge(case, summary, offline, code, stalled, run_dir=None):
         why.append("processes ended %s" % bad)
     if len(ends) == 0:
         why.append("no process outcomes (launcher exit %d)" % code)
-    for f in summary.get("faults", []):
-        # A drone out of sight that no drone lost sight of: the fault did not act (a partition
-        # that let the state multicast through, say), and the case proved nothing.
-        if f["action"] in NOTICED and not any(
-                v is not None for v in (f.get("noticed_by") or {}).values()):
-            why.append("no drone noticed the %s (%s)" % (f["action"], f.get("detail")))
+    why += unnoticed(case, summary)
     if expect in ("capture", "refused") and not summary.get("captured"):
         why.append("not captured (%s)" % summary.get("reason"))
     if expect == "safe" and summary.get("phase") == "aborted":

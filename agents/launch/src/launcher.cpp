@@ -648,11 +648,13 @@ void Launcher::ApplyNetworkFault(const Scheduled& due, double t) {
 }
 
 double GroupTickPhase(int drone, int num_drones, int num_cpus, int group) {
-  const int per_core = (num_drones + num_cpus - 1) / num_cpus;
+  // Fewer drones than CPUs: the phases spread over the cores in use, not over every CPU.
+  const int cores = std::min(num_cpus, num_drones);
+  const int per_core = (num_drones + cores - 1) / cores;
   const int groups_per_core = (per_core + group - 1) / group;
   const int g = (drone / num_cpus) / group;
-  return static_cast<double>(g * num_cpus + drone % num_cpus) /
-         static_cast<double>(groups_per_core * num_cpus);
+  return static_cast<double>(g * cores + drone % num_cpus) /
+         static_cast<double>(groups_per_core * cores);
 }
 
 int ControlPriorityFor(const Scenario& scenario, int asked, bool quiet) {

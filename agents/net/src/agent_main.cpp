@@ -124,8 +124,8 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--tick-phase", tick_phase,
                  "where in the control period this drone's ticks fall, a fraction in [0, 1); "
-                 "default spread by id (sprr_launch gives the drones pinned to one CPU one phase, "
-                 "the CPUs phases apart)")
+                 "default spread by id (sprr_launch gives the drones it pins phases evenly apart, "
+                 "--tick-group N of a core on each)")
       ->check(agents::FiniteRange(0.0, 0.999999));
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();

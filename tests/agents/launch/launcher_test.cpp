@@ -269,6 +269,11 @@ TEST(LauncherTest, PinnedDronesTickInGroupsOfTheirCoreEvenlyApart) {
   // AND one group a core is all of a core's drones on one phase, the cores half a period apart
   EXPECT_DOUBLE_EQ(GroupTickPhase(4, 5, 2, 3), 0.0);
   EXPECT_DOUBLE_EQ(GroupTickPhase(3, 5, 2, 3), 0.5);
+  // AND on one CPU the 5 drones are a fifth of the period apart, and on 8 CPUs too (alone on
+  // their cores, spread over the cores in use, not bunched into 5/8 of the period)
+  for (const int cpus : {1, 8})
+    for (int k = 0; k < 5; ++k)
+      EXPECT_DOUBLE_EQ(GroupTickPhase(k, 5, cpus, 1), k / 5.0) << cpus << " CPUs, drone " << k;
 }
 
 TEST(LauncherTest, ControlLoopsAreRealTimeUnlessTooManyDronesShareTheHost) {
