@@ -221,7 +221,8 @@ def unnoticed(case, summary):
     ended = summary.get("capture_time_s")
     why = []
     for f in summary.get("faults", []):
-        if f["action"] not in NOTICED or (ended is not None and ended < at[f["action"]] + 1.0):
+        start = at.get(f["action"])
+        if f["action"] not in NOTICED or (None not in (ended, start) and ended < start + 1.0):
             continue
         noticers = {int(k) for k, v in (f.get("noticed_by") or {}).items() if v is not None}
         what = f.get("detail") or "drone %s" % f.get("drone")

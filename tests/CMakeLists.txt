@@ -62,6 +62,10 @@ add_test(NAME faults_short_campaign
                  --bin $<TARGET_FILE_DIR:sprr_launch> --out ${CMAKE_CURRENT_BINARY_DIR}/faults_short)
 set_tests_properties(faults_short_campaign PROPERTIES LABELS "multihost;faults;slow"
                      SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)
+# Its judge, without running anything: a fault no drone (or one side only) noticed fails.
+add_test(NAME faults_judge COMMAND ${SPRR_SYSTEM_PYTHON}
+         ${CMAKE_CURRENT_SOURCE_DIR}/deploy/faults_judge_test.py)
+set_tests_properties(faults_judge PROPERTIES LABELS deploy TIMEOUT 60)
 
 add_subdirectory(bench)
 

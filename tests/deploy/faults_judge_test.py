@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""deploy/faults.py's rule that a fault must have acted: the drones' notices of it, as
+summary.json records them (faults[].noticed_by, drones_on_hosts), judged without running."""
+import os
+import sys
+import unittest
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "deploy"))
+import faults  # noqa: E402
+
+
+def cut(noticed_by):
+    return {"action": "cut", "drone": None, "hosts": ["far"], "drones_on_hosts": [3, 4],
+            "detail": "link down: far", "noticed_by": noticed_by}
+
+
+class UnnoticedTest(unittest.TestCase):
+    def test_a_cut_both_sides_noticed_passes(self):
+        summary = {"capture_time_s": 28.0, "faults": [cut({"0": 0.5, "2": 0.6, "3": 0.5})]}
+        self.assertEqual(faults.unnoticed("cut_far_3s", summary), [])
+
+    def test_a_cut_one_side_noticed_fails_and_says_who(self):
+        # the near side lost the far drones, the far drones still heard the group
+        summary = {"capture_time_s": 28.0,
+                   "faults": [cut({"0": 0.5, "1": 0.5, "2": 0.6, "3": None, "4": None})]}
+        why = faults.unnoticed("cut_far_3s", summary)
+        self.assertEqual(len(why), 1)
+        self.assertIn("only drones [0, 1, 2] noticed the cut", why[0])
+
+    def test_a_kill_nobody_noticed_fails_and_names_the_drone(self):
+        summary = {"capture_time_s": 29.5,
+                   "faults": [{"action": "kill", "drone": 1, "noticed_by": {"0": None}}]}
+        self.assertEqual(faults.unnoticed("kill_pursuer", summary),
+                         ["no drone noticed the kill (drone 1)"])
+
+    def test_a_kill_one_drone_noticed_passes(self):
+        summary = {"capture_time_s": 29.5,
+                   "faults": [{"action": "kill", "drone": 1, "noticed_by": {"0": 0.5, "2": None}}]}
+        self.assertEqual(faults.unnoticed("kill_pursuer", summary), [])
+
+    def test_a_mission_over_within_a_second_of_the_fault_is_excused(self):
+        # kill_pursuer kills at 10 s; a capture at 10.4 s leaves nobody the time to notice
+        summary = {"capture_time_s": 10.4,
+                   "faults": [{"action": "kill", "drone": 1, "noticed_by": {"0": None}}]}
+        self.assertEqual(faults.unnoticed("kill_pursuer", summary), [])
+
+    def test_the_end_of_a_fault_and_loss_need_no_notice(self):
+        summary = {"capture_time_s": 25.0,
+                   "faults": [{"action": "partition_end", "drone": None, "drones_on_hosts": [3],
+                               "noticed_by": {}},
+                              {"action": "loss", "drone": None, "drones_on_hosts": [0, 3],
+                               "noticed_by": {}}]}
+        self.assertEqual(faults.unnoticed("loss_20", summary), [])
+
+
+if __name__ == "__main__":
+    unittest.main()
