@@ -36,6 +36,7 @@
 #include "sprr/agents/core/drone_logic.h"
 #include "sprr/agents/core/intake.h"
 #include "sprr/agents/core/mission_config.h"
+#include "sprr/agents/core/mission_runner.h"
 #include "sprr/agents/core/peer_table.h"
 #include "sprr/agents/core/percentile.h"
 #include "sprr/agents/net/convert.h"
@@ -977,9 +978,9 @@ Stats BenchDdsSecurity(const Scene&, int configs) {
 // grid with the drones' own clock, configs x 25 ticks (10,000, 20 s, by default); a sample
 // is how late a tick woke, and a tick later than the period is missed, as DeadlineMeter
 // counts them. Nothing else of the benchmark runs meanwhile.
-constexpr double kTimerPeriodS = 0.002;
+const double kTimerPeriodS = 1.0 / sprr::agents::MissionConfig{}.control_rate_hz;
 constexpr int kTimerTicksPerConfig = 25;
-constexpr int kTimerPriority = 20;  // sprr_agent's --control-priority default
+constexpr int kTimerPriority = sprr::agents::kDefaultControlPriority;
 
 Stats BenchHostTimer(const Scene&, int configs) {
   Stats st;

@@ -62,8 +62,8 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   RunnerOptions options = RunnerOptionsFor(scenario.mission, name);
   options.control_priority = control_priority;
   options.planner_priority = planner_priority;
-  // Given (sprr_launch gives each core's drones one phase), or else spread over the period by
-  // id (the golden ratio's fraction: even for any team size).
+  // Given (sprr_launch gives the drones it pins evenly spaced phases), or else spread over the
+  // period by id (the golden ratio's fraction: even for any team size).
   options.tick_phase = tick_phase >= 0.0 ? tick_phase : std::fmod(0.6180339887 * id, 1.0);
   // Half the lease: the peers may drop it a little before a full lease (announcements come
   // every announcement_period_s), and a rejoin it did not need costs only a new handshake.
