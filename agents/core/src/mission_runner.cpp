@@ -3,12 +3,26 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdarg>
+#include <mutex>
 #include <optional>
 
 #include "sprr/agents/core/percentile.h"
 
 namespace sprr::agents {
 namespace {
+
+/// Ends the exchange's calls into a flight's state meter when the flight's scope ends, however
+/// it ends (declared after the meter, so before it goes).
+class StateSentScope {
+ public:
+  explicit StateSentScope(Exchange* exchange) : exchange_(exchange) {}
+  ~StateSentScope() { exchange_->OnStateSent({}); }
+  StateSentScope(const StateSentScope&) = delete;
+  StateSentScope& operator=(const StateSentScope&) = delete;
+
+ private:
+  Exchange* exchange_;
+};
 
 // Statuses a drone whose clock looks ahead of the referee's waits for before it refuses: the
 // smallest delay over five (four of them a status period apart) is a network's, not a lossy
@@ -208,6 +222,17 @@ FlightResult MissionRunner::Run() {
       else
         Say("planner normally scheduled: %s", error.c_str());
     }
+    // What a tick publishes goes out from the exchange's send thread, if it has one: one below
+    // the control loop, so that it waits for control loops only, and the core's receive
+    // threads wake once for the samples of its ticks instead of once for each.
+    if (report.control_priority > 1) {
+      std::string error;
+      const int send_priority = report.control_priority - 1;
+      if (exchange_->SetSendPriority(send_priority, &error))
+        report.send_priority = send_priority;
+      else if (!error.empty())
+        Say("send thread normally scheduled: %s", error.c_str());
+    }
     const double cpu0 = ProcessCpuSeconds();
     const std::int64_t wall0 = clock.NowNs();
     std::size_t timing_logged = 0;
@@ -221,6 +246,18 @@ FlightResult MissionRunner::Run() {
                                   max_ticks / config.state_every_ticks + 1.0);
     DeadlineMeter replan_deadlines(config.replan_every_ticks * config.control_dt_s,
                                    max_ticks / config.replan_every_ticks + 1.0);
+    // A state is due with its tick and out when it has been sent: by the exchange's send thread
+    // where it has one (its stamp is the tick's mission time, its tick was the phase later).
+    std::mutex state_mutex;  // the send thread's records against the report below
+    const std::int64_t phase_ns = tick0 - epoch;
+    const StateSentScope states_sent(exchange_);
+    const bool states_sent_elsewhere =
+        exchange_->OnStateSent([&](const StateMsg& m, std::int64_t sent_ns) {
+          if (m.stamp_ns < epoch) return;  // a ready state of the wait
+          std::lock_guard<std::mutex> lock(state_mutex);
+          state_deadlines.Record(NsToSeconds(sent_ns - m.stamp_ns - phase_ns),
+                                 NsToSeconds(m.stamp_ns - epoch));
+        });
     while (true) {
       if (stop()) {
         report.exit_reason = "interrupted";
@@ -267,7 +304,8 @@ FlightResult MissionRunner::Run() {
       const double done_late_s =
           NsToSeconds(clock.NowNs() - std::max(due_ns, tick0 + tick * dt_ns));
       const double t_s = static_cast<double>(tick) * config.control_dt_s;
-      if (agent.published_state()) state_deadlines.Record(done_late_s, t_s);
+      if (agent.published_state() && !states_sent_elsewhere)
+        state_deadlines.Record(done_late_s, t_s);
       // A replan is due at its own tick, however many ticks later the planner thread
       // handed it back.
       if (agent.timing().size() > replans_before) {
@@ -308,9 +346,13 @@ FlightResult MissionRunner::Run() {
     // the ticks of the drones still flying the mission's last instant, which end a tick later.
     std::string error;
     if (report.planner_priority > 0) agent.SetPlannerPriority(0, &error);
+    if (report.send_priority > 0) exchange_->SetSendPriority(0, &error);
     if (report.control_priority > 0) SetRealtimePriority(0, &error);
-    report.deadlines = {control_deadlines.Report(), state_deadlines.Report(),
-                        replan_deadlines.Report()};
+    {
+      std::lock_guard<std::mutex> lock(state_mutex);
+      report.deadlines = {control_deadlines.Report(), state_deadlines.Report(),
+                          replan_deadlines.Report()};
+    }
     // A replan skipped because the last still ran missed its deadline as surely.
     report.deadlines.replan.missed += static_cast<std::uint64_t>(agent.stats().skipped_replans);
   }
@@ -333,6 +375,7 @@ FlightResult MissionRunner::Run() {
   report.vehicle_faults = st.vehicle_faults;
   report.min_obstacle_clearance_m = st.min_obstacle_clearance_m;
   report.rejected = RejectReport::Of(exchange_->Rejected());
+  report.superseded_sends = exchange_->SupersededSends();
   if (logs_ != nullptr) logs_->Flush();
   return result;
 }

@@ -27,6 +27,9 @@ void Take(const json& j, const char* key, T* out, std::set<std::string>* absent)
       ok = it->is_boolean();
     } else if constexpr (std::is_same_v<T, std::string>) {
       ok = it->is_string();
+    } else if constexpr (std::is_unsigned_v<T>) {
+      // A negative count is unreadable, not a huge one.
+      ok = it->is_number_unsigned() || (it->is_number_integer() && it->get<std::int64_t>() >= 0);
     } else if constexpr (std::is_integral_v<T>) {
       ok = it->is_number_integer();
     } else if constexpr (std::is_floating_point_v<T>) {
@@ -117,6 +120,7 @@ void to_json(json& j, const DroneReport& r) {
   j["cpu_percent"] = r.cpu_percent;
   j["control_priority"] = r.control_priority;
   j["planner_priority"] = r.planner_priority;
+  j["send_priority"] = r.send_priority;
   j["cpu"] = r.cpu;
   j["tick_phase"] = r.tick_phase;
   j["replans"] = r.replans;
@@ -127,6 +131,7 @@ void to_json(json& j, const DroneReport& r) {
   j["min_obstacle_clearance_m"] = r.min_obstacle_clearance_m;
   j["rejected_messages"] = r.rejected.total;
   j["rejected_by_reason"] = r.rejected;
+  j["superseded_sends"] = r.superseded_sends;
   j["deadlines"] = r.deadlines;
   j["peer_events"] = r.peer_events;
 }
@@ -185,6 +190,7 @@ bool FromJson(const json& j, DroneReport* r) {
   Take(j, "cpu_percent", &r->cpu_percent, a);
   Take(j, "control_priority", &r->control_priority, a);
   Take(j, "planner_priority", &r->planner_priority, a);
+  Take(j, "send_priority", &r->send_priority, a);
   Take(j, "cpu", &r->cpu, a);
   Take(j, "tick_phase", &r->tick_phase, a);
   Take(j, "replans", &r->replans, a);
@@ -194,6 +200,7 @@ bool FromJson(const json& j, DroneReport* r) {
   Take(j, "vehicle_faults", &r->vehicle_faults, a);
   Take(j, "min_obstacle_clearance_m", &r->min_obstacle_clearance_m, a);
   TakeRejects(j, &r->rejected, a);
+  Take(j, "superseded_sends", &r->superseded_sends, a);
   const auto deadlines = j.find("deadlines");
   if (deadlines == j.end() || !deadlines->is_object() ||
       !FromJson(deadlines->value("control", json()), &r->deadlines.control) ||

@@ -11,11 +11,14 @@
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <fnmatch.h>
+#include <pthread.h>
+#include <semaphore.h>
 #include <sprr_msgsPubSubTypes.h>
 
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <cerrno>
 #include <cstring>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -42,6 +45,8 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <system_error>
+#include <thread>
 #include <type_traits>
 
 #include "sprr/agents/config/cli.h"
@@ -1055,6 +1060,133 @@ int DdsNode::MatchedPeers() const {
 
 const DdsOptions& DdsNode::options() const { return impl_->options; }
 
+/// The send thread of DdsExchange: a few samples of each topic in the order posted, taken
+/// topic by topic. The queues' lock inherits priority, so a control loop that finds the thread
+/// taking them waits for a few copies, never for the thread's preemption.
+class DdsExchange::Sender {
+ public:
+  explicit Sender(DdsExchange* exchange) : exchange_(exchange) {
+    if (sem_init(&wake_, 0, 0) != 0)
+      throw std::system_error(errno, std::generic_category(), "sem_init");
+    thread_ = std::thread([this] { Loop(); });
+    pthread_setname_np(thread_.native_handle(), "sprr_send");
+  }
+  ~Sender() {
+    {
+      std::lock_guard<PiMutex> lock(mutex_);
+      stop_ = true;
+    }
+    sem_post(&wake_);
+    thread_.join();
+    sem_destroy(&wake_);
+  }
+  Sender(const Sender&) = delete;
+  Sender& operator=(const Sender&) = delete;
+
+  template <typename Msg>
+  void Post(const Msg& m) {
+    {
+      std::lock_guard<PiMutex> lock(mutex_);
+      Queue<Msg>& q = QueueOf<Msg>(&posted_);
+      if (q.count == kDepth) {  // the oldest gives way
+        q.head = (q.head + 1) % kDepth;
+        --q.count;
+        ++superseded_;
+      }
+      // Into the element's own buffers: no allocation once they have grown.
+      q.items[(q.head + q.count) % kDepth] = m;
+      ++q.count;
+    }
+    sem_post(&wake_);  // never blocks
+  }
+  std::uint64_t superseded() {
+    std::lock_guard<PiMutex> lock(mutex_);
+    return superseded_;
+  }
+  pthread_t native_handle() { return thread_.native_handle(); }
+  /// Held while writing through the exchange's node (Rejoin replaces the node under it).
+  std::mutex& node_mutex() { return node_mutex_; }
+  void OnStateSent(StateSent sent) {
+    std::lock_guard<std::mutex> lock(node_mutex_);
+    state_sent_ = std::move(sent);
+  }
+
+ private:
+  /// Samples a topic may have waiting: a thread stuck that long (four state periods) is
+  /// counted, not queued behind.
+  static constexpr std::size_t kDepth = 4;
+  template <typename Msg>
+  struct Queue {
+    std::array<Msg, kDepth> items;
+    std::size_t head = 0;
+    std::size_t count = 0;
+  };
+  struct Queues {
+    Queue<StateMsg> state;
+    Queue<RegionMsg> region;
+    Queue<TrajectoryMsg> trajectory;
+  };
+  template <typename Msg>
+  static Queue<Msg>& QueueOf(Queues* queues) {
+    if constexpr (std::is_same_v<Msg, StateMsg>) return queues->state;
+    if constexpr (std::is_same_v<Msg, RegionMsg>) return queues->region;
+    if constexpr (std::is_same_v<Msg, TrajectoryMsg>) return queues->trajectory;
+  }
+  /// Moves what `from` holds into the empty `to`, swapping elements, not copying them: each
+  /// side keeps reusing the buffers it gets back.
+  template <typename Msg>
+  static void Take(Queue<Msg>* from, Queue<Msg>* to) {
+    for (std::size_t i = 0; i < from->count; ++i)
+      std::swap(from->items[(from->head + i) % kDepth], to->items[i]);
+    to->head = 0;
+    to->count = from->count;
+    from->head = from->count = 0;
+  }
+  template <typename Msg>
+  void Send(Queue<Msg>* q) {
+    std::lock_guard<std::mutex> lock(node_mutex_);
+    for (std::size_t i = 0; i < q->count; ++i) {
+      exchange_->node_->Publish(q->items[i]);
+      if constexpr (std::is_same_v<Msg, StateMsg>) {
+        if (state_sent_) state_sent_(q->items[i], SystemNowNs());
+      }
+    }
+    q->count = 0;
+  }
+  void Loop() {
+    while (true) {
+      while (sem_wait(&wake_) != 0 && errno == EINTR) {
+      }
+      // One wake-up takes everything posted so far: the posts it takes need no more.
+      while (sem_trywait(&wake_) == 0) {
+      }
+      bool stop = false;
+      {
+        std::lock_guard<PiMutex> lock(mutex_);
+        Take(&posted_.state, &sending_.state);
+        Take(&posted_.region, &sending_.region);
+        Take(&posted_.trajectory, &sending_.trajectory);
+        stop = stop_;
+      }
+      Send(&sending_.state);
+      Send(&sending_.region);
+      Send(&sending_.trajectory);
+      if (stop) return;  // after sending what was posted before the stop (the goodbye)
+    }
+  }
+
+  DdsExchange* exchange_;
+  PiMutex mutex_;  ///< posted_, superseded_, stop_
+  Queues posted_;
+  std::uint64_t superseded_ = 0;
+  bool stop_ = false;
+  Queues sending_;         ///< the thread's own
+  std::mutex node_mutex_;  ///< and state_sent_
+  StateSent state_sent_;
+  sem_t wake_;
+  std::thread thread_;
+};
+
 struct DdsExchange::Store {
   PiMutex mutex;  ///< the control loop's reads against the middleware's receive thread
   std::array<std::optional<StateMsg>, kMaxDrones> peers;
@@ -1086,20 +1218,33 @@ DdsExchange::DdsExchange(const DdsOptions& options, const ValidationLimits& limi
     store->mission = m;
   };
   node_ = std::make_unique<DdsNode>(options_, limits_, handlers_);
+  sender_ = std::make_unique<Sender>(this);
 }
 
 void DdsExchange::Rejoin() {
   if (options_.pki_dir.empty()) return;
+  std::lock_guard<std::mutex> lock(sender_->node_mutex());
   retired_.Add(node_->Rejected());
   node_.reset();  // first: its participant id and ports are the new one's
   node_ = std::make_unique<DdsNode>(options_, limits_, handlers_);
 }
 
-DdsExchange::~DdsExchange() { node_.reset(); }
+DdsExchange::~DdsExchange() {
+  sender_.reset();  // first: it sends what is left through the node
+  node_.reset();
+}
 
-void DdsExchange::Publish(const StateMsg& m) { node_->Publish(m); }
-void DdsExchange::Publish(const RegionMsg& m) { node_->Publish(m); }
-void DdsExchange::Publish(const TrajectoryMsg& m) { node_->Publish(m); }
+void DdsExchange::Publish(const StateMsg& m) { sender_->Post(m); }
+void DdsExchange::Publish(const RegionMsg& m) { sender_->Post(m); }
+void DdsExchange::Publish(const TrajectoryMsg& m) { sender_->Post(m); }
+std::uint64_t DdsExchange::SupersededSends() { return sender_->superseded(); }
+bool DdsExchange::OnStateSent(StateSent sent) {
+  sender_->OnStateSent(std::move(sent));
+  return true;
+}
+bool DdsExchange::SetSendPriority(int priority, std::string* error) {
+  return SetThreadRealtimePriority(sender_->native_handle(), priority, error);
+}
 
 void DdsExchange::PeerStates(std::vector<StateMsg>* out) {
   out->clear();

@@ -25,16 +25,36 @@ constexpr std::int64_t kT0_ns = 1'700'000'000 * kNsPerS;
 // The referee's side, scripted: the test sets the mission status the drone reads.
 class ScriptedExchange : public Exchange {
  public:
-  void Publish(const StateMsg& m) override { states.push_back(m); }
+  void Publish(const StateMsg& m) override {
+    states.push_back(m);
+    if (state_sent) state_sent(m, m.stamp_ns + send_delay_ns);
+  }
   void Publish(const RegionMsg& /*m*/) override { ++regions; }
   void Publish(const TrajectoryMsg& /*m*/) override {}
   void PeerStates(std::vector<StateMsg>* out) override { out->clear(); }
   std::optional<MissionMsg> Mission() override { return mission; }
   RejectCounters Rejected() override { return {}; }
+  // A send thread that takes any priority, and the priorities it was given in turn.
+  bool SetSendPriority(int priority, std::string* /*error*/) override {
+    send_priorities.push_back(priority);
+    return true;
+  }
+  std::uint64_t SupersededSends() override { return superseded; }
+  // With send_thread, a send thread that sends each state send_delay_ns after its stamp.
+  bool OnStateSent(StateSent sent) override {
+    if (!send_thread) return false;
+    state_sent = std::move(sent);
+    return true;
+  }
 
   std::optional<MissionMsg> mission;
   std::vector<StateMsg> states;
   int regions = 0;
+  std::vector<int> send_priorities;
+  std::uint64_t superseded = 0;
+  bool send_thread = false;
+  std::int64_t send_delay_ns = 0;
+  StateSent state_sent;
 };
 
 MissionMsg Status(MissionPhase phase, std::int64_t epoch_ns, std::int64_t stamp_ns) {
@@ -153,6 +173,35 @@ TEST(MissionRunnerTest, CountsTheControlTicksThatRanLaterThanAPeriod) {
   EXPECT_EQ(r.report.deadlines.replan.runs, static_cast<std::uint64_t>(r.report.replans));
   EXPECT_GT(r.report.deadlines.state.runs, 0u);
   EXPECT_LE(r.report.deadlines.state.missed, control.missed);
+}
+
+TEST(MissionRunnerTest, TimesItsStatesByWhenTheExchangesSendThreadSentThem) {
+  // GIVEN a punctual clock and an exchange whose send thread sends every state 1.5 state
+  // periods after its tick
+  Drone d;
+  const double state_period_s = 1.0 / d.mission.state_rate_hz;
+  d.exchange.send_thread = true;
+  d.exchange.send_delay_ns = SecondsToNs(1.5 * state_period_s);
+  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+  d.clock.on_advance = [&](std::int64_t now) {
+    d.exchange.mission = Status(
+        now >= epoch + 3 * kNsPerS ? MissionPhase::kCaptured : MissionPhase::kRunning, epoch, now);
+  };
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  const FlightResult r = d.Fly();
+  ASSERT_EQ(r.report.exit_reason, "mission captured");
+  // THEN every state of the flight missed its deadline, by the send thread's delay, though
+  // every tick was on time: the states are timed by when they went out
+  const DeadlineReport& state = r.report.deadlines.state;
+  EXPECT_NEAR(static_cast<double>(state.runs), 3.0 / state_period_s, 2.0);
+  EXPECT_EQ(state.missed, state.runs);
+  EXPECT_NEAR(state.max_late_ms, 1.5e3 * state_period_s, 1e-3);
+  EXPECT_EQ(r.report.deadlines.control.missed, 0u);
+  // AND the ready states of the wait were not among them, nor the goodbye: the send thread
+  // stopped calling once the flight was over
+  ASSERT_FALSE(state.missed_at_s.empty());
+  EXPECT_GE(state.missed_at_s.front(), 0.0);
+  EXPECT_FALSE(d.exchange.state_sent);
 }
 
 TEST(MissionRunnerTest, JoinsAMissionAlreadyRunning) {
@@ -383,6 +432,45 @@ TEST(MissionRunnerTest, RunsItsPlannerThreadRealTimeBelowTheControlLoopOnly) {
     r = FlyATenthOfASecond(control, &policy, planner, &planner_policy);
     EXPECT_EQ(r.report.planner_priority, 0) << control << " " << planner;
     EXPECT_EQ(planner_policy, SCHED_OTHER) << control << " " << planner;
+  }
+}
+
+// What a tick publishes leaves from the exchange's send thread one below a real-time control
+// loop, and normally scheduled again once the flight is over; under a normally scheduled loop
+// (or one at priority 1, with nothing below it) the thread is left alone. The samples the
+// exchange never sent are in the report.
+TEST(MissionRunnerTest, RunsTheExchangesSendThreadOneBelowARealTimeControlLoop) {
+  std::string error;
+  if (!MayUseRealtime(&error))
+    GTEST_SKIP() << "this process may not use SCHED_FIFO (" << error << ")";
+  Drone d;
+  d.exchange.superseded = 7;
+  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  std::vector<int> in_flight;
+  d.clock.on_advance = [&](std::int64_t now) {
+    d.exchange.mission = Status(MissionPhase::kRunning, epoch, now);
+    if (now >= epoch && in_flight.empty()) in_flight = d.exchange.send_priorities;
+    if (now >= epoch + kNsPerS / 10) d.stop = true;
+  };
+  FlightResult r;
+  std::thread flight([&] { r = d.Fly(3); });
+  flight.join();
+  EXPECT_EQ(in_flight, std::vector<int>({2}));
+  EXPECT_EQ(d.exchange.send_priorities, std::vector<int>({2, 0}));
+  EXPECT_EQ(r.report.send_priority, 2);
+  EXPECT_EQ(r.report.superseded_sends, 7u);
+  for (const int control : {0, 1}) {
+    Drone normal;
+    normal.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+    normal.clock.on_advance = [&](std::int64_t now) {
+      normal.exchange.mission = Status(MissionPhase::kRunning, epoch, now);
+      if (now >= epoch + kNsPerS / 10) normal.stop = true;
+    };
+    std::thread other([&] { r = normal.Fly(control); });
+    other.join();
+    EXPECT_TRUE(normal.exchange.send_priorities.empty()) << control;
+    EXPECT_EQ(r.report.send_priority, 0) << control;
   }
 }
 

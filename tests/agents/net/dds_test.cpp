@@ -10,6 +10,7 @@
 #include <fastrtps/utils/IPLocator.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <sched.h>
 #include <sprr_msgsPubSubTypes.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -24,14 +25,19 @@
 #include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
+#include <string>
 #include <thread>
 #include <vector>
 
+#include "sprr/agents/core/clock.h"
 #include "sprr/agents/net/convert.h"
 
 namespace sprr::agents {
@@ -431,6 +437,117 @@ TEST(DdsExchange, ReturnsPeersAndMissionButNeverItsOwnState) {
   EXPECT_EQ(drone0.Rejected().total(), 0u);
   EXPECT_EQ(drone1.Rejected().total(), 0u);
   EXPECT_EQ(drone0.node().MatchedPeers(), 1);
+}
+
+// The seqs of the states *got holds from drone `id`.
+std::set<std::uint32_t> SeqsFrom(Received* got, int id) {
+  std::lock_guard<std::mutex> lock(got->mutex);
+  std::set<std::uint32_t> seqs;
+  for (const StateMsg& m : got->states)
+    if (m.id == id) seqs.insert(m.seq);
+  return seqs;
+}
+
+// A referee's node that records the states it hears.
+DdsOptions StateListener(int domain) {
+  DdsOptions o = Options(domain, "referee");
+  o.subscribe_state = true;
+  return o;
+}
+
+TEST(DdsExchange, SendsWhatItWasHandedBeforeItGoes) {
+  // GIVEN a drone's exchange that a referee hears
+  constexpr int kDomain = 227;
+  Received got;
+  DdsNode referee(StateListener(kDomain), Limits(-1), got.Handlers());
+  auto drone = std::make_unique<DdsExchange>(Options(kDomain, "drone0"), Limits(0));
+  std::mutex mutex;
+  std::map<std::uint32_t, std::int64_t> sent_after_stamp_ns;  // what the send thread reported
+  ASSERT_TRUE(drone->OnStateSent([&](const StateMsg& m, std::int64_t sent_ns) {
+    std::lock_guard<std::mutex> lock(mutex);
+    sent_after_stamp_ns[m.seq] = sent_ns - m.stamp_ns;
+  }));
+  std::uint32_t seq = 0;
+  ASSERT_TRUE(RetryUntil([&] { return got.NumStates() > 0; },
+                         [&] { drone->Publish(GoodState(0, ++seq)); }));
+  // WHEN it publishes its goodbye and is destroyed at once, as a drone's process ends
+  StateMsg goodbye = GoodState(0, 1000);
+  goodbye.health = Health::kDone;
+  drone->Publish(goodbye);
+  drone.reset();
+  // THEN the goodbye went out all the same: its send thread sent what it had before it went
+  EXPECT_TRUE(RetryUntil([&] { return SeqsFrom(&got, 0).count(1000) == 1; }));
+  // AND it said when it sent each, the goodbye too, never before the state was stamped
+  std::lock_guard<std::mutex> lock(mutex);
+  EXPECT_EQ(sent_after_stamp_ns.size(), seq + 1u);
+  ASSERT_EQ(sent_after_stamp_ns.count(1000), 1u);
+  for (const auto& [s, after_ns] : sent_after_stamp_ns) EXPECT_GE(after_ns, 0) << s;
+}
+
+TEST(DdsExchange, PublishLeavesTheSendToItsThreadAndCountsTheSamplesThatGaveWay) {
+  // GIVEN a drone's exchange, every thread of it on the CPU of a caller that can run real time
+  constexpr int kDomain = 228;
+  Received got;
+  DdsNode referee(StateListener(kDomain), Limits(-1), got.Handlers());
+  std::string error;
+  bool heard = false, realtime = false;
+  std::uint64_t before = 0, after_burst = 0, after_all = 0;
+  std::thread caller([&] {
+    if (!PinToCpu(AllowedCpus().back(), &error)) return;  // first: the exchange's threads too
+    DdsExchange drone(Options(kDomain, "drone0"), Limits(0));
+    std::uint32_t seq = 0;
+    heard = RetryUntil([&] { return got.NumStates() > 0; },
+                       [&] { drone.Publish(GoodState(0, ++seq)); });
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // its send thread idle
+    before = drone.SupersededSends();
+    realtime = heard && SetRealtimePriority(10, &error);
+    if (!realtime) return;
+    // WHEN the caller publishes ten states back to back under SCHED_FIFO, so that the normally
+    // scheduled send thread cannot run on the CPU until it is done
+    for (std::uint32_t i = 0; i < 10; ++i) drone.Publish(GoodState(0, 1000 + i));
+    after_burst = drone.SupersededSends();
+    SetRealtimePriority(0, &error);
+    RetryUntil([&] { return SeqsFrom(&got, 0).count(1009) == 1; });
+    after_all = drone.SupersededSends();
+  });
+  caller.join();
+  ASSERT_TRUE(heard);
+  if (!realtime) GTEST_SKIP() << "this process may not use SCHED_FIFO (" << error << ")";
+  // THEN every Publish returned with nothing sent (a send on the caller's thread would have
+  // left nothing waiting), and the queue kept the newest four: the six before them gave way
+  // and were counted
+  EXPECT_EQ(before, 0u);
+  EXPECT_EQ(after_burst, 6u);
+  EXPECT_EQ(after_all, 6u);
+  // AND once the caller let go the send thread sent those four, never the six
+  const std::set<std::uint32_t> seqs = SeqsFrom(&got, 0);
+  EXPECT_EQ(seqs.count(1009), 1u);
+  for (std::uint32_t s = 1000; s < 1006; ++s) EXPECT_EQ(seqs.count(s), 0u) << s;
+}
+
+TEST(DdsExchange, RunsItsSendThreadAtThePriorityAsked) {
+  // GIVEN a drone's exchange
+  DdsExchange drone(Options(229, "drone0"), Limits(0));
+  const auto send_policy = [] {
+    for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+      std::ifstream comm(task.path() / "comm");
+      std::string name;
+      std::getline(comm, name);
+      if (name == "sprr_send") return sched_getscheduler(std::stoi(task.path().filename()));
+    }
+    return -1;
+  };
+  // THEN its send thread is a thread of its own, normally scheduled
+  EXPECT_EQ(send_policy(), SCHED_OTHER);
+  // WHEN asked for SCHED_FIFO 5 THEN it runs so, or says why not; and back on 0
+  std::string error;
+  if (!drone.SetSendPriority(5, &error)) {
+    EXPECT_FALSE(error.empty());
+    GTEST_SKIP() << "this process may not use SCHED_FIFO (" << error << ")";
+  }
+  EXPECT_EQ(send_policy(), SCHED_FIFO);
+  EXPECT_TRUE(drone.SetSendPriority(0, &error)) << error;
+  EXPECT_EQ(send_policy(), SCHED_OTHER);
 }
 
 /// A plain UDP socket that joins `group` on loopback at `port`, as a state reader's multicast

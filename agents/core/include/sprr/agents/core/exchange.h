@@ -5,7 +5,9 @@
 // (agent.h) sees only this interface, so both run the same code.
 
 #include <cstdint>
+#include <functional>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "sprr/agents/core/messages.h"
@@ -32,6 +34,21 @@ class Exchange {
   /// join the network afresh if the exchange needs to (a secured DDS participant the others
   /// have dropped is never taken back by them; a new one is). Nothing by default.
   virtual void Rejoin() {}
+  /// An exchange that sends what Publish is handed from a thread of its own: runs that thread
+  /// under SCHED_FIFO at `priority` (0: normally scheduled). False with *error saying why
+  /// when it cannot, false with *error empty when it has no such thread (by default).
+  virtual bool SetSendPriority(int /*priority*/, std::string* error) {
+    error->clear();
+    return false;
+  }
+  /// Called on the send thread after each own state it sends, with when it went out.
+  using StateSent = std::function<void(const StateMsg& m, std::int64_t sent_ns)>;
+  /// An exchange with a send thread calls `sent` (empty: nothing) from then on, and says true;
+  /// one that sends inside Publish says false (its states go out when Publish returns).
+  virtual bool OnStateSent(StateSent /*sent*/) { return false; }
+  /// Samples handed to Publish that were never sent: a newer one of the same topic took
+  /// their place before the send thread got to them. 0 by default.
+  virtual std::uint64_t SupersededSends() { return 0; }
 };
 
 }  // namespace sprr::agents

@@ -104,8 +104,9 @@ struct RunnerOptions {
 RunnerOptions RunnerOptionsFor(const MissionConfig& mission, std::string name);
 
 /// The deadlines of one of a drone's loops. Each run is recorded with how late it was, in s
-/// after its due instant: the control tick when it starts; the state when the tick that
-/// published it is done; a replan when it is adopted, after its own tick (so its duration, on
+/// after its due instant: the control tick when it starts; the state when it went out (sent
+/// by the exchange's send thread, or where the exchange has none, its tick done); a replan
+/// when it is adopted, after its own tick (so its duration, on
 /// the planner thread or inline, counts). A run later than the loop's period is missed: the
 /// next one was due before it went out; a replan skipped because the last still ran is missed
 /// too.

@@ -89,6 +89,7 @@ struct DroneReport {
   double cpu_percent = 0.0;
   int control_priority = 0;  ///< SCHED_FIFO priority the control loop ran at, 0 normal
   int planner_priority = 0;  ///< SCHED_FIFO priority the planner thread ran at, 0 normal
+  int send_priority = 0;     ///< SCHED_FIFO priority the exchange's send thread ran at, 0 normal
   int cpu = -1;              ///< the one CPU the process ran on (sprr_agent --cpu), -1 any
   double tick_phase = 0.0;   ///< where in the control period its ticks fell, a fraction
   int replans = 0;
@@ -98,6 +99,8 @@ struct DroneReport {
   int vehicle_faults = 0;
   double min_obstacle_clearance_m = 0.0;
   RejectReport rejected;
+  /// Own samples never sent: a newer one of the topic took their place (Exchange).
+  std::uint64_t superseded_sends = 0;
   DeadlineReports deadlines;
   std::vector<PeerEventRecord> peer_events;
   /// Keys that were absent or unreadable when read back (never written).

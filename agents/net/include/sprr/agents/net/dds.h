@@ -150,6 +150,11 @@ class DdsNode {
 /// The exchange a drone flies with (exchange.h): a DdsNode publishing state, region and
 /// trajectory and subscribing state and mission, which keeps the newest valid state of every
 /// peer and the newest mission status. The options' publish and subscribe flags are ignored.
+/// Publish never waits for the middleware: it leaves the sample for a send thread of the
+/// exchange's own (normally scheduled, started with the exchange) and returns. A write takes
+/// locks of Fast DDS's that its normally scheduled threads hold, and on a core shared by
+/// real-time loops those wait for every loop of the core: a control loop writing its state
+/// itself waited up to milliseconds (README, "Deadlines"). The destructor sends what is left.
 class DdsExchange : public Exchange {
  public:
   /// Throws std::runtime_error as DdsNode does.
@@ -167,18 +172,25 @@ class DdsExchange : public Exchange {
   /// (Fast DDS 2.9 never re-authenticates it). Without security: nothing, a resumed participant
   /// is taken back as it is. Throws as the constructor does.
   void Rejoin() override;
+  /// The send thread's scheduling (exchange.h).
+  bool SetSendPriority(int priority, std::string* error) override;
+  bool OnStateSent(StateSent sent) override;
+  /// Each topic keeps its newest sample only until it is sent, as its best-effort writer does.
+  std::uint64_t SupersededSends() override;
 
   /// The node underneath (for waits on discovery).
   const DdsNode& node() const { return *node_; }
 
  private:
   struct Store;
+  class Sender;
   std::unique_ptr<Store> store_;  // written by the node's handlers, so it outlives node_
   DdsOptions options_;
   ValidationLimits limits_;
   DdsHandlers handlers_;
   RejectCounters retired_;  ///< what the nodes replaced by Rejoin rejected
   std::unique_ptr<DdsNode> node_;
+  std::unique_ptr<Sender> sender_;  // last: it writes through node_ until it is destroyed
 };
 
 }  // namespace sprr::agents
