@@ -147,11 +147,14 @@ FlightResult MissionRunner::Run() {
   int statuses = 0;
   while (!stop()) {
     const std::int64_t now = clock.NowNs();
-    mission = exchange_->Mission();
+    // When the status arrived, where the exchange knows: else now, up to a wait period later.
+    std::int64_t received_ns = now;
+    mission = exchange_->MissionReceived(&received_ns);
     if (mission && mission->stamp_ns != last_stamp_ns) {
       last_stamp_ns = mission->stamp_ns;
       ++statuses;
-      offset_ns = std::min(offset_ns.value_or(now - mission->stamp_ns), now - mission->stamp_ns);
+      const std::int64_t delay_ns = received_ns - mission->stamp_ns;
+      offset_ns = std::min(offset_ns.value_or(delay_ns), delay_ns);
     }
     if (mission && Ended(mission->phase)) break;
     if (mission && mission->phase != MissionPhase::kWaiting && statuses >= 2) {

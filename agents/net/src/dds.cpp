@@ -1191,6 +1191,7 @@ struct DdsExchange::Store {
   PiMutex mutex;  ///< the control loop's reads against the middleware's receive thread
   std::array<std::optional<StateMsg>, kMaxDrones> peers;
   std::optional<MissionMsg> mission;
+  std::int64_t mission_received_ns = 0;
 };
 
 namespace {
@@ -1213,9 +1214,10 @@ DdsExchange::DdsExchange(const DdsOptions& options, const ValidationLimits& limi
     std::lock_guard<PiMutex> lock(store->mutex);
     store->peers[static_cast<std::size_t>(m.id)] = m;
   };
-  handlers.on_mission = [store](const MissionMsg& m, std::int64_t /*received_ns*/) {
+  handlers.on_mission = [store](const MissionMsg& m, std::int64_t received_ns) {
     std::lock_guard<PiMutex> lock(store->mutex);
     store->mission = m;
+    store->mission_received_ns = received_ns;
   };
   node_ = std::make_unique<DdsNode>(options_, limits_, handlers_);
   sender_ = std::make_unique<Sender>(this);
@@ -1256,6 +1258,12 @@ void DdsExchange::PeerStates(std::vector<StateMsg>* out) {
 
 std::optional<MissionMsg> DdsExchange::Mission() {
   std::lock_guard<PiMutex> lock(store_->mutex);
+  return store_->mission;
+}
+
+std::optional<MissionMsg> DdsExchange::MissionReceived(std::int64_t* received_ns) {
+  std::lock_guard<PiMutex> lock(store_->mutex);
+  if (store_->mission) *received_ns = store_->mission_received_ns;
   return store_->mission;
 }
 

@@ -33,6 +33,10 @@ class ScriptedExchange : public Exchange {
   void Publish(const TrajectoryMsg& /*m*/) override {}
   void PeerStates(std::vector<StateMsg>* out) override { out->clear(); }
   std::optional<MissionMsg> Mission() override { return mission; }
+  std::optional<MissionMsg> MissionReceived(std::int64_t* received_ns) override {
+    if (mission && mission_received_ns) *received_ns = *mission_received_ns;
+    return mission;
+  }
   RejectCounters Rejected() override { return {}; }
   // A send thread that takes any priority, and the priorities it was given in turn.
   bool SetSendPriority(int priority, std::string* /*error*/) override {
@@ -48,6 +52,7 @@ class ScriptedExchange : public Exchange {
   }
 
   std::optional<MissionMsg> mission;
+  std::optional<std::int64_t> mission_received_ns;  ///< when it came, if the exchange says
   std::vector<StateMsg> states;
   int regions = 0;
   std::vector<int> send_priorities;
@@ -311,6 +316,27 @@ TEST(MissionRunnerTest, RefusesToFlyWhenItsClockIsOffTheReferees) {
       EXPECT_EQ(r.report.exit_reason, "mission captured");
     }
   }
+}
+
+TEST(MissionRunnerTest, JudgesItsClockByWhenTheStatusesArrivedNotWhenItLooked) {
+  // GIVEN a synchronised clock and statuses that arrive 5 ms after their stamp, but that the
+  // drone only looks at 80 ms after it (more than the 50 ms tolerance: a loaded host, a wait
+  // period of 0.1 s)
+  Drone d;
+  const std::int64_t epoch = kT0_ns + 2 * kNsPerS;
+  d.clock.on_advance = [&](std::int64_t now) {
+    const MissionPhase phase =
+        now >= epoch + 2 * kNsPerS ? MissionPhase::kCaptured : MissionPhase::kRunning;
+    const std::int64_t stamp = now - SecondsToNs(0.08);
+    d.exchange.mission = Status(phase, epoch, stamp);
+    d.exchange.mission_received_ns = stamp + SecondsToNs(0.005);
+  };
+  d.exchange.mission = Status(MissionPhase::kWaiting, 0, kT0_ns - SecondsToNs(0.08));
+  d.exchange.mission_received_ns = kT0_ns - SecondsToNs(0.075);
+  const FlightResult r = d.Fly();
+  // THEN it flies: its clock is 5 ms off at most, whatever the delay of its own looking
+  EXPECT_EQ(r.exit_code, kExitMissionOver) << r.report.exit_reason;
+  EXPECT_EQ(r.report.exit_reason, "mission captured");
 }
 
 TEST(MissionRunnerTest, StatusesALossyLinkDeliversLateDoNotMakeItRefuse) {

@@ -437,6 +437,12 @@ TEST(DdsExchange, ReturnsPeersAndMissionButNeverItsOwnState) {
   EXPECT_EQ(drone0.Rejected().total(), 0u);
   EXPECT_EQ(drone1.Rejected().total(), 0u);
   EXPECT_EQ(drone0.node().MatchedPeers(), 1);
+  // AND each says when its status arrived: after it was stamped, not after now
+  std::int64_t received_ns = -1;
+  const std::optional<MissionMsg> status = drone0.MissionReceived(&received_ns);
+  ASSERT_TRUE(status);
+  EXPECT_GE(received_ns, status->stamp_ns);
+  EXPECT_LE(received_ns, SystemNowNs());
 }
 
 // The seqs of the states *got holds from drone `id`.

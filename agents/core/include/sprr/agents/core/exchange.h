@@ -28,6 +28,11 @@ class Exchange {
   virtual void PeerStates(std::vector<StateMsg>* out) = 0;
   /// The newest mission status, if one has arrived.
   virtual std::optional<MissionMsg> Mission() = 0;
+  /// The same, and when it arrived by this host's clock into *received_ns where the exchange
+  /// knows (by default it does not, and leaves *received_ns as it was).
+  virtual std::optional<MissionMsg> MissionReceived(std::int64_t* /*received_ns*/) {
+    return Mission();
+  }
   /// Samples dropped so far, by reason.
   virtual RejectCounters Rejected() = 0;
   /// After the drone was frozen or starved for longer than its peers wait for a participant:

@@ -166,6 +166,7 @@ class DdsExchange : public Exchange {
   void Publish(const TrajectoryMsg& m) override;
   void PeerStates(std::vector<StateMsg>* out) override;
   std::optional<MissionMsg> Mission() override;
+  std::optional<MissionMsg> MissionReceived(std::int64_t* received_ns) override;
   RejectCounters Rejected() override;
   /// With security on: a new participant (a new GUID, authenticated afresh) in place of the
   /// old one, which the peers dropped while this process was frozen and would not take back
