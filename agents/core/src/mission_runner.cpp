@@ -211,6 +211,32 @@ FlightResult MissionRunner::Run() {
       agent.PublishWaiting(clock.NowNs());
       clock.SleepUntilNs(std::min(setup_ns, clock.NowNs() + wait_period_ns));
     }
+    const double silence_limit_s = kRefereeSilenceS + options_.peer_rejoin_s;
+    const double t_end_s = options_.t_limit_s + 2 * silence_limit_s;
+    const std::int64_t lost_ns = SecondsToNs(options_.peer_lost_after_s);
+    // The flight ends by t_end_s at the latest (the runner gives up on a silent referee then).
+    const double max_ticks = t_end_s / config.control_dt_s + 1.0;
+    DeadlineMeter control_deadlines(config.control_dt_s, max_ticks);
+    DeadlineMeter state_deadlines(config.state_every_ticks * config.control_dt_s,
+                                  max_ticks / config.state_every_ticks + 1.0);
+    DeadlineMeter replan_deadlines(config.replan_every_ticks * config.control_dt_s,
+                                   max_ticks / config.replan_every_ticks + 1.0);
+    // A state is due with its tick and out when it has been sent: by the exchange's send thread
+    // where it has one (its stamp is the tick's mission time, its tick was the phase later).
+    // Set up before the loop goes real time: it takes a lock the send thread holds across
+    // its writes.
+    std::mutex state_mutex;  // the send thread's records against the report below
+    const std::int64_t phase_ns = tick0 - epoch;
+    const StateSentScope states_sent(exchange_);
+    const std::uint64_t superseded_states0 = exchange_->SupersededStates();
+    const bool states_sent_elsewhere =
+        exchange_->OnStateSent([&](const StateMsg& m, std::int64_t sent_ns) {
+          // Not the ready states of the wait (a late joiner's are stamped after the epoch).
+          if (m.health == Health::kReady) return;
+          std::lock_guard<std::mutex> lock(state_mutex);
+          state_deadlines.Record(NsToSeconds(sent_ns - m.stamp_ns - phase_ns),
+                                 NsToSeconds(m.stamp_ns - epoch));
+        });
     if (options_.control_priority > 0) {
       std::string error;
       if (SetRealtimePriority(options_.control_priority, &error))
@@ -239,28 +265,6 @@ FlightResult MissionRunner::Run() {
     const double cpu0 = ProcessCpuSeconds();
     const std::int64_t wall0 = clock.NowNs();
     std::size_t timing_logged = 0;
-    const double silence_limit_s = kRefereeSilenceS + options_.peer_rejoin_s;
-    const double t_end_s = options_.t_limit_s + 2 * silence_limit_s;
-    const std::int64_t lost_ns = SecondsToNs(options_.peer_lost_after_s);
-    // The flight ends by t_end_s at the latest (the runner gives up on a silent referee then).
-    const double max_ticks = t_end_s / config.control_dt_s + 1.0;
-    DeadlineMeter control_deadlines(config.control_dt_s, max_ticks);
-    DeadlineMeter state_deadlines(config.state_every_ticks * config.control_dt_s,
-                                  max_ticks / config.state_every_ticks + 1.0);
-    DeadlineMeter replan_deadlines(config.replan_every_ticks * config.control_dt_s,
-                                   max_ticks / config.replan_every_ticks + 1.0);
-    // A state is due with its tick and out when it has been sent: by the exchange's send thread
-    // where it has one (its stamp is the tick's mission time, its tick was the phase later).
-    std::mutex state_mutex;  // the send thread's records against the report below
-    const std::int64_t phase_ns = tick0 - epoch;
-    const StateSentScope states_sent(exchange_);
-    const bool states_sent_elsewhere =
-        exchange_->OnStateSent([&](const StateMsg& m, std::int64_t sent_ns) {
-          if (m.stamp_ns < epoch) return;  // a ready state of the wait
-          std::lock_guard<std::mutex> lock(state_mutex);
-          state_deadlines.Record(NsToSeconds(sent_ns - m.stamp_ns - phase_ns),
-                                 NsToSeconds(m.stamp_ns - epoch));
-        });
     while (true) {
       if (stop()) {
         report.exit_reason = "interrupted";
@@ -356,6 +360,11 @@ FlightResult MissionRunner::Run() {
       report.deadlines = {control_deadlines.Report(), state_deadlines.Report(),
                           replan_deadlines.Report()};
     }
+    // A state that gave way to a newer one before the send thread got to it never went out:
+    // missed as surely.
+    const std::uint64_t superseded_states = exchange_->SupersededStates() - superseded_states0;
+    report.deadlines.state.runs += superseded_states;
+    report.deadlines.state.missed += superseded_states;
     // A replan skipped because the last still ran missed its deadline as surely.
     report.deadlines.replan.missed += static_cast<std::uint64_t>(agent.stats().skipped_replans);
   }

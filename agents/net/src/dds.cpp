@@ -583,9 +583,10 @@ dds::DomainParticipantQos DdsNode::Impl::ParticipantQos() const {
   switch (net.transport) {
     case NetworkConfig::Transport::kUdp: {
       auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
-      // A send that would block is dropped instead: writes run on the control thread, and a
-      // link without carrier (a pulled cable; the cut fault) filled the socket buffer and
-      // held a drone's whole loop for the 3 s of the cut.
+      // A send that would block is dropped instead: a link without carrier (a pulled cable;
+      // the cut fault) filled the socket buffer and held a drone's whole loop for the 3 s of
+      // the cut when the control thread wrote its own samples; now it would hold the send
+      // thread, and every sample queued behind it.
       udp->non_blocking_send = true;
       if (!net.interface.empty()) {
         if (!rtps::IPLocator::isIPv4(net.interface)) {
@@ -1091,7 +1092,7 @@ class DdsExchange::Sender {
       if (q.count == kDepth) {  // the oldest gives way
         q.head = (q.head + 1) % kDepth;
         --q.count;
-        ++superseded_;
+        CountUnsent<Msg>();
       }
       // Into the element's own buffers: no allocation once they have grown.
       q.items[(q.head + q.count) % kDepth] = m;
@@ -1102,6 +1103,10 @@ class DdsExchange::Sender {
   std::uint64_t superseded() {
     std::lock_guard<PiMutex> lock(mutex_);
     return superseded_;
+  }
+  std::uint64_t superseded_states() {
+    std::lock_guard<PiMutex> lock(mutex_);
+    return superseded_states_;
   }
   pthread_t native_handle() { return thread_.native_handle(); }
   /// Held while writing through the exchange's node (Rejoin replaces the node under it).
@@ -1142,13 +1147,30 @@ class DdsExchange::Sender {
     to->count = from->count;
     from->head = from->count = 0;
   }
+  /// With mutex_ held.
+  template <typename Msg>
+  void CountUnsent() {
+    ++superseded_;
+    if constexpr (std::is_same_v<Msg, StateMsg>) ++superseded_states_;
+  }
   template <typename Msg>
   void Send(Queue<Msg>* q) {
     std::lock_guard<std::mutex> lock(node_mutex_);
     for (std::size_t i = 0; i < q->count; ++i) {
-      exchange_->node_->Publish(q->items[i]);
-      if constexpr (std::is_same_v<Msg, StateMsg>) {
-        if (state_sent_) state_sent_(q->items[i], SystemNowNs());
+      // A sample the middleware would not take (no node after a failed Rejoin, a write that
+      // failed or threw) is counted with the ones that gave way, and the thread goes on.
+      bool sent = false;
+      try {
+        sent = exchange_->node_ != nullptr && exchange_->node_->Publish(q->items[i]);
+        if constexpr (std::is_same_v<Msg, StateMsg>) {
+          if (sent && state_sent_) state_sent_(q->items[i], SystemNowNs());
+        }
+      } catch (const std::exception&) {
+        sent = false;
+      }
+      if (!sent) {
+        std::lock_guard<PiMutex> count_lock(mutex_);
+        CountUnsent<Msg>();
       }
     }
     q->count = 0;
@@ -1176,9 +1198,10 @@ class DdsExchange::Sender {
   }
 
   DdsExchange* exchange_;
-  PiMutex mutex_;  ///< posted_, superseded_, stop_
+  PiMutex mutex_;  ///< posted_, superseded_, superseded_states_, stop_
   Queues posted_;
   std::uint64_t superseded_ = 0;
+  std::uint64_t superseded_states_ = 0;
   bool stop_ = false;
   Queues sending_;         ///< the thread's own
   std::mutex node_mutex_;  ///< and state_sent_
@@ -1240,6 +1263,7 @@ void DdsExchange::Publish(const StateMsg& m) { sender_->Post(m); }
 void DdsExchange::Publish(const RegionMsg& m) { sender_->Post(m); }
 void DdsExchange::Publish(const TrajectoryMsg& m) { sender_->Post(m); }
 std::uint64_t DdsExchange::SupersededSends() { return sender_->superseded(); }
+std::uint64_t DdsExchange::SupersededStates() { return sender_->superseded_states(); }
 bool DdsExchange::OnStateSent(StateSent sent) {
   sender_->OnStateSent(std::move(sent));
   return true;
@@ -1269,7 +1293,7 @@ std::optional<MissionMsg> DdsExchange::MissionReceived(std::int64_t* received_ns
 
 RejectCounters DdsExchange::Rejected() {
   RejectCounters all = retired_;
-  all.Add(node_->Rejected());
+  if (node_ != nullptr) all.Add(node_->Rejected());  // none after a failed Rejoin
   return all;
 }
 

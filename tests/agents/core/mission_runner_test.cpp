@@ -44,6 +44,7 @@ class ScriptedExchange : public Exchange {
     return true;
   }
   std::uint64_t SupersededSends() override { return superseded; }
+  std::uint64_t SupersededStates() override { return superseded_states; }
   // With send_thread, a send thread that sends each state send_delay_ns after its stamp.
   bool OnStateSent(StateSent sent) override {
     if (!send_thread) return false;
@@ -57,6 +58,7 @@ class ScriptedExchange : public Exchange {
   int regions = 0;
   std::vector<int> send_priorities;
   std::uint64_t superseded = 0;
+  std::uint64_t superseded_states = 0;
   bool send_thread = false;
   std::int64_t send_delay_ns = 0;
   StateSent state_sent;
@@ -84,6 +86,7 @@ struct Drone {
   ManualClock clock{kT0_ns};
   Agent agent;
   bool stop = false;
+  double tick_phase = 0.0;
 
   /// background: replans on a planner thread, as sprr_agent makes them.
   explicit Drone(bool background = false)
@@ -100,6 +103,7 @@ struct Drone {
     options.out = nullptr;
     options.control_priority = control_priority;
     options.planner_priority = planner_priority;
+    options.tick_phase = tick_phase;
     options.stop = [this] { return stop; };
     return MissionRunner(&agent, &exchange, &clock, options).Run();
   }
@@ -181,32 +185,40 @@ TEST(MissionRunnerTest, CountsTheControlTicksThatRanLaterThanAPeriod) {
 }
 
 TEST(MissionRunnerTest, TimesItsStatesByWhenTheExchangesSendThreadSentThem) {
-  // GIVEN a punctual clock and an exchange whose send thread sends every state 1.5 state
-  // periods after its tick
-  Drone d;
-  const double state_period_s = 1.0 / d.mission.state_rate_hz;
-  d.exchange.send_thread = true;
-  d.exchange.send_delay_ns = SecondsToNs(1.5 * state_period_s);
-  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
-  d.clock.on_advance = [&](std::int64_t now) {
-    d.exchange.mission = Status(
-        now >= epoch + 3 * kNsPerS ? MissionPhase::kCaptured : MissionPhase::kRunning, epoch, now);
-  };
-  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
-  const FlightResult r = d.Fly();
-  ASSERT_EQ(r.report.exit_reason, "mission captured");
-  // THEN every state of the flight missed its deadline, by the send thread's delay, though
-  // every tick was on time: the states are timed by when they went out
-  const DeadlineReport& state = r.report.deadlines.state;
-  EXPECT_NEAR(static_cast<double>(state.runs), 3.0 / state_period_s, 2.0);
-  EXPECT_EQ(state.missed, state.runs);
-  EXPECT_NEAR(state.max_late_ms, 1.5e3 * state_period_s, 1e-3);
-  EXPECT_EQ(r.report.deadlines.control.missed, 0u);
-  // AND the ready states of the wait were not among them, nor the goodbye: the send thread
-  // stopped calling once the flight was over
-  ASSERT_FALSE(state.missed_at_s.empty());
-  EXPECT_GE(state.missed_at_s.front(), 0.0);
-  EXPECT_FALSE(d.exchange.state_sent);
+  // GIVEN a punctual clock and an exchange whose send thread sends every state 1.8 state
+  // periods after its stamp, and lets five states of the flight give way to newer ones; the
+  // drone's ticks on the mission's grid or half a tick after it
+  for (const double phase : {0.0, 0.5}) {
+    Drone d;
+    d.tick_phase = phase;
+    const double state_period_s = 1.0 / d.mission.state_rate_hz;
+    const double dt_s = 1.0 / d.mission.control_rate_hz;
+    d.exchange.send_thread = true;
+    d.exchange.send_delay_ns = SecondsToNs(1.8 * state_period_s);
+    const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+    d.clock.on_advance = [&](std::int64_t now) {
+      d.exchange.mission =
+          Status(now >= epoch + 3 * kNsPerS ? MissionPhase::kCaptured : MissionPhase::kRunning,
+                 epoch, now);
+      if (now >= epoch + kNsPerS) d.exchange.superseded_states = 5;
+    };
+    d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+    const FlightResult r = d.Fly();
+    ASSERT_EQ(r.report.exit_reason, "mission captured");
+    // THEN every state of the flight missed its deadline, by the send thread's delay less the
+    // phase its tick came after the stamp, though every tick was on time: the states are
+    // timed by when they went out, and the five that never went out missed too
+    const DeadlineReport& state = r.report.deadlines.state;
+    EXPECT_NEAR(static_cast<double>(state.runs), 3.0 / state_period_s + 5, 2.0) << phase;
+    EXPECT_EQ(state.missed, state.runs) << phase;
+    EXPECT_NEAR(state.max_late_ms, 1e3 * (1.8 * state_period_s - phase * dt_s), 1e-3) << phase;
+    EXPECT_EQ(r.report.deadlines.control.missed, 0u) << phase;
+    // AND the ready states of the wait were not among them, nor the goodbye: the send thread
+    // stopped calling once the flight was over
+    ASSERT_FALSE(state.missed_at_s.empty());
+    EXPECT_GE(state.missed_at_s.front(), 0.0) << phase;
+    EXPECT_FALSE(d.exchange.state_sent) << phase;
+  }
 }
 
 TEST(MissionRunnerTest, JoinsAMissionAlreadyRunning) {

@@ -466,9 +466,9 @@ TEST(DdsExchange, SendsWhatItWasHandedBeforeItGoes) {
   constexpr int kDomain = 227;
   Received got;
   DdsNode referee(StateListener(kDomain), Limits(-1), got.Handlers());
-  auto drone = std::make_unique<DdsExchange>(Options(kDomain, "drone0"), Limits(0));
-  std::mutex mutex;
+  std::mutex mutex;  // before the drone: its destructor still reports the goodbye's send
   std::map<std::uint32_t, std::int64_t> sent_after_stamp_ns;  // what the send thread reported
+  auto drone = std::make_unique<DdsExchange>(Options(kDomain, "drone0"), Limits(0));
   ASSERT_TRUE(drone->OnStateSent([&](const StateMsg& m, std::int64_t sent_ns) {
     std::lock_guard<std::mutex> lock(mutex);
     sent_after_stamp_ns[m.seq] = sent_ns - m.stamp_ns;
@@ -483,9 +483,10 @@ TEST(DdsExchange, SendsWhatItWasHandedBeforeItGoes) {
   drone.reset();
   // THEN the goodbye went out all the same: its send thread sent what it had before it went
   EXPECT_TRUE(RetryUntil([&] { return SeqsFrom(&got, 0).count(1000) == 1; }));
-  // AND it said when it sent each, the goodbye too, never before the state was stamped
+  // AND it said when it sent each state the referee heard, the goodbye too, never before the
+  // state was stamped
   std::lock_guard<std::mutex> lock(mutex);
-  EXPECT_EQ(sent_after_stamp_ns.size(), seq + 1u);
+  for (const std::uint32_t s : SeqsFrom(&got, 0)) EXPECT_EQ(sent_after_stamp_ns.count(s), 1u) << s;
   ASSERT_EQ(sent_after_stamp_ns.count(1000), 1u);
   for (const auto& [s, after_ns] : sent_after_stamp_ns) EXPECT_GE(after_ns, 0) << s;
 }
@@ -497,7 +498,7 @@ TEST(DdsExchange, PublishLeavesTheSendToItsThreadAndCountsTheSamplesThatGaveWay)
   DdsNode referee(StateListener(kDomain), Limits(-1), got.Handlers());
   std::string error;
   bool heard = false, realtime = false;
-  std::uint64_t before = 0, after_burst = 0, after_all = 0;
+  std::uint64_t before = 0, after_burst = 0, after_burst_states = 0, after_all = 0;
   std::thread caller([&] {
     if (!PinToCpu(AllowedCpus().back(), &error)) return;  // first: the exchange's threads too
     DdsExchange drone(Options(kDomain, "drone0"), Limits(0));
@@ -512,6 +513,7 @@ TEST(DdsExchange, PublishLeavesTheSendToItsThreadAndCountsTheSamplesThatGaveWay)
     // scheduled send thread cannot run on the CPU until it is done
     for (std::uint32_t i = 0; i < 10; ++i) drone.Publish(GoodState(0, 1000 + i));
     after_burst = drone.SupersededSends();
+    after_burst_states = drone.SupersededStates();
     SetRealtimePriority(0, &error);
     RetryUntil([&] { return SeqsFrom(&got, 0).count(1009) == 1; });
     after_all = drone.SupersededSends();
@@ -524,6 +526,7 @@ TEST(DdsExchange, PublishLeavesTheSendToItsThreadAndCountsTheSamplesThatGaveWay)
   // and were counted
   EXPECT_EQ(before, 0u);
   EXPECT_EQ(after_burst, 6u);
+  EXPECT_EQ(after_burst_states, 6u);
   EXPECT_EQ(after_all, 6u);
   // AND once the caller let go the send thread sent those four, never the six
   const std::set<std::uint32_t> seqs = SeqsFrom(&got, 0);

@@ -52,8 +52,11 @@ class Exchange {
   /// one that sends inside Publish says false (its states go out when Publish returns).
   virtual bool OnStateSent(StateSent /*sent*/) { return false; }
   /// Samples handed to Publish that were never sent: a newer one of the same topic took
-  /// their place before the send thread got to them. 0 by default.
+  /// their place before the send thread got to them, or the middleware would not take them.
+  /// 0 by default.
   virtual std::uint64_t SupersededSends() { return 0; }
+  /// The states among them.
+  virtual std::uint64_t SupersededStates() { return 0; }
 };
 
 }  // namespace sprr::agents

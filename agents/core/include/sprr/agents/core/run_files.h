@@ -99,7 +99,8 @@ struct DroneReport {
   int vehicle_faults = 0;
   double min_obstacle_clearance_m = 0.0;
   RejectReport rejected;
-  /// Own samples never sent: a newer one of the topic took their place (Exchange).
+  /// Own samples never sent: a newer one of the topic took their place, or the middleware
+  /// would not take them (Exchange::SupersededSends).
   std::uint64_t superseded_sends = 0;
   DeadlineReports deadlines;
   std::vector<PeerEventRecord> peer_events;

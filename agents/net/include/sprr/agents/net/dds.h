@@ -176,8 +176,9 @@ class DdsExchange : public Exchange {
   /// The send thread's scheduling (exchange.h).
   bool SetSendPriority(int priority, std::string* error) override;
   bool OnStateSent(StateSent sent) override;
-  /// Each topic keeps its newest sample only until it is sent, as its best-effort writer does.
+  /// Each topic keeps its newest four samples until they are sent (dds.cpp, Sender).
   std::uint64_t SupersededSends() override;
+  std::uint64_t SupersededStates() override;
 
   /// The node underneath (for waits on discovery).
   const DdsNode& node() const { return *node_; }
