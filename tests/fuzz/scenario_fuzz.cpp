@@ -43,7 +43,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const Scenario s = LoadScenario(path);
     const MissionConfig& m = s.mission;
     const bool ok =
-        m.num_pursuers >= 1 && m.num_pursuers <= 16 && s.world.bounds.Valid() &&
+        m.num_pursuers >= 1 && m.num_pursuers <= kMaxPursuers && s.world.bounds.Valid() &&
         m.world.min == s.world.bounds.min && m.world.max == s.world.bounds.max &&
         Positive(m.r_safe_m) && Positive(m.r_capture_m) && Positive(m.v_max_mps) &&
         Positive(m.t_limit_s) && m.sensing_range_m > m.r_plan_m() &&

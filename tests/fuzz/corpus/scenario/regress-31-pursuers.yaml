@@ -1,0 +1,2 @@
+team: {pursuers: 23}
+world: {map: {seed: 1}}
