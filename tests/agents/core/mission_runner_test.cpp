@@ -8,14 +8,13 @@
 #include <sched.h>
 
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "sprr/agents/core/mission_config.h"
+#include "support/threads.h"
 
 namespace sprr::agents {
 namespace {
@@ -391,16 +390,7 @@ TEST(MissionRunnerTest, AStopRequestEndsTheFlight) {
 // once the mission time has started.
 // The scheduling policy of this process's planner thread (Agent names it sprr_planner), or -1
 // when there is none.
-int PlannerThreadPolicy() {
-  namespace fs = std::filesystem;
-  for (const fs::directory_entry& task : fs::directory_iterator("/proc/self/task")) {
-    std::ifstream comm(task.path() / "comm");
-    std::string name;
-    std::getline(comm, name);
-    if (name == "sprr_planner") return sched_getscheduler(std::stoi(task.path().filename()));
-  }
-  return -1;
-}
+int PlannerThreadPolicy() { return test::ThreadPolicy("sprr_planner"); }
 
 // With a planner thread (planner_priority >= 0), *planner_policy is its policy in flight;
 // *policy_after, if given, the flight thread's once the runner has returned.

@@ -25,8 +25,6 @@
 #include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <filesystem>
-#include <fstream>
 #include <functional>
 #include <limits>
 #include <map>
@@ -39,6 +37,7 @@
 
 #include "sprr/agents/core/clock.h"
 #include "sprr/agents/net/convert.h"
+#include "support/threads.h"
 
 namespace sprr::agents {
 namespace {
@@ -537,15 +536,8 @@ TEST(DdsExchange, PublishLeavesTheSendToItsThreadAndCountsTheSamplesThatGaveWay)
 TEST(DdsExchange, RunsItsSendThreadAtThePriorityAsked) {
   // GIVEN a drone's exchange
   DdsExchange drone(Options(229, "drone0"), Limits(0));
-  const auto send_policy = [] {
-    for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
-      std::ifstream comm(task.path() / "comm");
-      std::string name;
-      std::getline(comm, name);
-      if (name == "sprr_send") return sched_getscheduler(std::stoi(task.path().filename()));
-    }
-    return -1;
-  };
+  const auto send_policy = [] { return test::ThreadPolicy("sprr_send"); };
+
   // THEN its send thread is a thread of its own, normally scheduled
   EXPECT_EQ(send_policy(), SCHED_OTHER);
   // WHEN asked for SCHED_FIFO 5 THEN it runs so, or says why not; and back on 0
