@@ -8,7 +8,8 @@
 
 namespace sprr::test {
 
-/// Drone id's state at p, at rest, stamped stamp_ns, with the mission's role for id.
+/// Drone id's state at p, at rest, stamped stamp_ns, with the mission's role for id, having heard
+/// every drone (a test that needs otherwise sets heard).
 inline agents::StateMsg StateOf(const agents::MissionConfig& mission, int id,
                                 const Eigen::Vector3d& p, std::int64_t stamp_ns,
                                 agents::Health health = agents::Health::kFlying) {
@@ -18,6 +19,7 @@ inline agents::StateMsg StateOf(const agents::MissionConfig& mission, int id,
   m.stamp_ns = stamp_ns;
   m.p = p;
   m.health = health;
+  m.heard = ~std::uint64_t{0};
   return m;
 }
 

@@ -53,6 +53,19 @@ Agent::Agent(const AgentConfig& config, const PlanningMap* map, Exchange* exchan
   if (config_.plan_in_background) background_ = std::make_unique<BackgroundPlanner>(this);
 }
 
+void Agent::ExpectTeam(const StartConfig& start) {
+  // Pursuers only: they must keep 2 r_s apart; a pursuer that has not heard the evader has
+  // nothing to chase, and the evader keeps from nobody.
+  const int self = config_.drone.id;
+  if (config_.drone.role != Role::kPursuer) return;
+  if (self < 0 || static_cast<std::size_t>(self) >= start.pursuers.size())
+    throw std::invalid_argument("Agent: pursuer " + std::to_string(self) + " not in the layout");
+  std::vector<Teammate> team;
+  for (std::size_t id = 0; id < start.pursuers.size(); ++id)
+    team.push_back({static_cast<int>(id), Role::kPursuer, start.pursuers[id]});
+  peers_.ExpectTeam(start.pursuers[static_cast<std::size_t>(self)], team);
+}
+
 void Agent::Reset(std::int64_t tick) { ResetAt(tick, config_.start); }
 
 void Agent::ResetAt(std::int64_t tick, const Eigen::Vector3d& position) {
@@ -103,6 +116,9 @@ void Agent::PublishWaiting(std::int64_t now_ns) {
   state_msg_.seq++;
   state_msg_.stamp_ns = now_ns;
   state_msg_.health = Health::kReady;
+  exchange_->PeerStates(&peer_states_);
+  peers_.Note(peer_states_);
+  state_msg_.heard = peers_.heard();
   exchange_->Publish(state_msg_);
 }
 
@@ -119,6 +135,7 @@ void Agent::PublishState(std::int64_t tick, std::int64_t epoch_ns) {
   state_msg_.a = accel_;
   state_msg_.q = vehicle_->state().q_world_body;
   state_msg_.health = health_;
+  state_msg_.heard = peers_.heard();
   exchange_->Publish(state_msg_);
   published_state_ = true;
   if (replay_ != nullptr) {

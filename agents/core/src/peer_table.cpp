@@ -29,16 +29,20 @@ const char* ToString(PeerEvent::Kind kind) {
 
 PeerTable::PeerTable(int self_id, double v_max_mps, double lost_after_s)
     : self_id_(self_id),
+      self_bit_(self_id >= 0 && self_id < kMaxDrones ? std::uint64_t{1} << self_id : 0),
       v_max_mps_(v_max_mps),
       lost_after_s_(lost_after_s),
       known_(kMaxDrones, 0),
       lost_(kMaxDrones, 0),
+      hears_me_(kMaxDrones, 0),
       own_(kOwnHistory),
       anchor_stamp_ns_(kMaxDrones, 0),
       anchor_(kMaxDrones, Eigen::Vector3d::Zero()) {
   if (!(v_max_mps > 0.0) || !(lost_after_s > 0.0))
     throw std::invalid_argument("PeerTable: v_max_mps and lost_after_s must be > 0");
   live_.reserve(kMaxDrones);
+  out_of_sight_.reserve(kMaxDrones);
+  team_.reserve(kMaxDrones);
 }
 
 Eigen::Vector3d PeerTable::OwnPositionAt(std::int64_t stamp_ns) const {
@@ -64,6 +68,8 @@ void PeerTable::Update(const std::vector<StateMsg>& states, double t_s, std::int
   for (const StateMsg& m : states) {
     if (m.id == self_id_ || m.id < 0 || m.id >= kMaxDrones) continue;
     const auto id = static_cast<std::size_t>(m.id);
+    heard_ |= std::uint64_t{1} << id;
+    hears_me_[id] = static_cast<char>((m.heard & self_bit_) != 0);
     const double age_s = std::max(0.0, NsToSeconds(now_ns - m.stamp_ns));
     const bool lost = age_s > lost_after_s_;
     if (!known_[id]) {
@@ -79,27 +85,13 @@ void PeerTable::Update(const std::vector<StateMsg>& states, double t_s, std::int
     }
     if (lost) {
       if (self != nullptr) {
-        // The bisector of the two positions at the peer's newest stamp, as a mirror image of
-        // this drone across it (its bisector with this drone is that plane).
-        // Where this drone was at that stamp, found once per stamp: the history moves on.
+        // The bisector of the two positions at the peer's newest stamp: where this drone was
+        // at that stamp, found once per stamp (the history moves on).
         if (anchor_stamp_ns_[id] != m.stamp_ns) {
           anchor_stamp_ns_[id] = m.stamp_ns;
           anchor_[id] = OwnPositionAt(m.stamp_ns);
         }
-        const Eigen::Vector3d& mine = anchor_[id];
-        const Eigen::Vector3d gap = m.p - mine;
-        const double d = gap.norm();
-        if (d > 0.0 && std::isfinite(d)) {
-          const Eigen::Vector3d n = gap / d;
-          const Eigen::Vector3d mid = 0.5 * (m.p + mine);
-          // This drone's distance to the plane; at least r_plan so that it stays inside.
-          const double h = std::max(n.dot(mid - *self), r_plan_m);
-          planner::AgentPosition ghost;
-          ghost.id = m.id;
-          ghost.role = m.role;
-          ghost.position = *self + 2.0 * h * n;
-          out_of_sight_.push_back(ghost);
-        }
+        KeepPlane(m.id, m.role, m.p, anchor_[id], *self, r_plan_m);
       }
       continue;
     }
@@ -111,6 +103,48 @@ void PeerTable::Update(const std::vector<StateMsg>& states, double t_s, std::int
     p.velocity = m.v;
     live_.push_back(p);
   }
+  if (self == nullptr) return;
+  for (const Teammate& t : team_) {
+    const auto id = static_cast<std::size_t>(t.id);
+    // Lost, it keeps its own plane above.
+    if (!known_[id] || (!hears_me_[id] && !lost_[id]))
+      KeepPlane(t.id, t.role, t.start, own_start_, *self, r_plan_m);
+  }
+}
+
+void PeerTable::Note(const std::vector<StateMsg>& states) {
+  for (const StateMsg& m : states) {
+    if (m.id != self_id_ && m.id >= 0 && m.id < kMaxDrones) heard_ |= std::uint64_t{1} << m.id;
+  }
+}
+
+void PeerTable::ExpectTeam(const Eigen::Vector3d& own_start, const std::vector<Teammate>& team) {
+  team_.clear();
+  own_start_ = own_start;
+  if (!own_start.allFinite()) return;
+  for (const Teammate& t : team) {
+    if (t.id < 0 || t.id >= kMaxDrones || t.id == self_id_ || !t.start.allFinite()) continue;
+    team_.push_back(t);
+  }
+}
+
+void PeerTable::KeepPlane(int id, Role role, const Eigen::Vector3d& peer_p,
+                          const Eigen::Vector3d& mine, const Eigen::Vector3d& self,
+                          double r_plan_m) {
+  // The plane as a mirror image of this drone across it (its bisector with this drone is that
+  // plane).
+  const Eigen::Vector3d gap = peer_p - mine;
+  const double d = gap.norm();
+  if (!(d > 0.0) || !std::isfinite(d)) return;
+  const Eigen::Vector3d n = gap / d;
+  const Eigen::Vector3d mid = 0.5 * (peer_p + mine);
+  // This drone's distance to the plane; at least r_plan so that it stays inside.
+  const double h = std::max(n.dot(mid - self), r_plan_m);
+  planner::AgentPosition ghost;
+  ghost.id = id;
+  ghost.role = role;
+  ghost.position = self + 2.0 * h * n;
+  out_of_sight_.push_back(ghost);
 }
 
 std::vector<PeerEvent> PeerTable::TakeEvents() {

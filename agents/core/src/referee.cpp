@@ -79,8 +79,25 @@ void Referee::Start(std::int64_t now_ns) {
     result_.missing_at_start.push_back(static_cast<int>(id));
     missing += (missing.empty() ? "" : " ") + std::to_string(id);
   }
-  Event(-kStartLeadS, "mission_start", -1,
-        missing.empty() ? "every drone ready" : "starting without drones " + missing);
+  std::string detail = missing.empty() ? "every drone ready" : "starting without drones " + missing;
+  const std::string unheard = UnheardPairs();
+  if (!unheard.empty()) detail += "; pursuers not hearing each other yet: " + unheard;
+  Event(-kStartLeadS, "mission_start", -1, detail);
+}
+
+std::string Referee::UnheardPairs() const {
+  std::string out;
+  for (int i = 0; i < mission_.num_pursuers; ++i) {
+    for (int j = i + 1; j < mission_.num_pursuers; ++j) {
+      const StateMsg& a = drones_[static_cast<std::size_t>(i)].last;
+      const StateMsg& b = drones_[static_cast<std::size_t>(j)].last;
+      const bool a_hears_b = (a.heard >> j) & 1U;
+      const bool b_hears_a = (b.heard >> i) & 1U;
+      if (a_hears_b && b_hears_a) continue;
+      out += (out.empty() ? "" : " ") + std::to_string(i) + "-" + std::to_string(j);
+    }
+  }
+  return out;
 }
 
 void Referee::End(MissionPhase phase, double t_s, const std::string& reason, std::int64_t now_ns) {
@@ -216,7 +233,10 @@ bool Referee::Update(std::int64_t now_ns) {
     const bool enough = drones_[evader].ready &&
                         std::any_of(drones_.begin(), drones_.begin() + mission_.num_pursuers,
                                     [](const Drone& d) { return d.ready; });
-    if (all_ready || (waited_s >= mission_.peer_wait_s && enough)) {
+    // Pursuers that have not heard each other yet (discovery on a lossy link can take many
+    // seconds) would fly bounded by the planes of their starts (PeerTable::ExpectTeam): they
+    // are waited for as drones not ready are.
+    if ((all_ready && UnheardPairs().empty()) || (waited_s >= mission_.peer_wait_s && enough)) {
       Start(now_ns);
     } else if (waited_s >= mission_.peer_wait_s) {
       End(MissionPhase::kAborted, -1.0,

@@ -53,6 +53,7 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   std::unique_ptr<ReplayWriter> replay;
   if (!out.empty()) replay = MakeReplayWriter(out, agent_config);
   Agent agent(agent_config, &map, &exchange);
+  agent.ExpectTeam(start);
   agent.SetReplay(replay.get());
   std::unique_ptr<DroneLogs> logs;
   if (!out.empty()) logs = std::make_unique<DroneLogs>(out, id);

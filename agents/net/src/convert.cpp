@@ -54,6 +54,7 @@ void ToIdl(const StateMsg& in, msgs::AgentState* out) {
   q.z(in.q.z());
   out->q(q);
   out->health(ToOctet(in.health));
+  out->heard(in.heard);
 }
 
 void ToIdl(const RegionMsg& in, msgs::Region* out) {
@@ -128,6 +129,7 @@ Reject FromIdl(const msgs::AgentState& in, StateMsg* out, std::string* why) {
   out->a = FromVec3(in.a());
   out->q = Eigen::Quaterniond(in.q().w(), in.q().x(), in.q().y(), in.q().z());
   out->health = static_cast<Health>(in.health());
+  out->heard = in.heard();
   return Reject::kNone;
 }
 

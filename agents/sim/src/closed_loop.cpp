@@ -67,7 +67,9 @@ class Recorder {
 constexpr std::int64_t kSimEpochNs = 1'000'000'000;
 
 // The drones are Agents over one in-memory board, stepped in lockstep: every tick each
-// publishes what is due, then each decides and moves.
+// publishes what is due, then each decides and moves. Nothing is discovered: every drone hears
+// every other from the first tick, so they are not told the team's starts (Agent::ExpectTeam),
+// which would bound them by planes for the instants their first states take to name each other.
 TrialResult RunAgents(const PlanningMap& map, const MissionConfig& mission,
                       const StartConfig& start, const TrialOptions& options) {
   const auto count = static_cast<std::size_t>(mission.num_drones());

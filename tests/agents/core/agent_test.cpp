@@ -10,6 +10,7 @@
 #include <thread>
 #include <vector>
 
+#include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/mission_config.h"
 #include "sprr/agents/core/start.h"
 #include "support/default_map.h"
@@ -68,6 +69,9 @@ TEST(AgentTest, PublishesStateAtItsRateAndRegionsAtEachReplan) {
   EXPECT_EQ(ex.regions.size(), 10u);
   EXPECT_GT(ex.trajectories, 0);
   EXPECT_EQ(ex.published.back().health, Health::kFlying);
+  // AND its states name the evader as heard, and nobody else
+  EXPECT_EQ(ex.published.front().heard, 0u);
+  EXPECT_EQ(ex.published.back().heard, std::uint64_t{1} << trial.num_pursuers);
   EXPECT_GT((ex.published.back().p - start.pursuers[0]).norm(), 0.1);
   EXPECT_EQ(agent.timing().size(), 10u);
 }
@@ -154,6 +158,51 @@ TEST(AgentTest, NoticesALostPeerAndGrowsAStaleOne) {
   EXPECT_LE(events[1].t_s - 1.0, config.peer_lost_after_s + 0.1 + 1e-9);
   EXPECT_GT(volume_fresh, 0.0);
   EXPECT_LT(volume_stale, volume_fresh);
+}
+
+TEST(AgentTest, PursuersThatNeverHearEachOtherStayApartByTheBisectorOfTheirStarts) {
+  // GIVEN two pursuers 4 m apart, one each side of the evader's x, in an empty world, that hear
+  // the evader but never each other (the referee heard both, discovery between them has not
+  // finished), both told the team's starts
+  MissionConfig trial = MissionConfig::ForFidelity(dynamics::Fidelity::kKinematic);
+  trial.num_pursuers = 2;
+  const PlanningMap empty({Eigen::Vector3f(0.2f, 0.2f, 0.2f)}, trial.world);
+  StartConfig start;
+  start.pursuers = {Eigen::Vector3d(10.5, 10.0, 2.5), Eigen::Vector3d(14.5, 10.0, 2.5)};
+  start.evader = Eigen::Vector3d(12.5, 14.0, 2.5);
+  StateMsg evader;
+  evader.id = trial.num_pursuers;
+  evader.role = Role::kEvader;
+  evader.p = start.evader;
+  std::vector<std::unique_ptr<ScriptedExchange>> exchanges;
+  std::vector<std::unique_ptr<Agent>> pursuers;
+  for (int id = 0; id < 2; ++id) {
+    exchanges.push_back(std::make_unique<ScriptedExchange>());
+    pursuers.push_back(std::make_unique<Agent>(
+        AgentConfigFor(trial, id, start.pursuers[static_cast<std::size_t>(id)]), &empty,
+        exchanges.back().get()));
+    pursuers.back()->ExpectTeam(start);
+  }
+  // WHEN both close in on the standing evader for 10 s
+  double closest_m = std::numeric_limits<double>::infinity();
+  const AgentConfig& config = pursuers[0]->config();
+  const auto ticks = static_cast<int>(10.0 / config.control_dt_s);
+  for (int k = 0; k < ticks; ++k) {
+    evader.stamp_ns = StampNs(kEpochNs, k * config.control_dt_s);
+    for (int id = 0; id < 2; ++id) {
+      exchanges[static_cast<std::size_t>(id)]->peers = {evader};
+      pursuers[static_cast<std::size_t>(id)]->Tick(k, kEpochNs);
+    }
+    closest_m = std::min(closest_m, (pursuers[0]->position() - pursuers[1]->position()).norm());
+  }
+  // THEN they came up to the evader, and never nearer each other than 2 r_plan: each kept to its
+  // side of x = 12.5, the plane the other kept too
+  const double r_plan = trial.r_plan_m();
+  EXPECT_LT((pursuers[0]->position() - start.evader).norm(), 2.5);
+  EXPECT_LT((pursuers[1]->position() - start.evader).norm(), 2.5);
+  EXPECT_GE(closest_m, 2.0 * r_plan - 1e-6);
+  EXPECT_LE(pursuers[0]->position().x(), 12.5 - r_plan + 1e-6);
+  EXPECT_GE(pursuers[1]->position().x(), 12.5 + r_plan - 1e-6);
 }
 
 }  // namespace

@@ -114,5 +114,79 @@ TEST(PeerTableTest, ARegainedPeerIsLiveAgainAndNoLongerAGhost) {
                                                  PeerEvent::Kind::kRegained}));
 }
 
+TEST(PeerTableTest, ATeammateNotHeardYetKeepsTheBisectorOfTheStarts) {
+  // GIVEN pursuers 0 (start x = 0) and 1 (start x = 4) that know the team's starts but have not
+  // heard each other (discovery between their hosts is still under way), flying toward each
+  // other
+  const MissionConfig mission = Mission();
+  const Eigen::Vector3d start_a(0.0, 0.0, 1.0), start_b(4.0, 0.0, 1.0);
+  // (the team of pursuers, as Agent::ExpectTeam gives it; the evader is heard)
+  const std::vector<Teammate> team = {{0, Role::kPursuer, start_a}, {1, Role::kPursuer, start_b}};
+  PeerTable a(0, kVMax, kLostAfterS);
+  PeerTable b(1, kVMax, kLostAfterS);
+  a.ExpectTeam(start_a, team);
+  b.ExpectTeam(start_b, team);
+  const Eigen::Vector3d pa(1.2, 0.5, 1.0), pb(2.9, -0.5, 1.0);
+  const StateMsg evader = test::StateOf(mission, 2, Eigen::Vector3d(2.0, 6.0, 1.0), kT0_ns);
+  a.Update({evader}, 0.0, kT0_ns, &pa, kRPlan);
+  b.Update({evader}, 0.0, kT0_ns, &pb, kRPlan);
+  // THEN each is bounded by the other out of sight, the heard evader by nothing of the kind
+  ASSERT_EQ(a.out_of_sight().size(), 1u);
+  ASSERT_EQ(b.out_of_sight().size(), 1u);
+  EXPECT_EQ(a.out_of_sight()[0].id, 1);
+  EXPECT_EQ(b.out_of_sight()[0].id, 0);
+  EXPECT_EQ(a.live().size(), 1u);
+  // AND both by one plane, x = 2, the bisector of the starts, from either side
+  const Plane from_a = PlaneOf(pa, a.out_of_sight()[0]);
+  const Plane from_b = PlaneOf(pb, b.out_of_sight()[0]);
+  EXPECT_NEAR(from_a.mid.x(), 2.0, 1e-9);
+  EXPECT_NEAR(from_b.mid.x(), 2.0, 1e-9);
+  EXPECT_NEAR(from_a.n.x(), 1.0, 1e-9);
+  EXPECT_NEAR(from_b.n.x(), -1.0, 1e-9);
+  // WHEN pursuer 1's first state reaches pursuer 0, naming 0 as heard
+  StateMsg b_state = test::StateOf(mission, 1, pb, kT0_ns);
+  b_state.heard = std::uint64_t{1} << 0;
+  a.Update({evader, b_state}, 0.1, kT0_ns, &pa, kRPlan);
+  // THEN it is a live peer like any other, and bounds no longer by the plane
+  EXPECT_TRUE(a.out_of_sight().empty());
+  EXPECT_EQ(a.live().size(), 2u);
+  // AND a table that was never told the team is bounded by nothing it has not heard
+  PeerTable alone(0, kVMax, kLostAfterS);
+  alone.Update({evader}, 0.0, kT0_ns, &pa, kRPlan);
+  EXPECT_TRUE(alone.out_of_sight().empty());
+}
+
+TEST(PeerTableTest, ATeammateThatDoesNotNameThisDroneAsHeardKeepsThePlaneToo) {
+  // GIVEN pursuer 0 that hears pursuer 1, whose states do not yet name 0 as heard (discovery
+  // came through one way first)
+  const MissionConfig mission = Mission();
+  const Eigen::Vector3d start_a(0.0, 0.0, 1.0), start_b(4.0, 0.0, 1.0);
+  const std::vector<Teammate> team = {{0, Role::kPursuer, start_a}, {1, Role::kPursuer, start_b}};
+  PeerTable a(0, kVMax, kLostAfterS);
+  a.ExpectTeam(start_a, team);
+  const Eigen::Vector3d pa(1.0, 0.0, 1.0), pb(3.5, 0.0, 1.0);
+  StateMsg b = test::StateOf(mission, 1, pb, kT0_ns);
+  b.heard = 0;
+  a.Update({b}, 0.0, kT0_ns, &pa, kRPlan);
+  // THEN 0 names 1 as heard, and is bounded by 1's position and by the plane of the starts,
+  // which 1, not hearing 0, keeps from its side
+  EXPECT_EQ(a.heard(), std::uint64_t{1} << 1);
+  ASSERT_EQ(a.live().size(), 1u);
+  ASSERT_EQ(a.out_of_sight().size(), 1u);
+  EXPECT_NEAR(PlaneOf(pa, a.out_of_sight()[0]).mid.x(), 2.0, 1e-9);
+  // WHEN 1's next state names 0
+  b.heard = std::uint64_t{1} << 0;
+  b.stamp_ns += kStepNs;
+  a.Update({b}, 0.02, kT0_ns + kStepNs, &pa, kRPlan);
+  // THEN only its position bounds 0
+  EXPECT_EQ(a.live().size(), 1u);
+  EXPECT_TRUE(a.out_of_sight().empty());
+  // AND Note marks senders as heard without judging them (the states of the wait)
+  PeerTable c(2, kVMax, kLostAfterS);
+  c.Note({b, test::StateOf(mission, 0, pa, kT0_ns)});
+  EXPECT_EQ(c.heard(), (std::uint64_t{1} << 0) | (std::uint64_t{1} << 1));
+  EXPECT_TRUE(c.live().empty());
+}
+
 }  // namespace
 }  // namespace sprr::agents

@@ -94,6 +94,40 @@ TEST(RefereeTest, StartsWithoutAMissingPursuerAfterTheWaitButNeverWithoutTheEvad
   EXPECT_EQ(g.referee.Status().phase, MissionPhase::kAborted);
 }
 
+TEST(RefereeTest, WaitsForPursuersThatHaveNotHeardEachOtherAndNamesThemIfTheWaitRunsOut) {
+  // GIVEN every drone ready, but pursuer 1's states do not name pursuer 0 as heard yet
+  Fixture f;
+  StateMsg one = f.State(1, kApart[1], kT0_ns, Health::kReady);
+  one.heard = std::uint64_t{1} << 2;  // the evader only
+  f.referee.OnState(f.State(0, kApart[0], kT0_ns, Health::kReady));
+  f.referee.OnState(one);
+  f.referee.OnState(f.State(2, kApart[2], kT0_ns, Health::kReady));
+  // THEN the referee waits
+  EXPECT_FALSE(f.referee.Update(kT0_ns + kNsPerS / 2));
+  EXPECT_EQ(f.referee.Status().phase, MissionPhase::kWaiting);
+  // WHEN 1 hears 0 THEN it starts, every drone counted ready
+  one.heard |= std::uint64_t{1} << 0;
+  one.stamp_ns += kNsPerS / 2;
+  f.referee.OnState(one);
+  EXPECT_TRUE(f.referee.Update(kT0_ns + kNsPerS / 2));
+  EXPECT_EQ(f.referee.Status().phase, MissionPhase::kRunning);
+  EXPECT_TRUE(f.referee.result().missing_at_start.empty());
+  // AND a pair that never hears each other is waited for peers.wait_s, then named at the start
+  Fixture g;
+  one.heard = std::uint64_t{1} << 2;
+  g.referee.OnState(g.State(0, kApart[0], kT0_ns, Health::kReady));
+  g.referee.OnState(one);
+  g.referee.OnState(g.State(2, kApart[2], kT0_ns, Health::kReady));
+  EXPECT_FALSE(g.referee.Update(kT0_ns + kNsPerS));
+  EXPECT_TRUE(g.referee.Update(kT0_ns + 2 * kNsPerS));
+  EXPECT_EQ(g.referee.Status().phase, MissionPhase::kRunning);
+  EXPECT_TRUE(g.referee.result().missing_at_start.empty());
+  std::string start;
+  for (const RefereeEvent& e : g.referee.TakeEvents())
+    if (e.kind == "mission_start") start = e.detail;
+  EXPECT_EQ(start, "every drone ready; pursuers not hearing each other yet: 0-1");
+}
+
 TEST(RefereeTest, CaptureIsAPursuerWithinTheCaptureRadiusAndNamesIt) {
   Fixture f;
   const std::int64_t epoch = f.Start(kApart);

@@ -38,6 +38,9 @@ class ConvertTest : public ::testing::Test {
     // Deliberately not unit length: the quaternion travels as it is.
     m.q = Eigen::Quaterniond(Uniform(-1, 1), Uniform(-1, 1), Uniform(-1, 1), Uniform(-1, 1));
     m.health = static_cast<Health>(k % kNumHealth);
+    // Whom it has heard: bits anywhere in the 64, the top one too.
+    m.heard = (static_cast<std::uint64_t>(UniformInt(0, 1 << 30)) << 34) ^
+              static_cast<std::uint64_t>(UniformInt(0, 1 << 30)) ^ (std::uint64_t{1} << 63);
     return m;
   }
 
@@ -106,6 +109,7 @@ void ExpectSame(const StateMsg& a, const StateMsg& b) {
   EXPECT_EQ(a.a, b.a);
   EXPECT_EQ(a.q.coeffs(), b.q.coeffs());
   EXPECT_EQ(a.health, b.health);
+  EXPECT_EQ(a.heard, b.heard);
 }
 
 TEST_F(ConvertTest, StateRoundTripsExactlyForEveryHealthAndRole) {

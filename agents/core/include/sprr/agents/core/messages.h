@@ -55,6 +55,9 @@ struct StateMsg {
   Eigen::Vector3d a = Eigen::Vector3d::Zero();  ///< m/s^2
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
   Health health = Health::kStarting;
+  /// Bit k: a state of drone k has reached this drone since it started (PeerTable::heard). A
+  /// pursuer whose bit a teammate's states lack keeps to the bisector of their starts.
+  std::uint64_t heard = 0;
 };
 
 /// Topic "sprr/region": a drone's SPRR after each replan (10-20 Hz).

@@ -1,6 +1,7 @@
 #pragma once
 // The referee's judgement, free of middleware (DESIGN.md section 7): it takes the drones' state
-// samples, decides when the mission starts (every drone ready, or the bounded wait over),
+// samples, decides when the mission starts (every drone ready and every pursuer's states naming
+// every other pursuer as heard, or the bounded wait over),
 // detects capture (min_i ||x_i - x_e|| < r_c), safety breaches (pursuers closer than 2 r_s, a
 // drone closer than r_s to a map point), lost drones and the time limit, and says what the
 // mission status is. A lost drone (silent for peers.lost_after_s) is not judged until it is heard
@@ -109,6 +110,9 @@ class Referee {
   double EvaderSilentS(std::int64_t now_ns) const;
   void Event(double t_s, const std::string& kind, int drone, const std::string& detail);
   void Start(std::int64_t now_ns);
+  /// The pairs of pursuers of which one's newest state does not name the other as heard, as
+  /// "0-3 1-3" (empty when every pursuer hears every other).
+  std::string UnheardPairs() const;
   void End(MissionPhase phase, double t_s, const std::string& reason, std::int64_t now_ns);
   void Evaluate(std::int64_t now_ns);
   /// The volume of the evader's SPRR among the live pursuers (0 if it has none).
