@@ -82,6 +82,9 @@ void Referee::Start(std::int64_t now_ns) {
   std::string detail = missing.empty() ? "every drone ready" : "starting without drones " + missing;
   const std::string unheard = UnheardPairs();
   if (!unheard.empty()) detail += "; pursuers not hearing each other yet: " + unheard;
+  if (all_ready_ns_ != 0 && now_ns > all_ready_ns_)
+    detail +=
+        Format("; %.1f s after every drone was ready", NsToSeconds(now_ns - all_ready_ns_), 0);
   Event(-kStartLeadS, "mission_start", -1, detail);
 }
 
@@ -236,6 +239,7 @@ bool Referee::Update(std::int64_t now_ns) {
     // Pursuers that have not heard each other yet (discovery on a lossy link can take many
     // seconds) would fly bounded by the planes of their starts (PeerTable::ExpectTeam): they
     // are waited for as drones not ready are.
+    if (all_ready && all_ready_ns_ == 0) all_ready_ns_ = now_ns;
     if ((all_ready && UnheardPairs().empty()) || (waited_s >= mission_.peer_wait_s && enough)) {
       Start(now_ns);
     } else if (waited_s >= mission_.peer_wait_s) {

@@ -35,6 +35,20 @@ Plane PlaneOf(const Eigen::Vector3d& self, const planner::AgentPosition& ghost) 
   return {(ghost.position - self).normalized(), 0.5 * (ghost.position + self)};
 }
 
+/// Both tables are bounded out of sight by one plane, x = x_plane, each from its side: a (at pa)
+/// below it, b (at pb) above.
+void ExpectOnePlaneAtX(const PeerTable& a, const Eigen::Vector3d& pa, const PeerTable& b,
+                       const Eigen::Vector3d& pb, double x_plane) {
+  ASSERT_EQ(a.out_of_sight().size(), 1u);
+  ASSERT_EQ(b.out_of_sight().size(), 1u);
+  const Plane from_a = PlaneOf(pa, a.out_of_sight()[0]);
+  const Plane from_b = PlaneOf(pb, b.out_of_sight()[0]);
+  EXPECT_NEAR(from_a.mid.x(), x_plane, 1e-9);
+  EXPECT_NEAR(from_b.mid.x(), x_plane, 1e-9);
+  EXPECT_NEAR(from_a.n.x(), 1.0, 1e-9);
+  EXPECT_NEAR(from_b.n.x(), -1.0, 1e-9);
+}
+
 TEST(PeerTableTest, ALostPeerKeepsTheBisectorOfTheLastCommonInstant) {
   // GIVEN pursuers 0 at x = 0 and 1 at x = 4 that hear each other until t0 + 1 s, then are cut
   // off from each other, and both fly on toward each other
@@ -62,16 +76,9 @@ TEST(PeerTableTest, ALostPeerKeepsTheBisectorOfTheLastCommonInstant) {
   }
   // THEN each lost the other and keeps it as a bound out of sight, not as a live peer
   EXPECT_TRUE(a.live().empty());
-  ASSERT_EQ(a.out_of_sight().size(), 1u);
-  ASSERT_EQ(b.out_of_sight().size(), 1u);
   // AND both bound themselves by one plane: x = 2, the bisector of where they were when last
   // heard, not of where they are now
-  const Plane from_a = PlaneOf(pa, a.out_of_sight()[0]);
-  const Plane from_b = PlaneOf(pb, b.out_of_sight()[0]);
-  EXPECT_NEAR(from_a.mid.x(), 2.0, 1e-9);
-  EXPECT_NEAR(from_b.mid.x(), 2.0, 1e-9);
-  EXPECT_NEAR(from_a.n.x(), 1.0, 1e-9);
-  EXPECT_NEAR(from_b.n.x(), -1.0, 1e-9);
+  ASSERT_NO_FATAL_FAILURE(ExpectOnePlaneAtX(a, pa, b, pb, 2.0));
   // AND the plane does not move while they stay lost, also long after the drone's own
   // history of that instant is gone (10 s later, 0.5 m back from it, it is the same plane)
   pa.x() -= 0.5;
@@ -130,19 +137,12 @@ TEST(PeerTableTest, ATeammateNotHeardYetKeepsTheBisectorOfTheStarts) {
   const StateMsg evader = test::StateOf(mission, 2, Eigen::Vector3d(2.0, 6.0, 1.0), kT0_ns);
   a.Update({evader}, 0.0, kT0_ns, &pa, kRPlan);
   b.Update({evader}, 0.0, kT0_ns, &pb, kRPlan);
-  // THEN each is bounded by the other out of sight, the heard evader by nothing of the kind
-  ASSERT_EQ(a.out_of_sight().size(), 1u);
-  ASSERT_EQ(b.out_of_sight().size(), 1u);
+  // THEN each is bounded by the other out of sight, by one plane, x = 2, the bisector of the
+  // starts, from either side; the heard evader by nothing of the kind
+  ASSERT_NO_FATAL_FAILURE(ExpectOnePlaneAtX(a, pa, b, pb, 2.0));
   EXPECT_EQ(a.out_of_sight()[0].id, 1);
   EXPECT_EQ(b.out_of_sight()[0].id, 0);
   EXPECT_EQ(a.live().size(), 1u);
-  // AND both by one plane, x = 2, the bisector of the starts, from either side
-  const Plane from_a = PlaneOf(pa, a.out_of_sight()[0]);
-  const Plane from_b = PlaneOf(pb, b.out_of_sight()[0]);
-  EXPECT_NEAR(from_a.mid.x(), 2.0, 1e-9);
-  EXPECT_NEAR(from_b.mid.x(), 2.0, 1e-9);
-  EXPECT_NEAR(from_a.n.x(), 1.0, 1e-9);
-  EXPECT_NEAR(from_b.n.x(), -1.0, 1e-9);
   // WHEN pursuer 1's first state reaches pursuer 0, naming 0 as heard
   StateMsg b_state = test::StateOf(mission, 1, pb, kT0_ns);
   b_state.heard = std::uint64_t{1} << 0;

@@ -125,7 +125,9 @@ TEST(RefereeTest, WaitsForPursuersThatHaveNotHeardEachOtherAndNamesThemIfTheWait
   std::string start;
   for (const RefereeEvent& e : g.referee.TakeEvents())
     if (e.kind == "mission_start") start = e.detail;
-  EXPECT_EQ(start, "every drone ready; pursuers not hearing each other yet: 0-1");
+  EXPECT_EQ(start,
+            "every drone ready; pursuers not hearing each other yet: 0-1; 1.0 s after every drone "
+            "was ready");
 }
 
 TEST(RefereeTest, CaptureIsAPursuerWithinTheCaptureRadiusAndNamesIt) {

@@ -125,6 +125,7 @@ class Referee {
   planner::Region evader_region_;
   std::int64_t evader_region_ns_ = 0;  ///< when it was last built
   std::int64_t started_ns_;
+  std::int64_t all_ready_ns_ = 0;  ///< when every drone was first ready (0: not yet)
   std::vector<Drone> drones_;
   MissionMsg status_;
   RefereeResult result_;
