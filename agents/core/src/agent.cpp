@@ -135,7 +135,7 @@ void Agent::PublishState(std::int64_t tick, std::int64_t epoch_ns) {
   state_msg_.a = accel_;
   state_msg_.q = vehicle_->state().q_world_body;
   state_msg_.health = health_;
-  state_msg_.heard = peers_.heard();
+  state_msg_.heard = adopted_plan_ ? planned_with_ : peers_.heard();
   exchange_->Publish(state_msg_);
   published_state_ = true;
   if (replay_ != nullptr) {
@@ -286,6 +286,13 @@ void Agent::AdoptReplan(const ReplanInput& in, const ReplanOutput& out, double b
     flying_ = out.trajectory;
     flying_since_s_ = in.t_s;
     new_trajectory = true;
+  }
+  // What the drone flies now was planned knowing these peers (a failed or unusable replan keeps
+  // the last trajectory, planned without the newcomers).
+  if (new_trajectory || (out.usable && kinematic())) {
+    adopted_plan_ = true;
+    for (const planner::AgentPosition& p : in.live)
+      if (p.id >= 0 && p.id < kMaxDrones) planned_with_ |= std::uint64_t{1} << p.id;
   }
 
   region_msg_.id = config_.drone.id;

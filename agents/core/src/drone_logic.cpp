@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "sprr/agents/core/messages.h"
 #include "sprr/planner/stopwatch.h"
 
 namespace sprr::agents {
@@ -20,6 +21,7 @@ DroneLogic::DroneLogic(const DroneConfig& config, const perception::KdTree* map,
   if (config_.id < 0) throw std::invalid_argument("DroneLogic: drone id must be >= 0");
   if (voxels_ != nullptr && config_.role == planner::Role::kPursuer)
     router_ = std::make_unique<planner::GridRouter>(voxels_, config_.route);
+  bounds_.reserve(2 * kMaxDrones);  // every peer live, and every peer's plane
 }
 
 bool DroneLogic::Blocked(const Eigen::Vector3d& self, const Eigen::Vector3d& aim) const {

@@ -105,9 +105,10 @@ void PeerTable::Update(const std::vector<StateMsg>& states, double t_s, std::int
   }
   if (self == nullptr) return;
   for (const Teammate& t : team_) {
+    // Lost or not (a peer lost before it named this drone keeps only the plane of the starts
+    // from its side, not the lost peer's plane above).
     const auto id = static_cast<std::size_t>(t.id);
-    // Lost, it keeps its own plane above.
-    if (!known_[id] || (!hears_me_[id] && !lost_[id]))
+    if (!known_[id] || !hears_me_[id])
       KeepPlane(t.id, t.role, t.start, own_start_, *self, r_plan_m);
   }
 }

@@ -82,21 +82,32 @@ void Referee::Start(std::int64_t now_ns) {
   std::string detail = missing.empty() ? "every drone ready" : "starting without drones " + missing;
   const std::string unheard = UnheardPairs();
   if (!unheard.empty()) detail += "; pursuers not hearing each other yet: " + unheard;
-  if (all_ready_ns_ != 0 && now_ns > all_ready_ns_)
+  if (all_ready_ns_ && now_ns > *all_ready_ns_)
     detail +=
-        Format("; %.1f s after every drone was ready", NsToSeconds(now_ns - all_ready_ns_), 0);
+        Format("; %.1f s after every drone was ready", NsToSeconds(now_ns - *all_ready_ns_), 0);
   Event(-kStartLeadS, "mission_start", -1, detail);
 }
 
+bool Referee::HearEachOther(int i, int j) const {
+  const StateMsg& a = drones_[static_cast<std::size_t>(i)].last;
+  const StateMsg& b = drones_[static_cast<std::size_t>(j)].last;
+  return ((a.heard >> j) & 1U) != 0 && ((b.heard >> i) & 1U) != 0;
+}
+
+bool Referee::AllPursuersHearEachOther() const {
+  for (int i = 0; i < mission_.num_pursuers; ++i)
+    for (int j = i + 1; j < mission_.num_pursuers; ++j)
+      if (!HearEachOther(i, j)) return false;
+  return true;
+}
+
 std::string Referee::UnheardPairs() const {
+  // The drones not ready are named as such already.
+  const auto ready = [this](int id) { return drones_[static_cast<std::size_t>(id)].ready; };
   std::string out;
   for (int i = 0; i < mission_.num_pursuers; ++i) {
     for (int j = i + 1; j < mission_.num_pursuers; ++j) {
-      const StateMsg& a = drones_[static_cast<std::size_t>(i)].last;
-      const StateMsg& b = drones_[static_cast<std::size_t>(j)].last;
-      const bool a_hears_b = (a.heard >> j) & 1U;
-      const bool b_hears_a = (b.heard >> i) & 1U;
-      if (a_hears_b && b_hears_a) continue;
+      if (!ready(i) || !ready(j) || HearEachOther(i, j)) continue;
       out += (out.empty() ? "" : " ") + std::to_string(i) + "-" + std::to_string(j);
     }
   }
@@ -239,8 +250,8 @@ bool Referee::Update(std::int64_t now_ns) {
     // Pursuers that have not heard each other yet (discovery on a lossy link can take many
     // seconds) would fly bounded by the planes of their starts (PeerTable::ExpectTeam): they
     // are waited for as drones not ready are.
-    if (all_ready && all_ready_ns_ == 0) all_ready_ns_ = now_ns;
-    if ((all_ready && UnheardPairs().empty()) || (waited_s >= mission_.peer_wait_s && enough)) {
+    if (all_ready && !all_ready_ns_) all_ready_ns_ = now_ns;
+    if ((all_ready && AllPursuersHearEachOther()) || (waited_s >= mission_.peer_wait_s && enough)) {
       Start(now_ns);
     } else if (waited_s >= mission_.peer_wait_s) {
       End(MissionPhase::kAborted, -1.0,

@@ -811,16 +811,20 @@ void WriteExternalFile(const Scenario& scenario, const StartConfig& start,
   json drones = json::array();
   for (int k = 0; k < scenario.num_drones(); ++k) {
     const bool evader = k == scenario.evader_id();
-    team.push_back(
-        {{"id", k}, {"role", evader ? "evader" : "pursuer"}, {"external", scenario.IsExternal(k)}});
+    const Eigen::Vector3d& p0 = evader ? start.evader : start.pursuers[static_cast<std::size_t>(k)];
+    // Every drone's start: a pursuer keeps to the bisector of its start and a teammate's until
+    // the two have heard each other (CONTRACT.md, heard).
+    team.push_back({{"id", k},
+                    {"role", evader ? "evader" : "pursuer"},
+                    {"external", scenario.IsExternal(k)},
+                    {"start_m", point(p0)}});
     if (!scenario.IsExternal(k)) continue;
-    json d = {
-        {"id", k},
-        {"role", evader ? "evader" : "pursuer"},
-        {"role_octet", evader ? 1 : 0},
-        {"participant_id", DroneParticipantId(k)},
-        {"partition", MemberName(k)},
-        {"start_m", point(evader ? start.evader : start.pursuers[static_cast<std::size_t>(k)])}};
+    json d = {{"id", k},
+              {"role", evader ? "evader" : "pursuer"},
+              {"role_octet", evader ? 1 : 0},
+              {"participant_id", DroneParticipantId(k)},
+              {"partition", MemberName(k)},
+              {"start_m", point(p0)}};
     if (scenario.security) d["security"] = {{"pki_dir", pki.string()}, {"member", MemberName(k)}};
     drones.push_back(d);
   }

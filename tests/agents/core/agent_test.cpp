@@ -14,6 +14,7 @@
 #include "sprr/agents/core/mission_config.h"
 #include "sprr/agents/core/start.h"
 #include "support/default_map.h"
+#include "support/messages.h"
 
 namespace sprr::agents {
 namespace {
@@ -43,12 +44,16 @@ MissionConfig FullTrial() {
   return trial;
 }
 
+/// The start of seed 1 on the default map.
+StartConfig DefaultStart(const MissionConfig& trial) {
+  return SampleStart(test::Map().world, test::Map().map.tree, trial.num_pursuers, 1);
+}
+
 TEST(AgentTest, PublishesStateAtItsRateAndRegionsAtEachReplan) {
   // GIVEN a pursuer alone with a scripted evader far away
   const PlanningMap& map = test::Map().map;
   const MissionConfig trial = FullTrial();
-  const StartConfig start =
-      SampleStart(test::Map().world, test::Map().map.tree, trial.num_pursuers, 1);
+  const StartConfig start = DefaultStart(trial);
   ScriptedExchange ex;
   StateMsg evader;
   evader.id = trial.num_pursuers;
@@ -81,8 +86,7 @@ TEST(AgentTest, APlannerThreadFliesTheMissionAndDropsAReplanStartedBeforeAReset)
   // planner thread
   const PlanningMap& map = test::Map().map;
   const MissionConfig trial = FullTrial();
-  const StartConfig start =
-      SampleStart(test::Map().world, test::Map().map.tree, trial.num_pursuers, 1);
+  const StartConfig start = DefaultStart(trial);
   StateMsg evader;
   evader.id = trial.num_pursuers;
   evader.role = Role::kEvader;
@@ -129,8 +133,7 @@ TEST(AgentTest, NoticesALostPeerAndGrowsAStaleOne) {
   // GIVEN a pursuer whose peer pursuer stops publishing at t = 1 s
   const PlanningMap& map = test::Map().map;
   const MissionConfig trial = FullTrial();
-  const StartConfig start =
-      SampleStart(test::Map().world, test::Map().map.tree, trial.num_pursuers, 1);
+  const StartConfig start = DefaultStart(trial);
   ScriptedExchange ex;
   StateMsg peer;
   peer.id = 1;
@@ -158,6 +161,43 @@ TEST(AgentTest, NoticesALostPeerAndGrowsAStaleOne) {
   EXPECT_LE(events[1].t_s - 1.0, config.peer_lost_after_s + 0.1 + 1e-9);
   EXPECT_GT(volume_fresh, 0.0);
   EXPECT_LT(volume_stale, volume_fresh);
+}
+
+TEST(AgentTest, ItsStatesNameAPeerOnceItFliesAPlanMadeKnowingIt) {
+  // GIVEN a pursuer (replans on the control thread, every 50 ticks from tick 0) hearing the
+  // evader from the start and pursuer 1 from tick 60 on
+  const PlanningMap& map = test::Map().map;
+  const MissionConfig trial = FullTrial();
+  const StartConfig start = DefaultStart(trial);
+  ScriptedExchange ex;
+  StateMsg evader = test::StateOf(trial, trial.num_pursuers, start.evader, kEpochNs);
+  StateMsg peer = test::StateOf(trial, 1, start.pursuers[1], kEpochNs);
+  const AgentConfig config = AgentConfigFor(trial, 0, start.pursuers[0]);
+  ASSERT_EQ(config.replan_every_ticks, 50);
+  ASSERT_EQ(config.state_every_ticks, 10);
+  Agent agent(config, &map, &ex);
+  // WHEN it waits at its start, then flies 150 ticks
+  ex.peers = {evader};
+  agent.PublishWaiting(kEpochNs - kNsPerS);
+  ex.peers = {evader, peer};
+  agent.PublishWaiting(kEpochNs - kNsPerS / 2);
+  for (int k = 0; k < 150; ++k) {
+    evader.stamp_ns = peer.stamp_ns = kEpochNs + k * 2'000'000;
+    ex.peers = k >= 60 ? std::vector<StateMsg>{evader, peer} : std::vector<StateMsg>{evader};
+    agent.Tick(k, kEpochNs);
+  }
+  // THEN the ready states named whom it had heard, and so did the state of tick 0, before any
+  // plan; from the plan of tick 0 (made without 1) on, its states name pursuer 1 from the first
+  // state after the replan of tick 100 was adopted, not from when 1 was heard again (tick 60)
+  const std::uint64_t e = std::uint64_t{1} << trial.num_pursuers, one = std::uint64_t{1} << 1;
+  ASSERT_EQ(ex.published.size(), 2u + 15u);
+  EXPECT_EQ(ex.published[0].heard, e);
+  EXPECT_EQ(ex.published[1].heard, e | one);
+  for (std::size_t i = 2; i < ex.published.size(); ++i) {
+    const int tick = static_cast<int>(i - 2) * 10;
+    EXPECT_EQ(ex.published[i].heard, tick == 0 || tick > 100 ? e | one : e)
+        << "state of tick " << tick;
+  }
 }
 
 TEST(AgentTest, PursuersThatNeverHearEachOtherStayApartByTheBisectorOfTheirStarts) {

@@ -181,6 +181,16 @@ TEST(PeerTableTest, ATeammateThatDoesNotNameThisDroneAsHeardKeepsThePlaneToo) {
   // THEN only its position bounds 0
   EXPECT_EQ(a.live().size(), 1u);
   EXPECT_TRUE(a.out_of_sight().empty());
+  // AND a teammate lost before it named 0 keeps bounding 0 by the plane of the starts, which it
+  // keeps from its side, besides the lost peer's plane
+  PeerTable d(0, kVMax, kLostAfterS);
+  d.ExpectTeam(start_a, team);
+  b.heard = 0;
+  d.Update({b}, 0.0, b.stamp_ns, &pa, kRPlan);
+  d.Update({b}, 1.0, b.stamp_ns + kNsPerS, &pa, kRPlan);
+  EXPECT_TRUE(d.live().empty());
+  ASSERT_EQ(d.out_of_sight().size(), 2u);
+  EXPECT_NEAR(PlaneOf(pa, d.out_of_sight()[1]).mid.x(), 2.0, 1e-9);
   // AND Note marks senders as heard without judging them (the states of the wait)
   PeerTable c(2, kVMax, kLostAfterS);
   c.Note({b, test::StateOf(mission, 0, pa, kT0_ns)});

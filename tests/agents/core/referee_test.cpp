@@ -128,6 +128,32 @@ TEST(RefereeTest, WaitsForPursuersThatHaveNotHeardEachOtherAndNamesThemIfTheWait
   EXPECT_EQ(start,
             "every drone ready; pursuers not hearing each other yet: 0-1; 1.0 s after every drone "
             "was ready");
+  // AND the other way round: 0 not naming 1 holds the start as well
+  Fixture h;
+  StateMsg zero = h.State(0, kApart[0], kT0_ns, Health::kReady);
+  zero.heard = std::uint64_t{1} << 2;
+  h.referee.OnState(zero);
+  h.referee.OnState(h.State(1, kApart[1], kT0_ns, Health::kReady));
+  h.referee.OnState(h.State(2, kApart[2], kT0_ns, Health::kReady));
+  EXPECT_FALSE(h.referee.Update(kT0_ns + kNsPerS));
+}
+
+TEST(RefereeTest, AMissingPursuerIsNamedAsMissingNotAsUnheard) {
+  // GIVEN a mission of three pursuers where pursuer 2 never comes and 0 and 1 hear each other
+  MissionConfig mission = Fixture().mission;
+  mission.num_pursuers = 3;
+  perception::KdTree tree{test::WallAtX(12.0, 0.0, 25.0)};
+  Referee referee{mission, &tree, kT0_ns};
+  const std::vector<Eigen::Vector3d> at = {{4, 4, 2}, {4, 20, 2}, {10, 4, 2}, {20, 12, 2.5}};
+  for (int id : {0, 1, 3})
+    referee.OnState(
+        test::StateOf(mission, id, at[static_cast<std::size_t>(id)], kT0_ns, Health::kReady));
+  // WHEN the wait runs out THEN the start names 2 as missing, and no pair with it as unheard
+  EXPECT_TRUE(referee.Update(kT0_ns + 2 * kNsPerS));
+  std::string start;
+  for (const RefereeEvent& e : referee.TakeEvents())
+    if (e.kind == "mission_start") start = e.detail;
+  EXPECT_EQ(start, "starting without drones 2");
 }
 
 TEST(RefereeTest, CaptureIsAPursuerWithinTheCaptureRadiusAndNamesIt) {

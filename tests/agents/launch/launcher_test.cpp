@@ -570,7 +570,12 @@ TEST(ExternalLaunchTest, TheLauncherLeavesExternalDronesOutAndWritesHowToJoin) {
   EXPECT_EQ(me["participant_id"], DroneParticipantId(2));
   EXPECT_EQ(me["partition"], "drone2");
   EXPECT_EQ(me["start_m"], nlohmann::json::array({20.0, 21.5, 2.25}));
-  EXPECT_EQ(j["team"].size(), 3u);
+  ASSERT_EQ(j["team"].size(), 3u);
+  // AND every drone's start, for the planes of the starts a pursuer keeps until it is heard
+  EXPECT_EQ(j["team"][2]["start_m"], me["start_m"]);
+  EXPECT_EQ(
+      j["team"][0]["start_m"],
+      nlohmann::json::array({start.pursuers[0].x(), start.pursuers[0].y(), start.pursuers[0].z()}));
   EXPECT_EQ(j["network"]["state_liveliness_lease_s"], s.network.liveliness_lease_s);
   EXPECT_TRUE(j["network"]["state_multicast"].is_null());  // unicast unless the scenario says
   EXPECT_EQ(j["limits"]["v_max_mps"], s.mission.v_max_mps);

@@ -161,6 +161,11 @@ class Agent {
  private:
   /// What a replan starts from, taken on the control thread at its tick.
   struct ReplanInput {
+    // Room for every peer once: the copies into it on the control thread never allocate.
+    ReplanInput() {
+      live.reserve(kMaxDrones);
+      out_of_sight.reserve(kMaxDrones);
+    }
     std::int64_t tick = 0;
     double t_s = 0.0;
     std::int64_t now_ns = 0;
@@ -243,6 +248,9 @@ class Agent {
   Decision decision_;
   std::uint64_t generation_ = 0;
   ReplanInput input_;  // the control thread's buffers
+  /// Bit k: drone k was a live peer of an adopted plan (StateMsg::heard once one was adopted).
+  std::uint64_t planned_with_ = 0;
+  bool adopted_plan_ = false;
   ReplanOutput output_;
   ReplayWriter* replay_ = nullptr;
   std::atomic<bool> planner_stalled_{false};

@@ -55,10 +55,14 @@ struct StateMsg {
   Eigen::Vector3d a = Eigen::Vector3d::Zero();  ///< m/s^2
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
   Health health = Health::kStarting;
-  /// Bit k: a state of drone k has reached this drone since it started (PeerTable::heard). A
-  /// pursuer whose bit a teammate's states lack keeps to the bisector of their starts.
+  /// Bit k: drone k is accounted for. Before its first plan, a state of drone k has reached this
+  /// drone (it holds at its start); from then on, drone k was a live peer of a plan this drone
+  /// adopted (Agent). A pursuer whose bit a teammate's states lack keeps to the bisector of their
+  /// starts (PeerTable::ExpectTeam), so a pair drops that plane only once both fly plans made
+  /// knowing the other.
   std::uint64_t heard = 0;
 };
+static_assert(kMaxDrones <= 64, "StateMsg::heard has a bit per drone id");
 
 /// Topic "sprr/region": a drone's SPRR after each replan (10-20 Hz).
 struct RegionMsg {

@@ -23,9 +23,12 @@
 // two drones' starts, which every drone computes alike from the scenario (ExpectTeam). The
 // teammate, not hearing this drone either, keeps to the same plane from its side. Discovery is
 // not always mutual at once (one side can hear the other for seconds before it is heard), so a
-// drone says in each state whom it has heard (heard(), StateMsg::heard), and a live teammate
-// whose states do not yet name this drone bounds it by both its position and that plane: both
-// keep to the plane until each has heard the other.
+// drone says in each state whom it accounts for (StateMsg::heard), and a teammate whose newest
+// state does not name this drone bounds it by that plane too, whether it is live or lost: both
+// keep to the plane until each flies plans made knowing the other. Not covered: a teammate's
+// process restarted in flight (it starts again at its start, knowing nobody, while this drone
+// may be deep in that start's half; the plane is then moved to r_plan ahead of this drone, so it
+// can only move away), and hosts that compute different starts (the same build and scenario).
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -66,7 +69,8 @@ class PeerTable {
   /// Marks the senders of states as heard (heard()) without judging them: for the states a drone
   /// publishes before its flight, while Update does not run yet.
   void Note(const std::vector<StateMsg>& states);
-  /// Bit k: a state of drone k was handed to Update or Note.
+  /// Bit k: a state of drone k was handed to Update or Note (what a drone names before its
+  /// first plan; Agent).
   std::uint64_t heard() const { return heard_; }
   /// Judges the newest state of every peer (as Exchange::PeerStates gives them) at mission
   /// time t_s, stamp now_ns: live peers become positions with uncertainty v_max * age.

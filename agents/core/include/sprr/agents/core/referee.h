@@ -25,6 +25,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -110,8 +111,10 @@ class Referee {
   double EvaderSilentS(std::int64_t now_ns) const;
   void Event(double t_s, const std::string& kind, int drone, const std::string& detail);
   void Start(std::int64_t now_ns);
-  /// The pairs of pursuers of which one's newest state does not name the other as heard, as
-  /// "0-3 1-3" (empty when every pursuer hears every other).
+  /// Whether pursuers i and j each name the other in their newest states' heard.
+  bool HearEachOther(int i, int j) const;
+  bool AllPursuersHearEachOther() const;
+  /// The pairs of ready pursuers that do not hear each other, as "0-3 1-3" (empty if none).
   std::string UnheardPairs() const;
   void End(MissionPhase phase, double t_s, const std::string& reason, std::int64_t now_ns);
   void Evaluate(std::int64_t now_ns);
@@ -125,7 +128,7 @@ class Referee {
   planner::Region evader_region_;
   std::int64_t evader_region_ns_ = 0;  ///< when it was last built
   std::int64_t started_ns_;
-  std::int64_t all_ready_ns_ = 0;  ///< when every drone was first ready (0: not yet)
+  std::optional<std::int64_t> all_ready_ns_;  ///< when every drone was first ready
   std::vector<Drone> drones_;
   MissionMsg status_;
   RefereeResult result_;
