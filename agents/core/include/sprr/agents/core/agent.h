@@ -118,7 +118,7 @@ class Agent {
   void Advance(std::int64_t tick, std::int64_t epoch_ns);
 
   /// Before the mission runs: publishes the drone at rest at its start, health kReady, stamped
-  /// now_ns (so the referee sees it is there), with the peers it has heard so far.
+  /// now_ns (so the referee sees it is there), naming the peers it has heard so far.
   void PublishWaiting(std::int64_t now_ns);
 
   /// The newest published state (what a log row records).
@@ -150,9 +150,9 @@ class Agent {
   /// when there is no planner thread.
   bool SetPlannerPriority(int priority, std::string* error);
   /// The mission's start layout, which holds this drone's own start: a pursuer keeps to its side
-  /// of the bisector of its start and a teammate pursuer's until each has heard the other
-  /// (PeerTable::ExpectTeam); the evader ignores it. Call it before the flight. Throws
-  /// std::invalid_argument when a pursuer's id is not in the layout.
+  /// of the bisector of its start and a teammate pursuer's until each names the other in its
+  /// states (StateMsg::heard; PeerTable::ExpectTeam); the evader ignores it. Call it before the
+  /// flight. Throws std::invalid_argument when a pursuer's id is not in the layout.
   void ExpectTeam(const StartConfig& start);
   /// Records every published state and adopted replan into replay (replay.h) from now on;
   /// null stops. Set it before the flight: the planner thread reads it.
