@@ -1281,8 +1281,8 @@ void DdsExchange::PeerStates(std::vector<StateMsg>* out) {
 }
 
 std::optional<MissionMsg> DdsExchange::Mission() {
-  std::lock_guard<PiMutex> lock(store_->mutex);
-  return store_->mission;
+  std::int64_t received_ns = 0;
+  return MissionReceived(&received_ns);
 }
 
 std::optional<MissionMsg> DdsExchange::MissionReceived(std::int64_t* received_ns) {
