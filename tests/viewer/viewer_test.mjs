@@ -137,6 +137,13 @@ function csvCaptureDistance(folder, referee, t) {
   return d;
 }
 
+// The coarsest position quantum of a run's replay records (their headers).
+async function replayQuantum(files) {
+  const { readReplay } = await import(path.join(viewerDir, 'src/replay.js'));
+  return Math.max(...files.map((f) =>
+    readReplay(new Uint8Array(fs.readFileSync(f)), path.basename(f)).header.quantum_m));
+}
+
 async function checkPage(browser, r, result) {
   const folder = r.folder;
   const referee = JSON.parse(fs.readFileSync(path.join(folder, 'referee.json'), 'utf8'));
@@ -170,9 +177,15 @@ async function checkPage(browser, r, result) {
     result.capture_distance_m = at.capture;
     check(Math.abs(at.time - referee.capture_time_s) < 0.011,
       `${r.name}: scrubbed to t = ${at.time} s (capture ${referee.capture_time_s} s)`);
-    check(at.capture <= referee.r_capture_m,
+    // The page draws the replay records, whose positions are rounded to the header's quantum
+    // on every axis (at most sqrt(3)/2 quantum off each), so a distance between two of them can
+    // be off the drones' own by up to sqrt(3) quantum (1.7 mm): the referee judged the exact
+    // states, the page may show up to that much more at the capture instant.
+    const quantum = await replayQuantum(files.map((f) => path.join(folder, f)));
+    const slack = Math.sqrt(3) * quantum;
+    check(at.capture <= referee.r_capture_m + slack,
       `${r.name}: capture distance shown at the capture time ${at.captureText} <= r_c ` +
-          `${referee.r_capture_m} m`);
+          `${referee.r_capture_m} m (+ ${(1000 * slack).toFixed(2)} mm of the replay's rounding)`);
     if (fs.existsSync(path.join(folder, `drone_${referee.num_pursuers}.csv`))) {
       const csv = csvCaptureDistance(folder, referee, referee.capture_time_s);
       result.csv_capture_distance_m = csv;
