@@ -45,7 +45,7 @@ Agent::Agent(const AgentConfig& config, const PlanningMap* map, Exchange* exchan
     throw std::invalid_argument("Agent: start position must be inside Q");
   peer_states_.reserve(kMaxDrones);
   const double replan_period_s = config_.replan_every_ticks * config_.control_dt_s;
-  timing_.reserve(static_cast<std::size_t>(kReservedMissionS / replan_period_s));
+  ReserveWritten(&timing_, static_cast<std::size_t>(kReservedMissionS / replan_period_s));
   region_msg_.halfspaces.reserve(kMaxRegionHalfspaces);
   state_msg_.id = config_.drone.id;
   state_msg_.role = config_.drone.role;

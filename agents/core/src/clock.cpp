@@ -2,6 +2,7 @@
 
 #include <pthread.h>
 #include <sched.h>
+#include <sys/mman.h>
 #include <time.h>
 
 #include <algorithm>
@@ -10,7 +11,9 @@
 #include <cmath>
 #include <csignal>
 #include <cstring>
+#include <fstream>
 #include <limits>
+#include <sstream>
 #include <system_error>
 
 namespace sprr::agents {
@@ -94,6 +97,46 @@ bool PinToCpu(int cpu, std::string* error) {
   if (sched_setaffinity(0, sizeof(set), &set) == 0) return true;
   *error = "CPU " + std::to_string(cpu) + ": " + std::strerror(errno);
   return false;
+}
+
+namespace {
+
+// Touches kPrefaultStackBytes of the calling thread's stack, one write a page: the frames its
+// loop goes down to are mapped before the loop runs. Not inlined, so that the array lives in a
+// frame of its own below the caller's.
+[[gnu::noinline]] void TouchStack() {
+  constexpr std::size_t kPage = 4096;
+  volatile unsigned char frame[kPrefaultStackBytes];
+  for (std::size_t i = 0; i < sizeof(frame); i += kPage) frame[i] = 0;
+}
+
+}  // namespace
+
+std::size_t PrefaultForRealtime() {
+  TouchStack();
+  // Every read-only mapping of a file (code and constants of the executable and the
+  // libraries): their pages are in the page cache already, only this process's page tables
+  // lack them. Writable ones are left alone: populating them read-only would only move the
+  // fault to the first write.
+  std::ifstream maps("/proc/self/maps");
+  std::size_t populated = 0;
+  std::string line;
+  while (std::getline(maps, line)) {
+    std::istringstream fields(line);
+    std::string range, perms, offset, device;
+    std::uint64_t inode = 0;
+    if (!(fields >> range >> perms >> offset >> device >> inode)) continue;
+    const std::size_t dash = range.find('-');
+    if (inode == 0 || perms.size() < 2 || perms[0] != 'r' || perms[1] == 'w' ||
+        dash == std::string::npos)
+      continue;
+    const std::uintptr_t start = std::stoull(range.substr(0, dash), nullptr, 16);
+    const std::uintptr_t end = std::stoull(range.substr(dash + 1), nullptr, 16);
+    if (end > start &&
+        madvise(reinterpret_cast<void*>(start), end - start, MADV_POPULATE_READ) == 0)
+      populated += end - start;
+  }
+  return populated;
 }
 
 PiMutex::PiMutex() {

@@ -99,8 +99,8 @@ void MissionRunner::Say(const char* fmt, ...) const {
 }
 
 DeadlineMeter::DeadlineMeter(double period_s, double max_runs) : period_s_(period_s) {
-  late_ms_.reserve(static_cast<std::size_t>(std::max(0.0, std::ceil(max_runs))));
-  missed_at_s_.reserve(kMaxMissTimes);
+  ReserveWritten(&late_ms_, static_cast<std::size_t>(std::max(0.0, std::ceil(max_runs))));
+  ReserveWritten(&missed_at_s_, kMaxMissTimes);
 }
 
 void DeadlineMeter::Record(double late_s, double t_s) {
@@ -132,6 +132,21 @@ FlightResult MissionRunner::Run() {
   report.id = config.drone.id;
   report.role = RoleName(config.drone.role);
   const auto stop = [this] { return options_.stop && options_.stop(); };
+
+  const double silence_limit_s = kRefereeSilenceS + options_.peer_rejoin_s;
+  const double t_end_s = options_.t_limit_s + 2 * silence_limit_s;
+  const std::int64_t lost_ns = SecondsToNs(options_.peer_lost_after_s);
+  // The flight ends by t_end_s at the latest (the runner gives up on a silent referee then).
+  // The meters' memory is written here, while the drone waits, not as the team starts.
+  const double max_ticks = t_end_s / config.control_dt_s + 1.0;
+  DeadlineMeter control_deadlines(config.control_dt_s, max_ticks);
+  DeadlineMeter state_deadlines(config.state_every_ticks * config.control_dt_s,
+                                max_ticks / config.state_every_ticks + 1.0);
+  DeadlineMeter replan_deadlines(config.replan_every_ticks * config.control_dt_s,
+                                 max_ticks / config.replan_every_ticks + 1.0);
+  // A real-time loop's first ticks must not wait for the kernel to map its stack and the code
+  // it runs the first time (PrefaultForRealtime): done now, while the drone waits.
+  if (options_.control_priority > 0) PrefaultForRealtime();
 
   // Wait for the referee's start, bounded.
   const std::int64_t wait_start_ns = clock.NowNs();
@@ -211,16 +226,6 @@ FlightResult MissionRunner::Run() {
       agent.PublishWaiting(clock.NowNs());
       clock.SleepUntilNs(std::min(setup_ns, clock.NowNs() + wait_period_ns));
     }
-    const double silence_limit_s = kRefereeSilenceS + options_.peer_rejoin_s;
-    const double t_end_s = options_.t_limit_s + 2 * silence_limit_s;
-    const std::int64_t lost_ns = SecondsToNs(options_.peer_lost_after_s);
-    // The flight ends by t_end_s at the latest (the runner gives up on a silent referee then).
-    const double max_ticks = t_end_s / config.control_dt_s + 1.0;
-    DeadlineMeter control_deadlines(config.control_dt_s, max_ticks);
-    DeadlineMeter state_deadlines(config.state_every_ticks * config.control_dt_s,
-                                  max_ticks / config.state_every_ticks + 1.0);
-    DeadlineMeter replan_deadlines(config.replan_every_ticks * config.control_dt_s,
-                                   max_ticks / config.replan_every_ticks + 1.0);
     // A state is due with its tick and out when it has been sent: by the exchange's send thread
     // where it has one (its stamp is the tick's mission time, its tick was the phase later).
     // Set up before the loop goes real time: it takes a lock the send thread holds across

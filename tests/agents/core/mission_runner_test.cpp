@@ -5,9 +5,14 @@
 #include "sprr/agents/core/mission_runner.h"
 
 #include <gtest/gtest.h>
+#include <pthread.h>
 #include <sched.h>
+#include <sys/mman.h>
+#include <sys/resource.h>
 
 #include <cmath>
+#include <functional>
+#include <new>
 #include <optional>
 #include <string>
 #include <thread>
@@ -527,6 +532,102 @@ TEST(PinToCpuTest, PinsTheThreadAndWhatItStartsOrSaysWhyNot) {
   EXPECT_FALSE(ok);
   EXPECT_NE(error.find("CPU " + std::to_string(cpus.back() + 1000)), std::string::npos) << error;
   EXPECT_NE(error.find(std::to_string(cpus.front())), std::string::npos) << error;
+}
+
+long MinorFaultsOfThisThread() {
+  rusage usage{};
+  getrusage(RUSAGE_THREAD, &usage);
+  return usage.ru_minflt;
+}
+
+// Runs body on a thread whose stack is fresh memory of this test's (never touched, so not one
+// of the stacks the C library keeps for reuse).
+void OnAFreshStack(const std::function<void()>& body) {
+  constexpr std::size_t kStackBytes = 2 * 1024 * 1024;
+  void* stack =
+      mmap(nullptr, kStackBytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  ASSERT_NE(stack, MAP_FAILED);
+  madvise(stack, kStackBytes, MADV_NOHUGEPAGE);  // page by page, whatever the host's THP
+  pthread_attr_t attr;
+  pthread_attr_init(&attr);
+  pthread_attr_setstack(&attr, stack, kStackBytes);
+  pthread_t thread;
+  const auto run = [](void* f) -> void* {
+    (*static_cast<const std::function<void()>*>(f))();
+    return nullptr;
+  };
+  ASSERT_EQ(pthread_create(&thread, &attr, run, const_cast<std::function<void()>*>(&body)), 0);
+  pthread_join(thread, nullptr);
+  pthread_attr_destroy(&attr);
+  munmap(stack, kStackBytes);
+}
+
+// Goes kPrefaultStackBytes - 16 KiB down the stack, one write a page; the minor faults it took.
+[[gnu::noinline]] long FaultsGoingDownTheStack() {
+  volatile unsigned char frame[kPrefaultStackBytes - 16 * 1024];
+  const long before = MinorFaultsOfThisThread();
+  for (std::size_t i = 0; i < sizeof(frame); i += 4096) frame[i] = 1;
+  return MinorFaultsOfThisThread() - before;
+}
+
+// A real-time loop's first ticks go down a stack and through code they never ran before: every
+// new page a fault, tens of microseconds each on a virtual machine, enough at the start of 32
+// drones on two cores for a tick to miss its deadline.
+TEST(PrefaultForRealtimeTest, MapsTheStackAndTheCodeBeforeTheLoopRuns) {
+  // GIVEN a thread that has not prefaulted: going 240 KiB down its stack faults page by page
+  long cold = -1, warm = -1;
+  std::size_t populated = 0;
+  OnAFreshStack([&] { cold = FaultsGoingDownTheStack(); });
+  EXPECT_GE(cold, 50);
+  // WHEN a thread prefaults first, THEN the same descent takes no fault (allow a couple)
+  OnAFreshStack([&] {
+    populated = PrefaultForRealtime();
+    warm = FaultsGoingDownTheStack();
+  });
+  EXPECT_LE(warm, 2) << "without it " << cold;
+  // AND the read-only file mappings (this test's own code among them) were populated
+  EXPECT_GT(populated, 1024u * 1024u);
+}
+
+// Memory straight from the kernel, never touched: what a large reserve gets from malloc on a
+// fresh heap (a test's malloc may hand back pages an earlier test already touched).
+template <typename T>
+struct FreshPages {
+  using value_type = T;
+  FreshPages() = default;
+  template <typename U>
+  explicit FreshPages(const FreshPages<U>& /*other*/) {}
+  T* allocate(std::size_t n) {
+    void* p =
+        mmap(nullptr, n * sizeof(T), PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::bad_alloc();
+    madvise(p, n * sizeof(T), MADV_NOHUGEPAGE);
+    return static_cast<T*>(p);
+  }
+  void deallocate(T* p, std::size_t n) { munmap(p, n * sizeof(T)); }
+  bool operator==(const FreshPages& /*other*/) const { return true; }
+  bool operator!=(const FreshPages& /*other*/) const { return false; }
+};
+
+TEST(PrefaultForRealtimeTest, AVectorReservedWrittenFillsWithoutFaults) {
+  using Floats = std::vector<float, FreshPages<float>>;
+  constexpr std::size_t kFloats = 256 * 1024;  // 1 MiB, 256 pages
+  const auto faults_filling = [](Floats* v) {
+    const long before = MinorFaultsOfThisThread();
+    for (std::size_t i = 0; i < kFloats; ++i) v->push_back(1.0f);
+    return MinorFaultsOfThisThread() - before;
+  };
+  Floats reserved;
+  reserved.reserve(kFloats);
+  Floats written;
+  ReserveWritten(&written, kFloats);
+  EXPECT_TRUE(written.empty());
+  EXPECT_GE(written.capacity(), kFloats);
+  const long reserved_faults = faults_filling(&reserved);
+  const long written_faults = faults_filling(&written);
+  EXPECT_GE(reserved_faults, 100);  // a page every 1,024 floats
+  EXPECT_LE(written_faults, 2) << "reserved only: " << reserved_faults;
+  EXPECT_EQ(written.capacity(), reserved.capacity());  // no reallocation either
 }
 
 TEST(MissionRunnerTest, NormalScheduleWhenNoPriorityIsAsked) {

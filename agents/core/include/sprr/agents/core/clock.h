@@ -7,6 +7,7 @@
 #include <pthread.h>
 
 #include <csignal>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -46,6 +47,26 @@ std::vector<int> AllowedCpus();
 /// process that calls it first has all its threads there. False with *error saying why (not
 /// one of AllowedCpus(), say): the thread keeps its affinity.
 bool PinToCpu(int cpu, std::string* error);
+
+/// How much of the calling thread's stack PrefaultForRealtime maps in.
+inline constexpr std::size_t kPrefaultStackBytes = 256 * 1024;
+/// Before a thread goes real time: maps in the pages it would otherwise fault on the first time
+/// it runs them, kPrefaultStackBytes of its stack and every read-only mapping of a file (the
+/// code and constants of the executable and its libraries: pages the page cache holds already,
+/// shared with every other process), so that a control tick does not wait for the kernel to
+/// map the maths library's tables the first time it flies (tens of microseconds a page on a
+/// virtual machine). Returns the bytes of file mappings populated; without MADV_POPULATE_READ
+/// (Linux < 5.14) none, and the pages are faulted in as before.
+std::size_t PrefaultForRealtime();
+
+/// Reserves room for n elements in *v and writes all of it once: a reserve alone leaves the
+/// pages unmapped, and a real-time loop that fills the vector would take a page fault every
+/// page's worth of elements.
+template <typename T, typename Allocator>
+void ReserveWritten(std::vector<T, Allocator>* v, std::size_t n) {
+  v->resize(n);
+  v->clear();
+}
 
 /// A mutex with priority inheritance (PTHREAD_PRIO_INHERIT), for data a real-time thread shares
 /// with normally scheduled ones: while the control loop waits on it, its holder (a middleware
