@@ -77,14 +77,19 @@ int main(int argc, char** argv) {
                  "their number): auto (while the control loops run real time), on or off "
                  "(default auto)")
       ->check(CLI::IsMember({"auto", "on", "off"}));
-  app.add_option("--tick-group", args.tick_group,
+  std::string tick_group = "auto";
+  app.add_option("--tick-group", tick_group,
                  "pinned drones tick this many of a core at a time, each group at its own phase "
-                 "of the period: fewer wake-ups, a group's later drones a little later (1: each "
-                 "drone its own phase; README, Deadlines)")
-      ->check(CLI::Range(1, agents::kMaxDrones))
+                 "of the period: fewer wake-ups, a group's later drones a little later; 1: each "
+                 "drone its own phase; auto: 1 up to " +
+                     std::to_string(agents::kMaxTickPhasesPerCore) +
+                     " drones a core, else the fewest a group that keep a core to that many "
+                     "phases (README, Deadlines)")
+      ->check(CLI::IsMember({"auto"}) | CLI::Range(1, agents::kMaxDrones))
       ->capture_default_str();
   app.footer(kFooter);
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
+  args.tick_group = tick_group == "auto" ? agents::kAutoTickGroup : std::stoi(tick_group);
   args.pin = pin == "on"    ? agents::LaunchArgs::Pin::kOn
              : pin == "off" ? agents::LaunchArgs::Pin::kOff
                             : agents::LaunchArgs::Pin::kAuto;

@@ -191,7 +191,9 @@ void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::pat
   out << ", state " << v.missed_state << ", replan " << v.missed_replan << " (control p99 late "
       << Fixed(v.control_p99_late_ms, 2, " ms") << "; control loop SCHED_FIFO on "
       << v.realtime_drones << " of " << v.cpu_percent_by_drone.size() << " drones, planner on "
-      << v.realtime_planner_drones << ", pinned " << v.pinned_drones << ")\n";
+      << v.realtime_planner_drones << ", pinned " << v.pinned_drones;
+  if (v.pinned_drones > 0) out << " on " << v.tick_phases << " tick phases";
+  out << ")\n";
   out << "  CPU per drone           mean " << Fixed(v.mean_cpu_percent, 1, " %") << " (";
   for (std::size_t k = 0; k < v.cpu_percent_by_drone.size(); ++k)
     out << (k == 0 ? "" : ", ") << k << ": " << Fixed(v.cpu_percent_by_drone[k], 1);
@@ -657,18 +659,27 @@ double GroupTickPhase(int drone, int num_drones, int num_cpus, int group) {
          static_cast<double>(groups_per_core * cores);
 }
 
-int ControlPriorityFor(const Scenario& scenario, int asked, bool quiet) {
-  if (asked >= 0) return asked;
+int AutoTickGroup(int drones, int cores) {
+  const int per_core = (std::max(drones, 1) + std::max(cores, 1) - 1) / std::max(cores, 1);
+  return (per_core + kMaxTickPhasesPerCore - 1) / kMaxTickPhasesPerCore;
+}
+
+int LocalDrones(const Scenario& scenario) {
   int drones = 0;
   for (int k = 0; k < scenario.num_drones(); ++k) drones += scenario.IsExternal(k) ? 0 : 1;
-  // The CPUs this process may use, the ones its drones are pinned to (under taskset, fewer
-  // than the machine's).
-  const int cores = std::max(1, static_cast<int>(AllowedCpus().size()));
+  return drones;
+}
+
+int ControlPriorityFor(const Scenario& scenario, int asked, int cores, bool quiet) {
+  if (asked >= 0) return asked;
+  const int drones = LocalDrones(scenario);
+  cores = std::max(1, cores);
   if (drones <= kMaxRealtimeDronesPerCore * cores) return -1;
   if (!quiet)
     std::cout << "sprr_launch: " << drones << " drones on " << cores
-              << " cores: control loops normally scheduled (real-time ones would starve the "
-                 "middleware; --control-priority N forces it)\n";
+              << " cores: control loops normally scheduled (--control-priority N makes them "
+                 "real time: fewer missed ticks, but Fast DDS aborted in 1 of 25 such runs at "
+                 "32 drones on 2 cores; README, Large swarms)\n";
   return 0;
 }
 
@@ -975,7 +986,12 @@ int LaunchRun(const LaunchArgs& args) {
       return kExitBadInput;
     }
   }
-  const int control_priority = ControlPriorityFor(scenario, args.control_priority, args.quiet);
+  // The CPUs this process may use, the ones its drones are pinned to (under taskset, fewer
+  // than the machine's).
+  const std::vector<int> cpus = AllowedCpus();
+  const int cores = std::max(1, static_cast<int>(cpus.size()));
+  const int control_priority =
+      ControlPriorityFor(scenario, args.control_priority, cores, args.quiet);
   // Real-time control loops pinned, one drone to a core in turn: otherwise the scheduler
   // moves them between cores to run each at once, and on a virtual machine every move is an
   // interrupt to the other core (16 pursuers on 2 cores: 2.8 % of a core a drone, not 3.1).
@@ -983,7 +999,9 @@ int LaunchRun(const LaunchArgs& args) {
   // for each group, not for each drone.
   const bool pin = args.pin == LaunchArgs::Pin::kOn ||
                    (args.pin == LaunchArgs::Pin::kAuto && control_priority != 0);
-  const std::vector<int> cpus = AllowedCpus();
+  const int tick_group = args.tick_group == kAutoTickGroup
+                             ? AutoTickGroup(LocalDrones(scenario), cores)
+                             : args.tick_group;
   for (Child& c : PlanChildren(scenario, scenario_file, bin_dir, run_dir, domain, args.quiet,
                                hosts ? &*hosts : nullptr, pki)) {
     if (c.drone >= 0 && control_priority >= 0)
@@ -992,9 +1010,9 @@ int LaunchRun(const LaunchArgs& args) {
       const std::size_t core = static_cast<std::size_t>(c.drone) % cpus.size();
       c.argv.insert(c.argv.end(), {"--cpu", std::to_string(cpus[core])});
       c.argv.insert(c.argv.end(),
-                    {"--tick-phase", std::to_string(GroupTickPhase(c.drone, scenario.num_drones(),
-                                                                   static_cast<int>(cpus.size()),
-                                                                   args.tick_group))});
+                    {"--tick-phase",
+                     std::to_string(GroupTickPhase(c.drone, scenario.num_drones(),
+                                                   static_cast<int>(cpus.size()), tick_group))});
     }
     launcher->Add(std::move(c));
   }

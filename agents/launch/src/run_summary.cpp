@@ -332,6 +332,7 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
       {"control", {}}, {"state", {}}, {"replan", {}}};
   std::map<std::string, std::vector<std::vector<double>>> miss_times;  // per loop, per drone
   std::vector<double> cpu_values;
+  std::vector<double> pinned_phases;
   view.cpu_percent_by_drone.assign(static_cast<std::size_t>(num_drones), kNaN);
   for (int k = 0; k < num_drones; ++k) {
     const std::string key = std::to_string(k);
@@ -370,7 +371,10 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
         }
       }
       if (report.Has("control_priority") && report.control_priority > 0) ++view.realtime_drones;
-      if (report.Has("cpu") && report.cpu >= 0) ++view.pinned_drones;
+      if (report.Has("cpu") && report.cpu >= 0) {
+        ++view.pinned_drones;
+        pinned_phases.push_back(report.Has("tick_phase") ? report.tick_phase : 0.0);
+      }
       if (report.Has("planner_priority") && report.planner_priority > 0)
         ++view.realtime_planner_drones;
       if (report.Has("cpu_percent")) {
@@ -465,6 +469,10 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
   s["realtime_control_drones"] = view.realtime_drones;
   s["realtime_planner_drones"] = view.realtime_planner_drones;
   s["pinned_drones"] = view.pinned_drones;
+  std::sort(pinned_phases.begin(), pinned_phases.end());
+  for (std::size_t k = 0; k < pinned_phases.size(); ++k)
+    if (k == 0 || pinned_phases[k] - pinned_phases[k - 1] > 1e-6) ++view.tick_phases;
+  s["tick_phases"] = view.tick_phases;
   s["deadlines_by_drone"] = deadlines_by_drone;
   view.missed_control = deadlines["control"].missed;
   view.missed_control_together = together["control"];

@@ -254,7 +254,9 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
       const std::vector<int> cpus = AllowedCpus();
       EXPECT_EQ(report.value("cpu", -2), cpus[static_cast<std::size_t>(id) % cpus.size()]) << id;
       EXPECT_NEAR(report.value("tick_phase", -1.0),
-                  GroupTickPhase(id, 5, static_cast<int>(cpus.size()), kDefaultTickGroup), 1e-6)
+                  GroupTickPhase(id, 5, static_cast<int>(cpus.size()),
+                                 AutoTickGroup(5, static_cast<int>(cpus.size()))),
+                  1e-6)
           << id;
     }
   }

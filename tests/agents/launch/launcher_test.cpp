@@ -277,22 +277,49 @@ TEST(LauncherTest, PinnedDronesTickInGroupsOfTheirCoreEvenlyApart) {
 }
 
 TEST(LauncherTest, ControlLoopsAreRealTimeUnlessTooManyDronesShareTheHost) {
-  const int cores = std::max(1, static_cast<int>(AllowedCpus().size()));
   Scenario s;
   // A few drones a core: sprr_agent's default (real time) stands; an explicit choice always.
   s.mission.num_pursuers = 1;
-  EXPECT_EQ(ControlPriorityFor(s, -1, true), -1);
-  EXPECT_EQ(ControlPriorityFor(s, 7, true), 7);
-  EXPECT_EQ(ControlPriorityFor(s, 0, true), 0);
-  // More than kMaxRealtimeDronesPerCore drones a core on this host: normally scheduled.
-  if (kMaxRealtimeDronesPerCore * cores + 1 > kMaxPursuers + 1)
-    GTEST_SKIP() << cores << " cores take any team in real time";
-  s.mission.num_pursuers = kMaxRealtimeDronesPerCore * cores;  // + the evader
-  EXPECT_EQ(ControlPriorityFor(s, -1, true), 0);
-  EXPECT_EQ(ControlPriorityFor(s, 20, true), 20);
+  EXPECT_EQ(ControlPriorityFor(s, -1, 2, true), -1);
+  EXPECT_EQ(ControlPriorityFor(s, 7, 2, true), 7);
+  EXPECT_EQ(ControlPriorityFor(s, 0, 2, true), 0);
+  // Up to kMaxRealtimeDronesPerCore drones a core: real time
+  s.mission.num_pursuers = 2 * kMaxRealtimeDronesPerCore - 1;  // + the evader, on 2 cores
+  EXPECT_EQ(ControlPriorityFor(s, -1, 2, true), -1);
+  // More: normally scheduled, unless asked (the largest team, 32 drones, on 2 cores)
+  s.mission.num_pursuers = kMaxPursuers;
+  EXPECT_EQ(ControlPriorityFor(s, -1, 2, true), 0);
+  EXPECT_EQ(ControlPriorityFor(s, 20, 2, true), 20);
+  s.mission.num_pursuers = kMaxRealtimeDronesPerCore;  // + the evader, on one core
+  EXPECT_EQ(ControlPriorityFor(s, -1, 1, true), 0);
+  EXPECT_EQ(ControlPriorityFor(s, -1, 2, true), -1);
   // Drones an outside program flies do not run on this host.
   s.external = {0};
-  EXPECT_EQ(ControlPriorityFor(s, -1, true), -1);
+  EXPECT_EQ(LocalDrones(s), kMaxRealtimeDronesPerCore);
+  EXPECT_EQ(ControlPriorityFor(s, -1, 1, true), -1);
+}
+
+TEST(LauncherTest, AutoTickGroupsKeepACoreToItsMostPhases) {
+  // Up to kMaxTickPhasesPerCore drones a core: each its own phase (the default run, swarm16)
+  EXPECT_EQ(AutoTickGroup(5, 2), 1);
+  EXPECT_EQ(AutoTickGroup(17, 2), 1);
+  EXPECT_EQ(AutoTickGroup(2 * kMaxTickPhasesPerCore, 2), 1);
+  // More: the fewest a group that keep a core to that many phases (swarm32: pairs)
+  EXPECT_EQ(AutoTickGroup(2 * kMaxTickPhasesPerCore + 1, 2), 2);
+  EXPECT_EQ(AutoTickGroup(32, 2), 2);
+  EXPECT_EQ(AutoTickGroup(32, 1), 4);
+  EXPECT_EQ(AutoTickGroup(32, 8), 1);
+  for (int drones = 1; drones <= kMaxDrones; ++drones)
+    for (const int cores : {1, 2, 3, 4}) {
+      const int group = AutoTickGroup(drones, cores);
+      const int per_core = (drones + cores - 1) / cores;
+      const int phases = (per_core + group - 1) / group;
+      EXPECT_LE(phases, kMaxTickPhasesPerCore) << drones << " drones, " << cores << " cores";
+      if (group > 1) {  // and no larger a group than that needs
+        EXPECT_GT((per_core + group - 2) / (group - 1), kMaxTickPhasesPerCore)
+            << drones << " drones, " << cores << " cores";
+      }
+    }
 }
 
 TEST(LauncherTest, TellsACrashFromAnExitWithAReason) {

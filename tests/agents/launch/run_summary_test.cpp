@@ -370,6 +370,14 @@ TEST_F(RunSummaryTest, CountsTheDronesWhoseLoopsRanRealTime) {
   EXPECT_EQ(view.realtime_planner_drones, 1);
   EXPECT_EQ(s["pinned_drones"].get<int>(), 1);
   EXPECT_EQ(view.pinned_drones, 1);
+  EXPECT_EQ(s["tick_phases"].get<int>(), 1);
+  // AND with drone 1 pinned too, on its own phase, then on drone 0's (a tick group)
+  for (const double phase : {0.5, 0.0}) {
+    dir_.Write("drone_1.json", json{{"id", 1}, {"cpu", 1}, {"tick_phase", phase}}.dump());
+    const RunSummaryView pinned = Write();
+    EXPECT_EQ(pinned.pinned_drones, 2) << phase;
+    EXPECT_EQ(ReadSummary(dir_.path())["tick_phases"].get<int>(), phase > 0 ? 2 : 1) << phase;
+  }
 }
 
 TEST_F(RunSummaryTest, NoticedByIsTheDelayToEachDronesFirstPeerLostAfterTheFault) {

@@ -170,14 +170,20 @@ std::filesystem::path PreparePki(const Scenario& scenario, const std::filesystem
                                  const std::filesystem::path& make_pki, CommandRunner* commands);
 
 /// Drones per core of this host above which sprr_launch runs the control loops normally
-/// scheduled: on 2 cores, 17 drones with SCHED_FIFO control loops missed 77-92 control ticks
-/// instead of 9,217; 32 saturate the host (6 % of a core each), and real-time control loops then
-/// starve the middleware's threads (leases expire, Fast DDS aborted in 1 of 32 processes).
+/// scheduled. On 2 cores: 17 drones with SCHED_FIFO control loops missed 77-92 control ticks
+/// instead of 9,217. 32 drones (16 a core) in real time, at 3-4 % of a core each, miss far fewer
+/// than normally scheduled (0-1,940 in tick groups against 17,760-31,691), but in 1 of 25 such runs
+/// a drone aborted inside Fast DDS as the team shut down (PDP.cpp:1140, its participant-liveliness
+/// check on a participant being removed), as one did with an earlier build at 6 % a drone; none
+/// of the normally scheduled runs did. --control-priority 20 chooses the fewer misses (README,
+/// Large swarms).
 inline constexpr int kMaxRealtimeDronesPerCore = 10;
+/// The drones of `scenario` that run on this host (not the external ones).
+int LocalDrones(const Scenario& scenario);
 /// The --control-priority every drone of the scenario gets: `asked` if >= 0; else -1
-/// (sprr_agent's default) unless more than kMaxRealtimeDronesPerCore drones per core share this
-/// host, then 0 (normally scheduled), said on stdout unless quiet.
-int ControlPriorityFor(const Scenario& scenario, int asked, bool quiet);
+/// (sprr_agent's default) unless more than kMaxRealtimeDronesPerCore drones per core of `cores`
+/// share this host, then 0 (normally scheduled), said on stdout unless quiet.
+int ControlPriorityFor(const Scenario& scenario, int asked, int cores, bool quiet);
 
 /// The tick phase (sprr_agent --tick-phase) of pinned drone `drone` of `num_drones`, drone k on
 /// the (k mod num_cpus)-th CPU: a core's drones tick `group` at a time (the k-th of a core in
@@ -188,12 +194,22 @@ int ControlPriorityFor(const Scenario& scenario, int asked, bool quiet);
 /// group >= 1 and drone in [0, num_drones).
 double GroupTickPhase(int drone, int num_drones, int num_cpus, int group);
 
-/// Pinned drones ticking together by default: one, each drone its own phase. On 2 cores, 16
-/// pursuers, runs of the same hour: 2.7-2.9 % of a core a drone, control ticks missed 2-173
+/// The most tick phases sprr_launch gives a core's pinned drones by default (--tick-group auto):
+/// up to this many drones a core each ticks on its own phase, more tick in the fewest groups
+/// that keep a core to this many phases. On 2 cores, 16 pursuers (9 drones a core), runs of the
+/// same hour: each on its own phase 2.7-2.9 % of a core a drone, 2-173 control ticks missed
 /// (p99 0.12-0.15 ms late; nine runs); in groups of 3, 2.4-2.6 % but 24-499 missed (p99
-/// 0.27-0.56 ms; thirteen runs): a group's later drones start nearer the deadline, and more of
-/// the host's hiccups push them past it (README, Deadlines).
-inline constexpr int kDefaultTickGroup = 1;
+/// 0.27-0.56 ms; thirteen runs): a group's later drones start nearer the deadline. With 32
+/// drones (16 a core) the wake-ups cost more than the waits: each on its own phase 4.0-4.1 % and
+/// 914-12,462 missed (the host stopping a busy machine for 100 ms), in groups of 2 3.3 % and
+/// 31-105 (README, Deadlines).
+inline constexpr int kMaxTickPhasesPerCore = 10;
+/// --tick-group auto.
+inline constexpr int kAutoTickGroup = 0;
+/// The tick group of `drones` pinned drones on `cores` cores under --tick-group auto: 1 (each
+/// drone its own phase) up to kMaxTickPhasesPerCore drones a core, else the fewest a group
+/// that keep every core to kMaxTickPhasesPerCore phases.
+int AutoTickGroup(int drones, int cores);
 
 /// sprr_launch's command line.
 struct LaunchArgs {
@@ -214,8 +230,9 @@ struct LaunchArgs {
   enum class Pin : std::uint8_t { kAuto, kOn, kOff };
   Pin pin = Pin::kAuto;
   /// Pinned drones tick this many of a core at a time (GroupTickPhase): fewer wake-ups of a
-  /// core, each group's later drones a little later. 1: each drone its own phase.
-  int tick_group = kDefaultTickGroup;
+  /// core, each group's later drones a little later. 1: each drone its own phase;
+  /// kAutoTickGroup: AutoTickGroup of the drones on this host.
+  int tick_group = kAutoTickGroup;
 };
 
 /// The whole run: load and check everything the processes will load (a bad map, start or

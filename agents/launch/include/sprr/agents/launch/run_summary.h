@@ -104,6 +104,9 @@ struct RunSummaryView {
   int realtime_drones = 0;          ///< drones whose control loop ran under SCHED_FIFO
   int realtime_planner_drones = 0;  ///< drones whose planner thread ran under SCHED_FIFO
   int pinned_drones = 0;            ///< drones whose process ran on one CPU (sprr_agent --cpu)
+  /// The distinct tick phases of the pinned drones (their --tick-phase): as many as the pinned
+  /// drones when each ticks on its own phase, fewer when they tick in groups (--tick-group).
+  int tick_phases = 0;
   /// By drone id 0..n (NaN for a drone that did not report).
   std::vector<double> cpu_percent_by_drone;
   std::vector<std::string> missing_files;
@@ -123,10 +126,9 @@ struct RunSummaryView {
 /// missed_together, p99_late_ms_max, max_late_ms}}, deadlines_by_drone,
 /// realtime_control_drones (drones whose control loop ran under SCHED_FIFO),
 /// realtime_planner_drones (the same of their planner threads), pinned_drones (whose process
-/// ran on one CPU), cpu_percent {mean, max, by_drone},
-/// drones, faults [{wall_ns,
-/// drone, action, noticed_by {K: s}, not_noticed_because {K: text}}], lost_drones,
-/// missing_at_start, missing_files, truncated_files.
+/// ran on one CPU), tick_phases (the distinct tick phases of those), cpu_percent {mean, max,
+/// by_drone}, drones, faults [{wall_ns, drone, action, noticed_by {K: s}, not_noticed_because {K:
+/// text}}], lost_drones, missing_at_start, missing_files, truncated_files.
 ///
 /// noticed_by: for each drone K (other than the faulted one) whose report exists, the seconds
 /// from the fault's wall_ns to K's first peer event about the faulted drone at or after it —
