@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -130,8 +131,8 @@ std::size_t PrefaultForRealtime() {
     if (inode == 0 || perms.size() < 2 || perms[0] != 'r' || perms[1] == 'w' ||
         dash == std::string::npos)
       continue;
-    const std::uintptr_t start = std::stoull(range.substr(0, dash), nullptr, 16);
-    const std::uintptr_t end = std::stoull(range.substr(dash + 1), nullptr, 16);
+    const std::uintptr_t start = std::strtoull(range.c_str(), nullptr, 16);
+    const std::uintptr_t end = std::strtoull(range.c_str() + dash + 1, nullptr, 16);
     if (end > start &&
         madvise(reinterpret_cast<void*>(start), end - start, MADV_POPULATE_READ) == 0)
       populated += end - start;

@@ -200,9 +200,9 @@ double GroupTickPhase(int drone, int num_drones, int num_cpus, int group);
 /// same hour: each on its own phase 2.7-2.9 % of a core a drone, 2-173 control ticks missed
 /// (p99 0.12-0.15 ms late; nine runs); in groups of 3, 2.4-2.6 % but 24-499 missed (p99
 /// 0.27-0.56 ms; thirteen runs): a group's later drones start nearer the deadline. With 32
-/// drones (16 a core) the wake-ups cost more than the waits: each on its own phase 4.0-4.1 % and
-/// 914-12,462 missed (the host stopping a busy machine for 100 ms), in groups of 2 3.3 % and
-/// 31-105 (README, Deadlines).
+/// drones (16 a core, --control-priority 20) the wake-ups cost more than the waits: each on its
+/// own phase 4.0-4.5 % and 914-12,462 missed (the host stopping a busier machine for 100 ms), in
+/// pairs 3.3-3.9 % and 0-1,940 (README, Deadlines).
 inline constexpr int kMaxTickPhasesPerCore = 10;
 /// --tick-group auto.
 inline constexpr int kAutoTickGroup = 0;
