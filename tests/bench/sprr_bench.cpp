@@ -1010,6 +1010,51 @@ Stats BenchHostTimer(const Scene&, int configs) {
   return st;
 }
 
+// host_stalls: what the host does to this machine when every one of its CPUs is busy, the
+// other yardstick (README, "Large swarms"). One normally scheduled thread pinned to each CPU
+// this process may use reads the drones' clock without pause for configs x 75 ms (30 s by
+// default); a sample is a gap of more than 1 ms between two reads: time that CPU did not run
+// the thread. The guest's own scheduler takes a few such gaps; a host that stops a busy virtual
+// machine shows gaps of tens of ms or more. Nothing else of the benchmark runs meanwhile.
+constexpr double kStallSpinSPerConfig = 0.075;
+constexpr double kStallGapMs = 1.0;
+
+Stats BenchHostStalls(const Scene&, int configs) {
+  const std::vector<int> cpus = sprr::agents::AllowedCpus();
+  const double spin_s = configs * kStallSpinSPerConfig;
+  std::vector<std::vector<double>> gaps(cpus.size());
+  std::vector<double> ran(cpus.size(), 0.0);
+  std::vector<std::thread> spinners;
+  for (std::size_t i = 0; i < cpus.size(); ++i) {
+    spinners.emplace_back([&, i] {
+      std::string error;
+      if (!sprr::agents::PinToCpu(cpus[i], &error)) return;
+      sprr::agents::SystemClock clock;
+      const std::int64_t t0 = clock.NowNs();
+      const std::int64_t end = t0 + sprr::agents::SecondsToNs(spin_s);
+      std::int64_t last = t0, away_ns = 0;
+      for (std::int64_t now = t0; now < end; now = clock.NowNs()) {
+        const double gap_ms = 1e-6 * static_cast<double>(now - last);
+        if (gap_ms > kStallGapMs) {
+          gaps[i].push_back(gap_ms);
+          away_ns += now - last;
+        }
+        last = now;
+      }
+      ran[i] = 1.0 - static_cast<double>(away_ns) / static_cast<double>(end - t0);
+    });
+  }
+  for (std::thread& t : spinners) t.join();
+  Stats st;
+  for (const std::vector<double>& g : gaps) st.ms.insert(st.ms.end(), g.begin(), g.end());
+  st.extra["cpus"] = cpus.size();
+  st.extra["spin_s"] = spin_s;
+  st.extra["ran_fraction_min"] = ran.empty() ? 0.0 : *std::min_element(ran.begin(), ran.end());
+  st.extra["gaps_over_50ms"] =
+      std::count_if(st.ms.begin(), st.ms.end(), [](double gap_ms) { return gap_ms > 50.0; });
+  return st;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -1050,6 +1095,7 @@ int main(int argc, char** argv) {
       {"dds_state_latency", BenchDdsStateLatency},
       {"dds_security", BenchDdsSecurity},
       {"host_timer", BenchHostTimer},
+      {"host_stalls", BenchHostStalls},
   };
   for (const auto& wanted : stages) {
     const auto known = [&](const auto& stage) { return stage.first == wanted; };
