@@ -36,6 +36,8 @@
 namespace sprr::agents {
 namespace {
 
+int CeilDiv(int a, int b) { return (a + b - 1) / b; }
+
 namespace fs = std::filesystem;
 
 constexpr int kMinFreshDomain = 1;  ///< a fresh domain is in [1, 200]
@@ -652,16 +654,14 @@ void Launcher::ApplyNetworkFault(const Scheduled& due, double t) {
 double GroupTickPhase(int drone, int num_drones, int num_cpus, int group) {
   // Fewer drones than CPUs: the phases spread over the cores in use, not over every CPU.
   const int cores = std::min(num_cpus, num_drones);
-  const int per_core = (num_drones + cores - 1) / cores;
-  const int groups_per_core = (per_core + group - 1) / group;
+  const int groups_per_core = CeilDiv(CeilDiv(num_drones, cores), group);
   const int g = (drone / num_cpus) / group;
   return static_cast<double>(g * cores + drone % num_cpus) /
          static_cast<double>(groups_per_core * cores);
 }
 
 int AutoTickGroup(int drones, int cores) {
-  const int per_core = (std::max(drones, 1) + std::max(cores, 1) - 1) / std::max(cores, 1);
-  return (per_core + kMaxTickPhasesPerCore - 1) / kMaxTickPhasesPerCore;
+  return CeilDiv(CeilDiv(std::max(drones, 1), std::max(cores, 1)), kMaxTickPhasesPerCore);
 }
 
 int LocalDrones(const Scenario& scenario) {
