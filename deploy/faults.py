@@ -43,6 +43,13 @@ WITH_SERVER = [
     {"name": "far", "runs": [3, 4]},
     {"name": "ds", "runs": ["discovery"]},
 ]
+# The same with the server on the referee's host: the processes beside the server must be
+# discovered too (Fast DDS answers one of its own addresses by loopback unless told otherwise).
+SERVER_BESIDE_REFEREE = [
+    {"name": "ground", "runs": ["referee", "discovery", 0, 1]},
+    {"name": "relay", "runs": [2]},
+    {"name": "far", "runs": [3, 4]},
+]
 ALL = ["ground", "relay", "far"]
 END_S = 3600  # a loss for the whole run
 MULTICAST = {"state_multicast": "239.255.0.1"}
@@ -80,8 +87,13 @@ CASES = {
                          "refused", False),
     "clock_minus_100ms": ({"faults": [fault(0, "clock_offset", drone=3, offset_ms=-100)]},
                           "refused", False),
-    "discovery_server": ({"network": {"discovery": "server"}, "hosts": WITH_SERVER},
-                         "capture", False),
+    # Security off: the discovery server holds no keys of the run's PKI (the scenario loader
+    # refuses server discovery with security on).
+    "discovery_server": ({"network": {"discovery": "server"}, "hosts": WITH_SERVER,
+                          "security": "off"}, "capture", False),
+    "discovery_server_beside_referee": ({"network": {"discovery": "server"},
+                                         "hosts": SERVER_BESIDE_REFEREE, "security": "off"},
+                                        "capture", True),
     "five_hosts": ({"hosts": FIVE_HOSTS}, "capture", False),
     # States as one multicast datagram to the group (network.state_multicast, as the swarms
     # run): the partition must cut the group's traffic as it cuts unicast, and loss thin it.
@@ -108,6 +120,8 @@ def scenario_for(case, seed, folder):
         s.setdefault("network", {}).update(add["network"])
     if "hosts" in add:
         s["hosts"] = add["hosts"]
+    if "security" in add:
+        s["security"] = add["security"]
     path = os.path.join(folder, s["name"] + ".yaml")
     with open(path, "w") as f:
         yaml.safe_dump(s, f, sort_keys=False)
@@ -390,7 +404,8 @@ def main():
                                      epilog="Cases: " + ", ".join(CASES))
     parser.add_argument("--short", action="store_true",
                         help="the short campaign of deploy/test.sh (baseline, planner hung 5 s, cut 3 s, "
-                             "partition 3 s, with state multicast too, loss 20 %%; one seed)")
+                             "partition 3 s, with state multicast too, loss 20 %%, a discovery "
+                             "server beside the referee; one seed)")
     parser.add_argument("--seeds", type=int, default=2, help="start seeds 1..N (default 2)")
     parser.add_argument("--cases", help="comma-separated case names (default all)")
     parser.add_argument("--out", default=None, help="campaign folder (default runs/faults-<time>)")

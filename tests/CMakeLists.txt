@@ -52,7 +52,8 @@ add_dependencies(agents_launch_bad_input_test sprr_launch sprr_agent sprr_refere
                  sprr_sim sprr_bench)
 
 # The short fault campaign on simulated hosts (deploy/faults.py --short: baseline, a hung
-# planner, cut, partition with unicast and with multicast states, loss on three hosts): separate
+# planner, cut, partition with unicast and with multicast states, loss on three hosts, a
+# discovery server beside the referee): separate
 # processes in network namespaces, real time, as
 # root; a clean skip (77) where namespaces cannot be made. `ctest -L multihost` (or -L faults)
 # runs it alone; it is slow, so -LE slow skips it too.

@@ -86,7 +86,8 @@ network:
                               #   (a lost drone is seen within 1 s)
   discovery: peers            # peers (every participant announces itself to initial_peers) |
                               #   server (Fast DDS discovery server, fast-discovery-server; every
-                              #   process its client; with hosts: one host runs discovery)
+                              #   process its client; with hosts: one host runs discovery;
+                              #   security: off only, the server holds no keys)
   discovery_server: 127.0.0.1 # server: its address without hosts: (with hosts, its host's)
   discovery_port: 11811       # server: its UDP port, [1024, 65535]
   state_multicast: ""         # "" = each state sample goes to every reader by unicast (N - 1

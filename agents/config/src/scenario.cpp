@@ -952,6 +952,12 @@ Scenario ReadScenario(const std::string& path) {
     else
       r.Fail("security", "must be on or off, got '" + Cut(text) + "'");
   }
+  // fast-discovery-server holds no keys of the run's PKI: secured clients never discovered each
+  // other through it (no drone ready within peers.wait_s), so the pair is refused here.
+  if (s.security && s.network.discovery == NetworkConfig::Discovery::kServer)
+    r.Fail("network.discovery",
+           "server discovery does not work with security: on (the discovery server holds no keys "
+           "of the run's PKI); set security: off, or network.discovery: peers");
   CheckExternal(r, s);
   s.mission.world = s.world.bounds;
   return s;

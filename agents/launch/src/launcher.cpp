@@ -253,7 +253,50 @@ void WriteHostsFile(const Scenario& scenario, const HostNetwork& hosts, const fs
   if (!file) throw std::runtime_error((run_dir / "hosts.json").string() + ": cannot write");
 }
 
+void WriteDiscoveryProfile(const Scenario& scenario, const fs::path& run_dir) {
+  const fs::path path = run_dir / kDiscoveryProfileFile;
+  std::ofstream file(path);
+  file << DiscoveryServerProfile(scenario);
+  if (!file) throw std::runtime_error(path.string() + ": cannot write");
+}
+
 }  // namespace
+
+std::string DiscoveryServerProfile(const Scenario& scenario) {
+  const std::string address = NetworkFor(scenario, kDiscoveryMember).interface;
+  std::ostringstream xml;
+  xml << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+      << "<!-- sprr_launch: the discovery server of this run (fast-discovery-server -x) -->\n"
+      << "<dds xmlns=\"http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles\">\n"
+      << "  <profiles>\n"
+      << "    <transport_descriptors>\n"
+      << "      <transport_descriptor>\n"
+      << "        <transport_id>sprr_udp</transport_id>\n"
+      << "        <type>UDPv4</type>\n";
+  if (!address.empty()) {
+    xml << "        <interfaceWhiteList>\n"
+        << "          <address>" << address << "</address>\n"
+        << "        </interfaceWhiteList>\n";
+  }
+  xml << "      </transport_descriptor>\n"
+      << "    </transport_descriptors>\n"
+      << "    <participant profile_name=\"sprr_discovery_server\" is_default_profile=\"true\">\n"
+      << "      <rtps>\n"
+      << "        <useBuiltinTransports>false</useBuiltinTransports>\n"
+      << "        <userTransports>\n"
+      << "          <transport_id>sprr_udp</transport_id>\n"
+      << "        </userTransports>\n"
+      << "        <builtin>\n"
+      << "          <discovery_config>\n"
+      << "            <discoveryProtocol>SERVER</discoveryProtocol>\n"
+      << "          </discovery_config>\n"
+      << "        </builtin>\n"
+      << "      </rtps>\n"
+      << "    </participant>\n"
+      << "  </profiles>\n"
+      << "</dds>\n";
+  return xml.str();
+}
 
 /// launch_events.csv: wall_ns,kind,drone,detail; drone is empty for the referee and for
 /// launcher-wide events. Every line is flushed at once, so a killed launcher leaves a usable log.
@@ -711,7 +754,8 @@ std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenar
     const std::optional<fs::path> program = FindOnPath(kDiscoveryServerBinary);
     server.argv = inside(kDiscoveryMember,
                          {program ? program->string() : kDiscoveryServerBinary, "-i", "0", "-l",
-                          own.discovery_server, "-p", std::to_string(own.discovery_port)});
+                          own.discovery_server, "-p", std::to_string(own.discovery_port), "-x",
+                          (run_dir / kDiscoveryProfileFile).string()});
     server.output_path = (run_dir / "discovery.log").string();
     children.push_back(server);
   }
@@ -969,6 +1013,8 @@ int LaunchRun(const LaunchArgs& args) {
         std::cerr << "sprr_launch: " << scenario.hosts.size() << " hosts on the switch "
                   << hosts->SwitchNamespace() << " (run_dir/hosts.json)\n";
     }
+    if (scenario.network.discovery == NetworkConfig::Discovery::kServer)
+      WriteDiscoveryProfile(scenario, run_dir);
   } catch (const std::exception& e) {
     std::cerr << "sprr_launch: " << e.what() << "\n";
     if (!scenario.hosts.empty() && geteuid() != 0)

@@ -294,6 +294,10 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
       {"server discovery without its host",
        team + base + "network: {discovery: server}\nhosts: [{name: a, runs: [referee, 0, 1, 2]}]\n",
        {"hosts", "no host runs discovery"}},
+      {"server discovery with security",
+       team + base + "security: on\nnetwork: {discovery: server}\n" +
+           "hosts: [{name: a, runs: [referee, discovery, 0, 1, 2]}]\n",
+       {"network.discovery", "security: on", "security: off, or network.discovery: peers"}},
       {"a network fault without hosts",
        team + base + "launch: {faults: [{at_s: 5, until_s: 8, hosts: [a], action: cut}]}\n",
        {"launch.faults[0].action", "needs a hosts: section"}},

@@ -445,6 +445,34 @@ TEST(LauncherTest, WithoutHostsANetworkFaultIsLoggedAsSkipped) {
   EXPECT_NE(text.find("fault_cut,,skipped: this run has no hosts"), std::string::npos) << text;
 }
 
+TEST(LauncherTest, TheDiscoveryServersProfileKeepsItToItsHostsAddress) {
+  // GIVEN server discovery with the server beside the referee on host 10.77.0.1
+  Scenario s;
+  s.mission.num_pursuers = 1;
+  s.network.discovery = NetworkConfig::Discovery::kServer;
+  HostConfig ground;
+  ground.name = "ground";
+  ground.address = "10.77.0.1";
+  ground.referee = ground.discovery = true;
+  ground.drones = {0, 1};
+  s.hosts = {ground};
+  // THEN its profile is a server on UDPv4 alone (no shared memory), on that address only: a
+  // server on every interface answered the processes of its own host at 127.0.0.1
+  const std::string xml = DiscoveryServerProfile(s);
+  EXPECT_NE(xml.find("<discoveryProtocol>SERVER</discoveryProtocol>"), std::string::npos) << xml;
+  EXPECT_NE(xml.find("<useBuiltinTransports>false</useBuiltinTransports>"), std::string::npos);
+  EXPECT_NE(xml.find("<type>UDPv4</type>"), std::string::npos);
+  EXPECT_NE(xml.find("<interfaceWhiteList>\n          <address>10.77.0.1</address>"),
+            std::string::npos)
+      << xml;
+  // AND without hosts it takes network.interface, and no list where that is every interface
+  s.hosts.clear();
+  s.network.interface = "127.0.0.1";
+  EXPECT_NE(DiscoveryServerProfile(s).find("<address>127.0.0.1</address>"), std::string::npos);
+  s.network.interface.clear();
+  EXPECT_EQ(DiscoveryServerProfile(s).find("interfaceWhiteList"), std::string::npos);
+}
+
 TEST(LauncherTest, TheDiscoveryServerStartsFirstAndStopsLastAsAService) {
   // GIVEN server discovery: the plan starts with the server, listening on its address
   Scenario s;
@@ -457,7 +485,8 @@ TEST(LauncherTest, TheDiscoveryServerStartsFirstAndStopsLastAsAService) {
   EXPECT_EQ(children[0].name, "discovery");
   EXPECT_NE(fs::path(children[0].argv[0]).filename(), "");
   EXPECT_EQ(std::vector<std::string>(children[0].argv.begin() + 1, children[0].argv.end()),
-            (std::vector<std::string>{"-i", "0", "-l", "127.0.0.1", "-p", "11811"}));
+            (std::vector<std::string>{"-i", "0", "-l", "127.0.0.1", "-p", "11811", "-x",
+                                      "/run/discovery.xml"}));
   // WHEN it runs with the others, which all end at 2 s (the server ends on SIGINT)
   LaunchFixture f;
   f.scenario.launch.faults.clear();

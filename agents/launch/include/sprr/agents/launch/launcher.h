@@ -147,8 +147,20 @@ class Launcher {
   double services_kill_at_s_;
 };
 
+/// The discovery server's Fast DDS profile in a run folder (network.discovery: server), which
+/// sprr_launch writes before it starts the server (fast-discovery-server -x).
+inline constexpr const char* kDiscoveryProfileFile = "discovery.xml";
+/// That profile: a SERVER on UDPv4 alone (no shared memory) and, when the server's
+/// network.interface (NetworkFor) is an address, on that address only, as every participant of
+/// ours. Without the address list the server answered a client on its own host at 127.0.0.1
+/// (Fast DDS sends to one of its own addresses by the loopback one), where a client bound to the
+/// host's address does not listen: the referee and drones beside the server were never
+/// discovered.
+std::string DiscoveryServerProfile(const Scenario& scenario);
+
 /// The processes of a run: the discovery server (network.discovery: server; fast-discovery-server
-/// from PATH, its output in run_dir/discovery.log), the referee, then drone 0..n (sprr_agent
+/// from PATH with run_dir/kDiscoveryProfileFile, its output in run_dir/discovery.log), the referee,
+/// then drone 0..n (sprr_agent
 /// --id K --role ...), each with the scenario's start delay, its output in run_dir/drone_<K>.log,
 /// and a clock_offset fault as its --clock-offset-ms. With hosts, each command runs inside its
 /// host (hosts->ExecPrefix). With a PKI (a secured run), the referee and every drone get
