@@ -717,12 +717,21 @@ int ControlPriorityFor(const Scenario& scenario, int asked, int cores, bool quie
   if (asked >= 0) return asked;
   const int drones = LocalDrones(scenario);
   cores = std::max(1, cores);
-  if (drones <= kMaxRealtimeDronesPerCore * cores) return -1;
-  if (!quiet)
+  const bool server = scenario.network.discovery == NetworkConfig::Discovery::kServer;
+  const int per_core = server ? kMaxRealtimeDronesPerCoreWithServer : kMaxRealtimeDronesPerCore;
+  if (drones <= per_core * cores) return -1;
+  if (!quiet) {
     std::cout << "sprr_launch: " << drones << " drones on " << cores
               << " cores: control loops normally scheduled (--control-priority N makes them "
-                 "real time: fewer missed ticks, but Fast DDS aborted in 1 of 25 such runs at "
-                 "32 drones on 2 cores; README, Large swarms)\n";
+                 "real time: fewer missed ticks, but ";
+    if (server)
+      std::cout << "more than " << per_core << " drones a core were never measured";
+    else
+      std::cout << "with peer discovery Fast DDS aborted in 2 of 54 such runs at 32 drones on 2 "
+                   "cores; network.discovery: server allows "
+                << kMaxRealtimeDronesPerCoreWithServer << " a core";
+    std::cout << "; README, Large swarms)\n";
+  }
   return 0;
 }
 

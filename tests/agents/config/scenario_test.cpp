@@ -598,6 +598,11 @@ TEST_F(ScenarioTest, TheShippedSwarmScenarioIsTheLargestTeamOnFourHosts) {
   // AND each state goes to the peers as one multicast datagram, participants announce 1 s apart
   EXPECT_EQ(s.network.state_multicast, "239.255.0.1");
   EXPECT_DOUBLE_EQ(s.network.announcement_period_s, 1.0);
+  // AND discovery goes through a server on the referee's host (a drone checks one lease, the
+  // server's, and the launcher runs the loops real time: README, "Large swarms")
+  EXPECT_EQ(s.network.discovery, NetworkConfig::Discovery::kServer);
+  EXPECT_TRUE(s.hosts.front().discovery);
+  EXPECT_TRUE(s.hosts.front().referee);
 }
 
 TEST_F(ScenarioTest, TheShippedSixteenPursuerScenarioIsOneLoopbackHost) {

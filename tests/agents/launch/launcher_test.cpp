@@ -297,6 +297,16 @@ TEST(LauncherTest, ControlLoopsAreRealTimeUnlessTooManyDronesShareTheHost) {
   s.external = {0};
   EXPECT_EQ(LocalDrones(s), kMaxRealtimeDronesPerCore);
   EXPECT_EQ(ControlPriorityFor(s, -1, 1, true), -1);
+  // With a discovery server (a drone checks the server's lease alone): up to
+  // kMaxRealtimeDronesPerCoreWithServer a core, so swarm32 on 2 cores runs real time
+  s.external.clear();
+  s.network.discovery = NetworkConfig::Discovery::kServer;
+  s.mission.num_pursuers = kMaxPursuers;
+  EXPECT_EQ(ControlPriorityFor(s, -1, 2, true), -1);
+  EXPECT_EQ(ControlPriorityFor(s, 0, 2, true), 0);
+  s.mission.num_pursuers = kMaxRealtimeDronesPerCoreWithServer;  // + the evader, on one core
+  EXPECT_EQ(ControlPriorityFor(s, -1, 1, true), 0);
+  EXPECT_EQ(ControlPriorityFor(s, -1, 2, true), -1);
 }
 
 TEST(LauncherTest, AutoTickGroupsKeepACoreToItsMostPhases) {

@@ -182,19 +182,25 @@ std::filesystem::path PreparePki(const Scenario& scenario, const std::filesystem
                                  const std::filesystem::path& make_pki, CommandRunner* commands);
 
 /// Drones per core of this host above which sprr_launch runs the control loops normally
-/// scheduled. On 2 cores: 17 drones with SCHED_FIFO control loops missed 77-92 control ticks
-/// instead of 9,217. 32 drones (16 a core) in real time, at 3-4 % of a core each, miss far fewer
-/// than normally scheduled (0-1,940 in tick groups against 17,760-31,691), but in 1 of 25 such runs
-/// a drone aborted inside Fast DDS as the team shut down (PDP.cpp:1140, its participant-liveliness
-/// check on a participant being removed), as one did with an earlier build at 6 % a drone; none
-/// of the normally scheduled runs did. --control-priority 20 chooses the fewer misses (README,
-/// Large swarms).
+/// scheduled, with peer discovery (network.discovery: peers). On 2 cores: 17 drones with
+/// SCHED_FIFO control loops missed 77-92 control ticks instead of 9,217. 32 drones (16 a core)
+/// in real time, at 3-4 % of a core each, miss far fewer than normally scheduled (0-1,940 in tick
+/// groups against 17,760-31,691), but in 2 of 54 such runs a drone aborted inside Fast DDS as the
+/// team shut down (PDP.cpp:1140: a remote participant's lease check meeting that participant's
+/// removal), as one did with an earlier build at 6 % a drone. Every participant checks the lease
+/// of every other; real-time loops can hold the middleware's event thread inside that window.
 inline constexpr int kMaxRealtimeDronesPerCore = 10;
+/// The same limit with a discovery server (network.discovery: server): a client of the server
+/// checks the server's lease alone (its peers' liveliness comes through the server), so a drone
+/// has one such check to race a removal, not one per peer; 16 a core, the most measured: no abort
+/// in 38 such runs of 32 drones on 2 cores (README, Large swarms).
+inline constexpr int kMaxRealtimeDronesPerCoreWithServer = 16;
 /// The drones of `scenario` that run on this host (not the external ones).
 int LocalDrones(const Scenario& scenario);
 /// The --control-priority every drone of the scenario gets: `asked` if >= 0; else -1
 /// (sprr_agent's default) unless more than kMaxRealtimeDronesPerCore drones per core of `cores`
-/// share this host, then 0 (normally scheduled), said on stdout unless quiet.
+/// (kMaxRealtimeDronesPerCoreWithServer with a discovery server) share this host, then 0
+/// (normally scheduled), said on stdout unless quiet.
 int ControlPriorityFor(const Scenario& scenario, int asked, int cores, bool quiet);
 
 /// The tick phase (sprr_agent --tick-phase) of pinned drone `drone` of `num_drones`, drone k on
