@@ -160,11 +160,11 @@ std::string DiscoveryServerProfile(const Scenario& scenario);
 
 /// The processes of a run: the discovery server (network.discovery: server; fast-discovery-server
 /// from PATH with run_dir/kDiscoveryProfileFile, its output in run_dir/discovery.log), the referee,
-/// then drone 0..n (sprr_agent
-/// --id K --role ...), each with the scenario's start delay, its output in run_dir/drone_<K>.log,
-/// and a clock_offset fault as its --clock-offset-ms. With hosts, each command runs inside its
-/// host (hosts->ExecPrefix). With a PKI (a secured run), the referee and every drone get
-/// --pki: the PKI itself on one host, with hosts the bundle of its own host (PreparePki).
+/// then drone 0..n (sprr_agent --id K --role ...), each with the scenario's start delay, its
+/// output in run_dir/drone_<K>.log, and a clock_offset fault as its --clock-offset-ms. With
+/// hosts, each command runs inside its host (hosts->ExecPrefix). With a PKI (a secured run), the
+/// referee and every drone get --pki: the PKI itself on one host, with hosts the bundle of its
+/// own host (PreparePki).
 std::vector<Child> PlanChildren(const Scenario& scenario,
                                 const std::filesystem::path& scenario_file,
                                 const std::filesystem::path& bin_dir,
