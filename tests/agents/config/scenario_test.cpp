@@ -137,6 +137,8 @@ TEST_F(ScenarioTest, ExternalDronesAreListedAndWhatTheLauncherCannotDoToThemIsRe
             "team.external: lists every drone"},
            {team + "launch: {start_delay_s: {2: 5}}\n",
             "launch.start_delay_s.2: drone 2 is external"},
+           {team + "security: off\nnetwork: {discovery: server}\n",
+            "team.external: not with network.discovery: server"},
            {team + "launch: {faults: [{at_s: 3, drone: 2, action: kill}]}\n",
             "launch.faults[0].drone: drone 2 is external (team.external): the launcher has no "
             "process to fault"},
