@@ -228,6 +228,13 @@ std::string MissingTools(const Scenario& scenario) {
   return "this run needs " + Join(missing) + ", not found on PATH (deploy/install-deps.sh)";
 }
 
+/// Writes `text` to `path` (a file of the run folder); throws naming the file if it cannot.
+void WriteRunFile(const fs::path& path, const std::string& text) {
+  std::ofstream file(path);
+  file << text;
+  if (!file) throw std::runtime_error(path.string() + ": cannot write");
+}
+
 /// run_dir/hosts.json: each host's namespace, address, processes and the network settings its
 /// processes use (NetworkFor), for whoever reads the run later.
 void WriteHostsFile(const Scenario& scenario, const HostNetwork& hosts, const fs::path& run_dir) {
@@ -248,16 +255,7 @@ void WriteHostsFile(const Scenario& scenario, const HostNetwork& hosts, const fs
                     {"initial_peers", net.initial_peers}});
   }
   const nlohmann::json doc = {{"switch", hosts.SwitchNamespace()}, {"hosts", list}};
-  std::ofstream file(run_dir / "hosts.json");
-  file << doc.dump(2) << "\n";
-  if (!file) throw std::runtime_error((run_dir / "hosts.json").string() + ": cannot write");
-}
-
-void WriteDiscoveryProfile(const Scenario& scenario, const fs::path& run_dir) {
-  const fs::path path = run_dir / kDiscoveryProfileFile;
-  std::ofstream file(path);
-  file << DiscoveryServerProfile(scenario);
-  if (!file) throw std::runtime_error(path.string() + ": cannot write");
+  WriteRunFile(run_dir / "hosts.json", doc.dump(2) + "\n");
 }
 
 }  // namespace
@@ -922,10 +920,7 @@ void WriteExternalFile(const Scenario& scenario, const StartConfig& start,
                     {"peers", {{"wait_s", m.peer_wait_s}, {"lost_after_s", m.peer_lost_after_s}}},
                     {"team", team},
                     {"external", drones}};
-  const fs::path path = run_dir / kExternalFile;
-  std::ofstream file(path);
-  file << doc.dump(2) << "\n";
-  if (!file) throw std::runtime_error(path.string() + ": cannot write");
+  WriteRunFile(run_dir / kExternalFile, doc.dump(2) + "\n");
 }
 
 int LaunchRun(const LaunchArgs& args) {
@@ -1023,7 +1018,7 @@ int LaunchRun(const LaunchArgs& args) {
                   << hosts->SwitchNamespace() << " (run_dir/hosts.json)\n";
     }
     if (scenario.network.discovery == NetworkConfig::Discovery::kServer)
-      WriteDiscoveryProfile(scenario, run_dir);
+      WriteRunFile(run_dir / kDiscoveryProfileFile, DiscoveryServerProfile(scenario));
   } catch (const std::exception& e) {
     std::cerr << "sprr_launch: " << e.what() << "\n";
     if (!scenario.hosts.empty() && geteuid() != 0)
