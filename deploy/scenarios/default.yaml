@@ -87,9 +87,11 @@ network:
   discovery: peers            # peers (every participant announces itself to initial_peers) |
                               #   server (Fast DDS discovery server, fast-discovery-server; every
                               #   process its client; with hosts: one host runs discovery;
-                              #   security: off only, the server holds no keys)
+                              #   security: off only: Fast DDS 2.9's server cannot be
+                              #   secured, 2.10's can)
   discovery_server: 127.0.0.1 # server: its address without hosts: (with hosts, its host's)
-  discovery_port: 11811       # server: its UDP port, [1024, 65535]
+  discovery_port: auto        # server: its UDP port, [1024, 65535], or auto: 7402 + 250
+                              #   domain_id, the domain's own (two runs never share a server)
   state_multicast: ""         # "" = each state sample goes to every reader by unicast (N - 1
                               #   sends a sample) | an IPv4 multicast group, e.g. 239.255.0.1:
                               #   state readers also listen there (port 7401 + 250 domain_id) and

@@ -637,7 +637,13 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
       r.Fail("network.discovery_server",
              "must be an IPv4 address, got '" + Cut(net.discovery_server) + "'");
   }
-  net.discovery_port = r.Integer(n, p, "discovery_port", 1024, 65535, net.discovery_port);
+  if (Reader::Present(n, "discovery_port")) {
+    const YAML::Node port = n["discovery_port"];
+    if (port.IsScalar() && port.Scalar() == "auto")
+      net.discovery_port = NetworkConfig::kAutoDiscoveryPort;
+    else
+      net.discovery_port = static_cast<int>(r.Integer(port, "network.discovery_port", 1024, 65535));
+  }
   if (emptiable("state_multicast", &net.state_multicast)) {
     if (!net.state_multicast.empty() && !ValidIpv4Multicast(net.state_multicast))
       r.Fail("network.state_multicast",
@@ -959,12 +965,13 @@ Scenario ReadScenario(const std::string& path) {
     else
       r.Fail("security", "must be on or off, got '" + Cut(text) + "'");
   }
-  // fast-discovery-server holds no keys of the run's PKI: secured clients never discovered each
-  // other through it (no drone ready within peers.wait_s), so the pair is refused here.
+  // Fast DDS 2.9 has no secure discovery server (2.10 "enabled secure communications on Discovery
+  // Server", versions.md): secured clients never discovered each other through it (no drone
+  // ready within peers.wait_s), so the pair is refused here.
   if (s.security && s.network.discovery == NetworkConfig::Discovery::kServer)
     r.Fail("network.discovery",
-           "server discovery does not work with security: on (the discovery server holds no keys "
-           "of the run's PKI); set security: off, or network.discovery: peers");
+           "server discovery does not work with security: on (Fast DDS 2.9's discovery server "
+           "cannot be secured; 2.10 can); set security: off, or network.discovery: peers");
   CheckExternal(r, s);
   s.mission.world = s.world.bounds;
   return s;

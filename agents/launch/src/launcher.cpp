@@ -761,8 +761,8 @@ std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenar
     const std::optional<fs::path> program = FindOnPath(kDiscoveryServerBinary);
     server.argv = inside(kDiscoveryMember,
                          {program ? program->string() : kDiscoveryServerBinary, "-i", "0", "-l",
-                          own.discovery_server, "-p", std::to_string(own.discovery_port), "-x",
-                          (run_dir / kDiscoveryProfileFile).string()});
+                          own.discovery_server, "-p", std::to_string(own.DiscoveryPort(domain)),
+                          "-x", (run_dir / kDiscoveryProfileFile).string()});
     server.output_path = (run_dir / "discovery.log").string();
     children.push_back(server);
   }
@@ -823,6 +823,25 @@ fs::path PreparePki(const Scenario& scenario, const fs::path& given, const fs::p
   return pki;
 }
 
+namespace {
+
+/// `port` if some process of this host holds UDP port `port` (on any address), else nothing
+/// (also when a socket cannot be had to tell: the run will say if it hears strangers).
+std::optional<int> PortTaken(int port) {
+  const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return std::nullopt;
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_ANY);
+  const bool taken = bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)) != 0 &&
+                     errno == EADDRINUSE;
+  close(fd);
+  return taken ? std::optional<int>(port) : std::nullopt;
+}
+
+}  // namespace
+
 int FreshDomain() {
   const auto seconds = static_cast<std::uint64_t>(std::time(nullptr));
   const auto pid = static_cast<std::uint64_t>(getpid());
@@ -832,21 +851,13 @@ int FreshDomain() {
 std::optional<int> BusyDomainPort(int domain_id) {
   for (int pid = 0; pid < kPeerParticipantIds; ++pid) {
     for (int offset = 0; offset < 2; ++offset) {  // discovery, then user traffic
-      const int port = MetatrafficUnicastPort(domain_id, pid) + offset;
-      const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-      if (fd < 0) return std::nullopt;  // cannot tell; the run will say if it hears strangers
-      sockaddr_in address{};
-      address.sin_family = AF_INET;
-      address.sin_port = htons(static_cast<std::uint16_t>(port));
-      address.sin_addr.s_addr = htonl(INADDR_ANY);
-      const bool taken =
-          bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)) != 0 &&
-          errno == EADDRINUSE;
-      close(fd);
-      if (taken) return port;
+      if (const std::optional<int> port =
+              PortTaken(MetatrafficUnicastPort(domain_id, pid) + offset))
+        return port;
     }
   }
-  return std::nullopt;
+  // A discovery server of the domain (network.discovery_port: auto) holds this one.
+  return PortTaken(DiscoveryServerPort(domain_id));
 }
 
 int QuietDomain(int first, const std::function<std::optional<int>(int)>& busy_port) {

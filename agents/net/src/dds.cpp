@@ -621,7 +621,7 @@ dds::DomainParticipantQos DdsNode::Impl::ParticipantQos() const {
     remote.ReadguidPrefix(kDiscoveryServerGuidPrefix);
     rtps::Locator_t locator;
     rtps::IPLocator::setIPv4(locator, net.discovery_server);
-    locator.port = static_cast<std::uint32_t>(net.discovery_port);
+    locator.port = static_cast<std::uint32_t>(net.DiscoveryPort(options.domain_id));
     remote.metatrafficUnicastLocatorList.push_back(locator);
     discovery.m_DiscoveryServers.push_back(remote);
   } else {

@@ -94,6 +94,7 @@ TEST_F(ScenarioTest, DefaultFileLoadsWithTheDocumentedValues) {
   EXPECT_EQ(s.network.interface, "127.0.0.1");
   EXPECT_EQ(s.network.initial_peers, std::vector<std::string>{"127.0.0.1"});
   EXPECT_EQ(s.network.domain_id, -1);
+  EXPECT_EQ(s.network.DiscoveryPort(30), DiscoveryServerPort(30));  // auto: the domain's own
   EXPECT_DOUBLE_EQ(s.network.participant_lease_s, 2.0);
   EXPECT_DOUBLE_EQ(s.network.announcement_period_s, 0.25);
   EXPECT_DOUBLE_EQ(s.network.liveliness_lease_s, 0.5);
@@ -230,6 +231,9 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
        team + base + "network: {transport: tcp}\n",
        {"network.transport", "'tcp'", "udp, shm or builtin"}},
       {"bad domain", team + base + "network: {domain_id: 300}\n", {"network.domain_id", "300"}},
+      {"bad discovery port",
+       team + base + "network: {discovery_port: 80}\n",
+       {"network.discovery_port", "80"}},
       {"state multicast not a multicast group",
        team + base + "network: {state_multicast: 10.0.0.1}\n",
        {"network.state_multicast", "multicast address", "'10.0.0.1'"}},
@@ -452,7 +456,8 @@ TEST_F(ScenarioTest, LaunchScheduleIsRead) {
                                               "    - {at_s: 14, drone: 0, action: hang_planner}\n"
                                               "    - {at_s: 16, drone: 0, action: "
                                               "release_planner}\n"
-                                              "network: {domain_id: 7, initial_peers: []}\n"));
+                                              "network: {domain_id: 7, initial_peers: [], "
+                                              "discovery_port: 12000}\n"));
   // THEN the delays are per drone id and the faults keep their order
   EXPECT_EQ(s.launch.start_delay_s, (std::vector<double>{0.0, 0.0, 5.5}));
   ASSERT_EQ(s.launch.faults.size(), 4u);
@@ -465,6 +470,7 @@ TEST_F(ScenarioTest, LaunchScheduleIsRead) {
   EXPECT_EQ(s.launch.faults[1].drone, 1);
   EXPECT_EQ(s.network.domain_id, 7);
   EXPECT_TRUE(s.network.initial_peers.empty());
+  EXPECT_EQ(s.network.DiscoveryPort(7), 12000);
 }
 
 TEST_F(ScenarioTest, ItsMissionIsWhatEveryDroneFlies) {

@@ -90,18 +90,11 @@ fs::path FreshFolder(const std::string& name) {
   return base;
 }
 
-/// extra_yaml is appended to the scenario (e.g. "security: on"), extra_args to the launcher's
-/// command line. The test's folder is not emptied (it may hold the test's PKI).
-LaunchRun Launch(const std::string& name, int domain, const std::string& start_delays = "{}",
-                 const std::string& faults = "[]", double peer_wait_s = 20.0, int pursuers = 4,
-                 int t_limit_s = 120, const std::string& extra_yaml = "",
-                 const std::vector<std::string>& extra_args = {}) {
+/// Runs sprr_launch on a scenario file (with extra_args), in a run folder beside it.
+LaunchRun LaunchScenario(const fs::path& scenario, int domain,
+                         const std::vector<std::string>& extra_args = {}) {
   LaunchRun run;
-  const fs::path base = fs::path(::testing::TempDir()) / ("sprr_launch_" + name);
-  fs::create_directories(base);
-  const fs::path scenario =
-      WriteScenario(base, start_delays, faults, peer_wait_s, pursuers, t_limit_s, extra_yaml);
-  run.dir = base / "run";
+  run.dir = scenario.parent_path() / "run";
   fs::remove_all(run.dir);
   std::vector<std::string> args = {(BinDir() / "sprr_launch").string(),
                                    scenario.string(),
@@ -110,10 +103,23 @@ LaunchRun Launch(const std::string& name, int domain, const std::string& start_d
                                    "--domain",
                                    std::to_string(domain)};
   args.insert(args.end(), extra_args.begin(), extra_args.end());
-  run.exit_code = RunCommand(args, base / "launch.log");
+  run.exit_code = RunCommand(args, scenario.parent_path() / "launch.log");
   const fs::path summary = run.dir / "summary.json";
   if (fs::exists(summary)) run.summary = nlohmann::json::parse(ReadFile(summary), nullptr, false);
   return run;
+}
+
+/// extra_yaml is appended to the scenario (e.g. "security: on"), extra_args to the launcher's
+/// command line. The test's folder is not emptied (it may hold the test's PKI).
+LaunchRun Launch(const std::string& name, int domain, const std::string& start_delays = "{}",
+                 const std::string& faults = "[]", double peer_wait_s = 20.0, int pursuers = 4,
+                 int t_limit_s = 120, const std::string& extra_yaml = "",
+                 const std::vector<std::string>& extra_args = {}) {
+  const fs::path base = fs::path(::testing::TempDir()) / ("sprr_launch_" + name);
+  fs::create_directories(base);
+  return LaunchScenario(
+      WriteScenario(base, start_delays, faults, peer_wait_s, pursuers, t_limit_s, extra_yaml),
+      domain, extra_args);
 }
 
 /// sprr_rogue processes of one test, each with its own log in the test's folder; ended with
@@ -258,6 +264,39 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
                                  AutoTickGroup(5, static_cast<int>(cpus.size()))),
                   1e-6)
           << id;
+    }
+  }
+}
+
+TEST(LaunchTest, TwoRunsThroughDiscoveryServersOnOneHostNeverHearEachOther) {
+  // GIVEN two runs of the default scenario at once on this host, each discovering through its
+  // own discovery server, in its own domain (a server relays clients of any domain: when both
+  // servers had one port, the second could not bind and both runs' drones met at the first,
+  // rejecting about 6,400 samples each from the other run's namesakes)
+  const auto scenario = [](const std::string& name) {
+    const fs::path path = WriteScenario(FreshFolder(name), "{}", "[]", 20.0, 4, 120,
+                                        "security: off\n");  // a 2.9 server: no security
+    const std::string text = std::regex_replace(ReadFile(path), std::regex("\n  discovery: peers "),
+                                                "\n  discovery: server ");
+    std::ofstream(path) << text;
+    return path;
+  };
+  const fs::path first_scenario = scenario("server_a");
+  const fs::path second_scenario = scenario("server_b");
+  LaunchRun first;
+  std::thread other([&] { first = LaunchScenario(first_scenario, 227); });
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  const LaunchRun second = LaunchScenario(second_scenario, 228);
+  other.join();
+  // THEN both capture safely with their servers alive to the end, and no drone of either run
+  // had a sample to reject (its own report): nobody heard the other run
+  for (const LaunchRun* run : {static_cast<const LaunchRun*>(&first), &second}) {
+    EXPECT_EQ(run->exit_code, 0) << run->dir;
+    ExpectSafeCapture(*run);
+    for (int id = 0; id < 5; ++id) {
+      const nlohmann::json report =
+          nlohmann::json::parse(ReadFile(run->dir / DroneReportFile(id)), nullptr, false);
+      EXPECT_EQ(report.value("rejected_messages", -1), 0) << run->dir << " drone " << id;
     }
   }
 }

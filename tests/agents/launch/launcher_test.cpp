@@ -494,9 +494,13 @@ TEST(LauncherTest, TheDiscoveryServerStartsFirstAndStopsLastAsAService) {
   EXPECT_TRUE(children[0].service);
   EXPECT_EQ(children[0].name, "discovery");
   EXPECT_NE(fs::path(children[0].argv[0]).filename(), "");
-  EXPECT_EQ(std::vector<std::string>(children[0].argv.begin() + 1, children[0].argv.end()),
-            (std::vector<std::string>{"-i", "0", "-l", "127.0.0.1", "-p", "11811", "-x",
-                                      "/run/discovery.xml"}));
+  EXPECT_EQ(
+      std::vector<std::string>(children[0].argv.begin() + 1, children[0].argv.end()),
+      (std::vector<std::string>{"-i", "0", "-l", "127.0.0.1", "-p",
+                                std::to_string(7400 + 250 * 7 + 2), "-x", "/run/discovery.xml"}));
+  // AND the port is the domain's own unless the scenario names one
+  s.network.discovery_port = 11811;
+  EXPECT_EQ(PlanChildren(s, "/s.yaml", "/bin", "/run", 7, true)[0].argv[6], "11811");
   // WHEN it runs with the others, which all end at 2 s (the server ends on SIGINT)
   LaunchFixture f;
   f.scenario.launch.faults.clear();
@@ -670,6 +674,12 @@ TEST(ExternalLaunchTest, AChosenDomainIsOneNobodyOnThisHostUses) {
   EXPECT_EQ(BusyDomainPort(domain), MetatrafficUnicastPort(domain, 3) + 1);
   close(fd);
   EXPECT_EQ(BusyDomainPort(domain), std::nullopt);
+  // AND so does the domain's discovery server (two server runs on one host met at one server)
+  const int server = socket(AF_INET, SOCK_DGRAM, 0);
+  address.sin_port = htons(static_cast<std::uint16_t>(DiscoveryServerPort(domain)));
+  ASSERT_EQ(bind(server, reinterpret_cast<const sockaddr*>(&address), sizeof(address)), 0);
+  EXPECT_EQ(BusyDomainPort(domain), DiscoveryServerPort(domain));
+  close(server);
 }
 
 }  // namespace

@@ -34,6 +34,12 @@ class ScenarioError : public std::runtime_error {
 inline constexpr int kMaxDomainId = 232;
 /// The RTPS user multicast port of a domain (port base 7400, domain gain 250, offset d2 = 1).
 inline constexpr int UserMulticastPort(int domain_id) { return 7400 + 250 * domain_id + 1; }
+/// The discovery server's UDP port of a domain when network.discovery_port is auto: offset 2,
+/// between the user multicast port (d2 = 1) and the first unicast one (d1 = 10), a port the
+/// default mapping gives no participant of any domain. So each domain has its own server (two
+/// runs on one host never share one: Fast DDS 2.9's server relays clients of any domain to each
+/// other), and a domain whose server port is taken is busy (the launcher's fresh domain).
+inline constexpr int DiscoveryServerPort(int domain_id) { return 7400 + 250 * domain_id + 2; }
 
 /// The most pursuers a scenario may have (team.pursuers): 32 drones in all with the evader.
 inline constexpr int kMaxPursuers = 31;
@@ -82,7 +88,14 @@ struct NetworkConfig {
   Discovery discovery = Discovery::kPeers;
   /// kServer: the server's address (with hosts, the address of the host that runs it).
   std::string discovery_server = "127.0.0.1";
-  int discovery_port = 11811;
+  /// kServer: the server's UDP port; kAutoDiscoveryPort = DiscoveryServerPort(domain id).
+  int discovery_port = kAutoDiscoveryPort;
+  static constexpr int kAutoDiscoveryPort = 0;
+  /// The server's port in domain_id (the run's domain, which may be the launcher's choice).
+  int DiscoveryPort(int run_domain_id) const {
+    return discovery_port == kAutoDiscoveryPort ? DiscoveryServerPort(run_domain_id)
+                                                : discovery_port;
+  }
 };
 
 /// Where a process of a multi-host run runs: one simulated host (sprr_launch gives it a network

@@ -266,9 +266,9 @@ int LaunchRun(const LaunchArgs& args);
 int FreshDomain();
 
 /// A port of domain_id's participants (the well-known unicast ports of participant ids
-/// 0..kPeerParticipantIds-1, discovery and user traffic) that some process on this host has
-/// bound already, or nothing: the domain is quiet. A participant of another run, a rogue or a
-/// forgotten test holds one as long as it lives.
+/// 0..kPeerParticipantIds-1, discovery and user traffic, and the domain's discovery server
+/// port) that some process on this host has bound already, or nothing: the domain is quiet. A
+/// participant of another run, a rogue or a forgotten test holds one as long as it lives.
 std::optional<int> BusyDomainPort(int domain_id);
 
 /// The first domain from `first` on (wrapping within FreshDomain's range) for which busy_port
