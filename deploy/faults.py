@@ -87,8 +87,8 @@ CASES = {
                          "refused", False),
     "clock_minus_100ms": ({"faults": [fault(0, "clock_offset", drone=3, offset_ms=-100)]},
                           "refused", False),
-    # Security off: the discovery server holds no keys of the run's PKI (the scenario loader
-    # refuses server discovery with security on).
+    # Security off: Fast DDS 2.9's discovery server cannot be secured (2.10 can; the scenario
+    # loader refuses server discovery with security on).
     "discovery_server": ({"network": {"discovery": "server"}, "hosts": WITH_SERVER,
                           "security": "off"}, "capture", False),
     "discovery_server_beside_referee": ({"network": {"discovery": "server"},

@@ -12,8 +12,8 @@
 # Fast DDS 2.9 aborted in 2 of 54 real-time runs when such a check met a peer's removal as the
 # team shut down), so the control loops run real time (README, "Large swarms").
 # The referee waits up to 60 s for the team.
-# Security is off: the discovery server holds no keys of the run's PKI (the loader refuses server
-# discovery with security on), and on a 2-core machine carrying all 33 processes, 33 secured
+# Security is off: Fast DDS 2.9's discovery server cannot be secured (2.10 can; the loader refuses
+# server discovery with security on), and on a 2-core machine carrying all 33 processes, 33 secured
 # participants did not finish authenticating each other pairwise within that wait (README,
 # "Large swarms"); with a computer per drone, or fewer drones per machine, set it on with
 # network.discovery: peers.
