@@ -94,6 +94,11 @@ CASES = {
     "discovery_server_beside_referee": ({"network": {"discovery": "server"},
                                          "hosts": SERVER_BESIDE_REFEREE, "security": "off"},
                                         "capture", True),
+    # The server gone once the team has met: nobody needs it any more, nobody may lose a peer.
+    "discovery_server_killed": ({"network": {"discovery": "server"}, "hosts": WITH_SERVER,
+                                 "security": "off",
+                                 "faults": [fault(8, "kill", process="discovery")]},
+                                "capture", False),
     "five_hosts": ({"hosts": FIVE_HOSTS}, "capture", False),
     # States as one multicast datagram to the group (network.state_multicast, as the swarms
     # run): the partition must cut the group's traffic as it cuts unicast, and loss thin it.
@@ -155,7 +160,7 @@ def notice(summary):
 def stalls(run_dir, case):
     """Drones whose own loop fell behind the mission clock ("resumed" in their report) though
     nobody froze them: a control loop must never wait for the network."""
-    frozen = {f["drone"] for f in CASES[case][0].get("faults", []) if f["action"] == "stop"}
+    frozen = {f.get("drone") for f in CASES[case][0].get("faults", []) if f["action"] == "stop"}
     out = []
     for name in sorted(os.listdir(run_dir)):
         if not (name.startswith("drone_") and name.endswith(".json")):
@@ -236,6 +241,8 @@ def unnoticed(case, summary):
     why = []
     for f in summary.get("faults", []):
         start = at.get(f["action"])
+        if f.get("process") is not None:
+            continue  # a server is not in sight: lost_after_server says what it cost
         if f["action"] not in NOTICED or (None not in (ended, start) and ended < start + 1.0):
             continue
         noticers = {int(k) for k, v in (f.get("noticed_by") or {}).items() if v is not None}
@@ -250,6 +257,30 @@ def unnoticed(case, summary):
     return why
 
 
+def lost_after_server(run_dir, summary):
+    """Peers a drone logged lost (its own report) after the discovery server's fault, as
+    reasons: drones that have met keep talking without the server."""
+    why = []
+    for f in summary.get("faults", []):
+        if f.get("process") != "discovery":
+            continue
+        for name in sorted(os.listdir(run_dir)):
+            if not (name.startswith("drone_") and name.endswith(".json")):
+                continue
+            try:
+                with open(os.path.join(run_dir, name)) as r:
+                    events = json.load(r).get("peer_events", [])
+            except (OSError, ValueError):
+                why.append("%s unreadable" % name)
+                continue
+            lost = sorted({e["id"] for e in events if e.get("kind") == "peer_lost" and
+                           e.get("wall_ns", 0) >= f["wall_ns"]})
+            if lost:
+                why.append("%s lost peers %s after the server's %s" % (name[:-5], lost,
+                                                                      f["action"]))
+    return why
+
+
 def judge(case, summary, offline, code, stalled, run_dir=None):
     """(ok, why) against the case's expectation."""
     expect = CASES[case][1]
@@ -260,8 +291,10 @@ def judge(case, summary, offline, code, stalled, run_dir=None):
     if not offline["separation_ok"] or not offline["clearance_ok"]:
         why.append("breach in the drones' logs")
     allowed = {"clean"}
-    if case == "kill_pursuer":
+    if any(f["action"] == "kill" for f in CASES[case][0].get("faults", [])):
         allowed.add("fault_killed")
+    if run_dir and os.path.isdir(run_dir):
+        why += lost_after_server(run_dir, summary)
     if expect == "refused":
         allowed.add("refused")
         if ends.get("drone_3") != "refused":

@@ -134,6 +134,8 @@ launch:
                               #          clock_offset (the drone's clock runs offset_ms off from its
                               #          start, [-10000, 10000] ms, at_s 0: an unsynchronised host;
                               #          beyond 50 ms it refuses to fly and exits 4)
+                              #   process discovery instead of drone: the discovery server
+                              #          (network.discovery: server), kill | stop | resume
                               # Network faults (need hosts:) {at_s, until_s, hosts, action}:
                               #   until_s undone then, (at_s, 3600] s; hosts: names of hosts:
                               #   action cut (each host's link down) | partition (the hosts named

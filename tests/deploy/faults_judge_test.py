@@ -1,8 +1,11 @@
 #!/usr/bin/env python3
 """deploy/faults.py's rule that a fault must have acted: the drones' notices of it, as
 summary.json records them (faults[].noticed_by, drones_on_hosts), judged without running."""
+import json
 import os
+import shutil
 import sys
+import tempfile
 import unittest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "deploy"))
@@ -51,6 +54,38 @@ class UnnoticedTest(unittest.TestCase):
                               {"action": "loss", "drone": None, "drones_on_hosts": [0, 3],
                                "noticed_by": {}}]}
         self.assertEqual(faults.unnoticed("loss_20", summary), [])
+
+
+class ServerFaultTest(unittest.TestCase):
+    """A killed discovery server: nobody is to notice it, nobody may lose a peer after it, as
+    each drone's own report says."""
+
+    def setUp(self):
+        self.dir = tempfile.mkdtemp()
+        self.summary = {"capture_time_s": 25.0,
+                        "faults": [{"action": "kill", "drone": None, "process": "discovery",
+                                    "wall_ns": 1000, "noticed_by": {}}]}
+
+    def tearDown(self):
+        shutil.rmtree(self.dir)
+
+    def report(self, drone, events):
+        with open(os.path.join(self.dir, "drone_%d.json" % drone), "w") as f:
+            json.dump({"id": drone, "peer_events": events}, f)
+
+    def test_no_notice_is_asked_of_anybody(self):
+        self.assertEqual(faults.unnoticed("discovery_server_killed", self.summary), [])
+
+    def test_a_peer_lost_after_the_kill_is_named_and_one_before_it_is_not(self):
+        self.report(0, [{"kind": "peer_lost", "id": 3, "wall_ns": 500},
+                        {"kind": "peer_joined", "id": 2, "wall_ns": 1500}])
+        self.report(1, [{"kind": "peer_lost", "id": 4, "wall_ns": 2000}])
+        self.assertEqual(faults.lost_after_server(self.dir, self.summary),
+                         ["drone_1 lost peers [4] after the server's kill"])
+
+    def test_a_team_that_flew_on_passes(self):
+        self.report(0, [{"kind": "peer_lost", "id": 3, "wall_ns": 999}])
+        self.assertEqual(faults.lost_after_server(self.dir, self.summary), [])
 
 
 if __name__ == "__main__":

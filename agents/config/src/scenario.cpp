@@ -802,7 +802,8 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
     const YAML::Node f = faults[i];
     if (!f.IsMap())
       r.Fail(prefix, "must be a map {at_s, drone, action} or {at_s, until_s, hosts, action}");
-    r.CheckKeys(f, prefix, {"at_s", "drone", "action", "offset_ms", "until_s", "hosts", "percent"});
+    r.CheckKeys(f, prefix,
+                {"at_s", "drone", "process", "action", "offset_ms", "until_s", "hosts", "percent"});
     for (const char* key : {"at_s", "action"}) {
       if (!Reader::Present(f, key)) r.Fail(Join(prefix, key), "missing required key");
     }
@@ -831,7 +832,11 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
     const bool network = event.IsNetwork();
     const bool offset = event.action == FaultEvent::Action::kClockOffset;
     const bool loss = event.action == FaultEvent::Action::kLoss;
-    const std::vector<std::pair<const char*, bool>> takes = {{"drone", !network},
+    // A process fault names a drone, or (kill, stop, resume) the discovery server instead.
+    const bool server_fault = Reader::Present(f, "process");
+    if (server_fault && Reader::Present(f, "drone"))
+      r.Fail(Join(prefix, "process"), "a fault names a drone or a process, not both");
+    const std::vector<std::pair<const char*, bool>> takes = {{"drone", !network && !server_fault},
                                                              {"offset_ms", offset},
                                                              {"until_s", network},
                                                              {"hosts", network},
@@ -841,7 +846,21 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
       r.Fail(Join(prefix, key), needed ? std::string("missing required key for action ") + action
                                        : std::string("does not apply to action ") + action);
     }
-    if (!network) event.drone = DroneId(r, f["drone"], Join(prefix, "drone"), *s);
+    if (server_fault) {
+      const std::string key = Join(prefix, "process");
+      const std::string process = r.String(f["process"], key);
+      if (process != "discovery")
+        r.Fail(key, "unknown process '" + Cut(process) +
+                        "' (expected discovery, the discovery server; a drone is drone: ID)");
+      if (event.action != FaultEvent::Action::kKill && event.action != FaultEvent::Action::kStop &&
+          event.action != FaultEvent::Action::kResume)
+        r.Fail(key, "the discovery server takes kill, stop or resume, not " + action);
+      if (s->network.discovery != NetworkConfig::Discovery::kServer)
+        r.Fail(key, "this run has no discovery server (network.discovery: peers)");
+      event.drone = kDiscoveryMember;
+    } else if (!network) {
+      event.drone = DroneId(r, f["drone"], Join(prefix, "drone"), *s);
+    }
     if (offset) {
       event.offset_ms = r.Number(f["offset_ms"], Join(prefix, "offset_ms"),
                                  Range{-kMaxClockOffsetMs, kMaxClockOffsetMs, "ms"});

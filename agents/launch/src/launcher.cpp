@@ -586,6 +586,7 @@ bool Launcher::StopServices(double t) {
     live = true;
     if (c.stopped_at_end) continue;
     processes_->Signal(c.pid, SIGINT);
+    if (c.stopped_by_fault) processes_->Signal(c.pid, SIGCONT);  // a frozen one hears it
     c.stopped_at_end = true;
     log_->Write("stop_service", -1, c.name + " SIGINT: every other process has ended");
     services_kill_at_s_ = t + kTermToKillS;
@@ -633,10 +634,14 @@ void Launcher::ApplyDueFaults(double t) {
     const FaultEvent& f = due.fault;
     const std::string kind = std::string("fault_") + ToString(f.action);
     Child* target = nullptr;
+    const bool server = f.drone == kDiscoveryMember;
     for (Child& c : children_)
-      if (c.drone == f.drone) target = &c;
+      if (server ? c.service && c.name == MemberName(kDiscoveryMember) : c.drone == f.drone)
+        target = &c;
     if (target == nullptr || !target->Live()) {
-      log_->Write(kind, f.drone, "skipped: the drone is not running");
+      log_->Write(kind, f.drone,
+                  server ? "skipped: the discovery server is not running"
+                         : "skipped: the drone is not running");
       continue;
     }
     const int sig = FaultSignal(f.action);
@@ -683,7 +688,7 @@ void Launcher::ApplyNetworkFault(const Scheduled& due, double t) {
   Say("fault: " + detail);
   FaultRecord record;
   record.wall_ns = wall_ns;
-  record.drone = -1;
+  record.drone = FaultRecord::kNetworkFault;
   record.action = std::string(ToString(f.action)) + (due.undo ? "_end" : "");
   record.hosts = f.hosts;
   record.side = DronesOnHosts(scenario_, f.hosts);
@@ -756,7 +761,7 @@ std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenar
   if (net.discovery == NetworkConfig::Discovery::kServer) {
     const NetworkConfig own = NetworkFor(scenario, kDiscoveryMember);
     Child server;
-    server.name = "discovery";
+    server.name = MemberName(kDiscoveryMember);
     server.service = true;
     const std::optional<fs::path> program = FindOnPath(kDiscoveryServerBinary);
     server.argv = inside(kDiscoveryMember,

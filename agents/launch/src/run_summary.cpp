@@ -508,8 +508,9 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
     const std::string kind = f.action == "resume" || f.undo ? "peer_regained" : "peer_lost";
     json noticed = json::object();
     json unnoticed = json::object();
-    // A hung planner is the drone's own trouble: it stays in sight, nobody is to notice.
-    const bool seen = f.action != "hang_planner" && f.action != "release_planner";
+    // A hung planner is the drone's own trouble: it stays in sight, nobody is to notice; nor is
+    // a discovery server in sight (drones that have met need it no more).
+    const bool seen = f.action != "hang_planner" && f.action != "release_planner" && !f.server();
     for (int k = 0; seen && k < num_drones; ++k) {
       if (k == f.drone || !has_report[static_cast<std::size_t>(k)]) continue;
       const DroneReport& report = reports[static_cast<std::size_t>(k)];
@@ -518,10 +519,23 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
         unnoticed[std::to_string(k)] = NoNoticeReason(report, f, kind);
     }
     json entry = {{"wall_ns", f.wall_ns},
-                  {"drone", f.network() ? json(nullptr) : json(f.drone)},
+                  {"drone", f.network() || f.server() ? json(nullptr) : json(f.drone)},
                   {"action", f.action},
                   {"noticed_by", noticed},
                   {"not_noticed_because", unnoticed}};
+    if (f.server()) {
+      // Each drone's own word on what it lost afterwards: the peers it logged lost.
+      entry["process"] = MemberName(kDiscoveryMember);
+      json lost = json::object();
+      for (int k = 0; k < num_drones; ++k) {
+        if (!has_report[static_cast<std::size_t>(k)]) continue;
+        json ids = json::array();
+        for (const PeerEventRecord& e : reports[static_cast<std::size_t>(k)].peer_events)
+          if (e.kind == "peer_lost" && e.wall_ns >= f.wall_ns) ids.push_back(e.id);
+        lost[std::to_string(k)] = ids;
+      }
+      entry["peers_lost_after"] = lost;
+    }
     if (f.network()) {
       entry["hosts"] = f.hosts;
       entry["drones_on_hosts"] = f.side;

@@ -327,6 +327,20 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
        team + base + "hosts: [{name: a, runs: [referee, 0, 1, 2]}]\n" +
            "launch: {faults: [{at_s: 5, until_s: 8, hosts: [a], drone: 1, action: cut}]}\n",
        {"launch.faults[0].drone", "does not apply to action cut"}},
+      {"a fault of a process there is not",
+       team + base + "launch: {faults: [{at_s: 5, process: referee, action: kill}]}\n",
+       {"launch.faults[0].process", "'referee'", "expected discovery"}},
+      {"a fault of a discovery server the run has not",
+       team + base + "launch: {faults: [{at_s: 5, process: discovery, action: kill}]}\n",
+       {"launch.faults[0].process", "no discovery server"}},
+      {"a discovery server with a planner to hang",
+       team + base + "security: off\nnetwork: {discovery: server}\n" +
+           "launch: {faults: [{at_s: 5, process: discovery, action: hang_planner}]}\n",
+       {"launch.faults[0].process", "kill, stop or resume, not hang_planner"}},
+      {"a fault of a drone and the server at once",
+       team + base + "security: off\nnetwork: {discovery: server}\n" +
+           "launch: {faults: [{at_s: 5, drone: 1, process: discovery, action: kill}]}\n",
+       {"launch.faults[0].process", "a drone or a process, not both"}},
   };
   for (const BadCase& c : cases) {
     SCOPED_TRACE(c.what);
@@ -471,6 +485,15 @@ TEST_F(ScenarioTest, LaunchScheduleIsRead) {
   EXPECT_EQ(s.network.domain_id, 7);
   EXPECT_TRUE(s.network.initial_peers.empty());
   EXPECT_EQ(s.network.DiscoveryPort(7), 12000);
+  // AND a run with a discovery server may fault it: process: discovery
+  const Scenario served =
+      LoadScenario(Write("served.yaml",
+                         "team: {pursuers: 2}\nworld: {map: {seed: 1}}\nsecurity: off\n"
+                         "network: {discovery: server}\n"
+                         "launch: {faults: [{at_s: 8, process: discovery, action: kill}]}\n"));
+  ASSERT_EQ(served.launch.faults.size(), 1u);
+  EXPECT_EQ(served.launch.faults[0].drone, kDiscoveryMember);
+  EXPECT_EQ(served.launch.faults[0].action, FaultEvent::Action::kKill);
 }
 
 TEST_F(ScenarioTest, ItsMissionIsWhatEveryDroneFlies) {

@@ -483,6 +483,34 @@ TEST(LauncherTest, TheDiscoveryServersProfileKeepsItToItsHostsAddress) {
   EXPECT_EQ(DiscoveryServerProfile(s).find("interfaceWhiteList"), std::string::npos);
 }
 
+/// Runs a server-discovery team (the server a service that ends on SIGINT; the others end at
+/// 2 s) with these faults; returns the fixture to look at.
+std::unique_ptr<LaunchFixture> RunWithServerFaults(const std::vector<FaultEvent>& faults) {
+  auto f = std::make_unique<LaunchFixture>();
+  f->scenario.launch.faults = faults;
+  f->launcher = std::make_unique<Launcher>(f->scenario, f->dir, true, &f->processes, &f->clock,
+                                           [] { return 0; });
+  Scenario planned;
+  planned.mission.num_pursuers = 1;
+  planned.launch.start_delay_s = {0.0, 0.0};
+  planned.network.discovery = NetworkConfig::Discovery::kServer;
+  Child server = PlanChildren(planned, "/s.yaml", "/bin", "/run", 7, true).front();
+  server.argv = {"discovery"};
+  f->launcher->Add(server);
+  f->launcher->Add({"referee", -1, {"referee"}, "", 0.0});
+  for (int k = 0; k < f->scenario.num_drones(); ++k)
+    f->launcher->Add({DroneName(k), k, {DroneName(k)}, "", 0.0});
+  LaunchFixture* raw = f.get();
+  raw->clock.on_advance = [raw](std::int64_t now) {
+    if (raw->Pid("discovery") > 0) raw->processes.exits_on_int[raw->Pid("discovery")] = true;
+    if (now < kT0_ns + 2 * kNsPerS) return;
+    for (const char* p : {"referee", "drone_0", "drone_1", "drone_2"})
+      if (raw->Pid(p) > 0) raw->processes.End(raw->Pid(p), 0);
+  };
+  f->launcher->Run();
+  return f;
+}
+
 TEST(LauncherTest, TheDiscoveryServerStartsFirstAndStopsLastAsAService) {
   // GIVEN server discovery: the plan starts with the server, listening on its address
   Scenario s;
@@ -502,23 +530,8 @@ TEST(LauncherTest, TheDiscoveryServerStartsFirstAndStopsLastAsAService) {
   s.network.discovery_port = 11811;
   EXPECT_EQ(PlanChildren(s, "/s.yaml", "/bin", "/run", 7, true)[0].argv[6], "11811");
   // WHEN it runs with the others, which all end at 2 s (the server ends on SIGINT)
-  LaunchFixture f;
-  f.scenario.launch.faults.clear();
-  f.launcher =
-      std::make_unique<Launcher>(f.scenario, f.dir, true, &f.processes, &f.clock, [] { return 0; });
-  Child server = children[0];
-  server.argv = {"discovery"};
-  f.launcher->Add(server);
-  f.launcher->Add({"referee", -1, {"referee"}, "", 0.0});
-  for (int k = 0; k < f.scenario.num_drones(); ++k)
-    f.launcher->Add({DroneName(k), k, {DroneName(k)}, "", 0.0});
-  f.clock.on_advance = [&](std::int64_t now) {
-    if (f.Pid("discovery") > 0) f.processes.exits_on_int[f.Pid("discovery")] = true;
-    if (now < kT0_ns + 2 * kNsPerS) return;
-    for (const char* p : {"referee", "drone_0", "drone_1", "drone_2"})
-      if (f.Pid(p) > 0) f.processes.End(f.Pid(p), 0);
-  };
-  f.launcher->Run();
+  const auto run = RunWithServerFaults({});
+  const LaunchFixture& f = *run;
   // THEN it was spawned first and got SIGINT only once everything else had ended, and its
   // end counts as clean
   ASSERT_FALSE(f.processes.spawned.empty());
@@ -526,6 +539,34 @@ TEST(LauncherTest, TheDiscoveryServerStartsFirstAndStopsLastAsAService) {
   EXPECT_EQ(f.SignalsTo("discovery"), (std::vector<int>{SIGINT}));
   for (const ProcessOutcome& o : f.launcher->Outcomes()) {
     EXPECT_EQ(EndingOf(o), Ending::kClean) << o.name;
+  }
+}
+
+TEST(LauncherTest, TheDiscoveryServerCanBeFaultedAndItsScheduledKillIsNoCrash) {
+  // GIVEN launch.faults stopping the server at 0.5 s, resuming it at 1 s, killing it at 1.5 s
+  using A = FaultEvent::Action;
+  const auto f = RunWithServerFaults({{0.5, kDiscoveryMember, A::kStop},
+                                      {1.0, kDiscoveryMember, A::kResume},
+                                      {1.5, kDiscoveryMember, A::kKill}});
+  // THEN the server got those signals and no other, each recorded as the server's
+  EXPECT_EQ(f->SignalsTo("discovery"), (std::vector<int>{SIGSTOP, SIGCONT, SIGKILL}));
+  ASSERT_EQ(f->launcher->Faults().size(), 3u);
+  for (const FaultRecord& r : f->launcher->Faults()) {
+    EXPECT_TRUE(r.server()) << r.action;
+    EXPECT_FALSE(r.network()) << r.action;
+  }
+  // AND its end is the fault's, no crash; the drones' ends stay clean
+  for (const ProcessOutcome& o : f->launcher->Outcomes()) {
+    EXPECT_FALSE(IsCrash(o)) << o.name;
+    EXPECT_EQ(EndingOf(o), o.name == "discovery" ? Ending::kFaultKilled : Ending::kClean) << o.name;
+  }
+  // AND a server frozen to the end is woken to hear the launcher's SIGINT, and ends clean
+  const auto frozen = RunWithServerFaults({{0.5, kDiscoveryMember, A::kStop}});
+  EXPECT_EQ(frozen->SignalsTo("discovery"), (std::vector<int>{SIGSTOP, SIGINT, SIGCONT}));
+  for (const ProcessOutcome& o : frozen->launcher->Outcomes()) {
+    if (o.name == "discovery") {
+      EXPECT_EQ(EndingOf(o), Ending::kClean);
+    }
   }
 }
 

@@ -401,7 +401,7 @@ TEST_F(RunSummaryTest, ANetworkFaultIsNoticedThroughTheDronesAcrossIt) {
   // 200 ms after it: a loss that is not across the partition)
   FaultRecord partition;
   partition.wall_ns = kFaultWallNs;
-  partition.drone = -1;
+  partition.drone = FaultRecord::kNetworkFault;
   partition.action = "partition";
   partition.hosts = {"far"};
   partition.side = {2};
@@ -416,6 +416,21 @@ TEST_F(RunSummaryTest, ANetworkFaultIsNoticedThroughTheDronesAcrossIt) {
   EXPECT_EQ(fault["drones_on_hosts"], json::array({2}));
   EXPECT_NEAR(fault["noticed_by"]["0"].get<double>(), 0.7, 1e-9);
   EXPECT_NEAR(fault["noticed_by"]["1"].get<double>(), 1.25, 1e-9);
+}
+
+TEST_F(RunSummaryTest, AServerFaultListsThePeersEachDroneLostAfterItAndNoNotice) {
+  // GIVEN the discovery server killed at F (drones 0 and 1 logged losses after it)
+  faults_ = {{kFaultWallNs, kDiscoveryMember, "kill"}};
+  Write();
+  const json fault = ReadSummary(dir_.path())["faults"][0];
+  // THEN it is the server's, nobody is to notice it, and each drone's losses after it are
+  // listed from its own report (drone 2 wrote none)
+  EXPECT_TRUE(fault["drone"].is_null());
+  EXPECT_EQ(fault["process"], "discovery");
+  EXPECT_TRUE(fault["noticed_by"].empty());
+  EXPECT_EQ(fault["peers_lost_after"]["0"], json::array({1, 2}));
+  EXPECT_EQ(fault["peers_lost_after"]["1"], json::array({2}));
+  EXPECT_FALSE(fault["peers_lost_after"].contains("2"));
 }
 
 TEST_F(RunSummaryTest, AbsentAndCutOffFilesAreListed) {

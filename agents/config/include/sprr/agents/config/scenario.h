@@ -133,7 +133,8 @@ struct FaultEvent {
     kLoss,       ///< each host of hosts drops percent % of what it receives (nftables)
   };
   double at_s = 0.0;  ///< seconds after the launcher started the drones
-  int drone = 0;      ///< process faults only
+  /// Process faults: the drone, or kDiscoveryMember (process: discovery; kill, stop, resume).
+  int drone = 0;
   Action action = Action::kKill;
   double offset_ms = 0.0;               ///< kClockOffset only
   double until_s = 0.0;                 ///< network faults: undone at this time (> at_s)
