@@ -641,8 +641,13 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
     const YAML::Node port = n["discovery_port"];
     if (port.IsScalar() && port.Scalar() == "auto")
       net.discovery_port = NetworkConfig::kAutoDiscoveryPort;
-    else
+    else if (port.IsScalar() && !port.Scalar().empty() &&
+             std::all_of(port.Scalar().begin(), port.Scalar().end(),
+                         [](char c) { return c >= '0' && c <= '9'; }))
       net.discovery_port = static_cast<int>(r.Integer(port, "network.discovery_port", 1024, 65535));
+    else
+      r.Fail("network.discovery_port",
+             "must be auto or a UDP port in [1024, 65535], got " + Quoted(port));
   }
   if (emptiable("state_multicast", &net.state_multicast)) {
     if (!net.state_multicast.empty() && !ValidIpv4Multicast(net.state_multicast))
@@ -801,7 +806,8 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
     const std::string prefix = Indexed("launch.faults", i);
     const YAML::Node f = faults[i];
     if (!f.IsMap())
-      r.Fail(prefix, "must be a map {at_s, drone, action} or {at_s, until_s, hosts, action}");
+      r.Fail(prefix,
+             "must be a map {at_s, drone | process, action} or {at_s, until_s, hosts, action}");
     r.CheckKeys(f, prefix,
                 {"at_s", "drone", "process", "action", "offset_ms", "until_s", "hosts", "percent"});
     for (const char* key : {"at_s", "action"}) {
@@ -834,20 +840,9 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
     const bool loss = event.action == FaultEvent::Action::kLoss;
     // A process fault names a drone, or (kill, stop, resume) the discovery server instead.
     const bool server_fault = Reader::Present(f, "process");
-    if (server_fault && Reader::Present(f, "drone"))
-      r.Fail(Join(prefix, "process"), "a fault names a drone or a process, not both");
-    const std::vector<std::pair<const char*, bool>> takes = {{"drone", !network && !server_fault},
-                                                             {"offset_ms", offset},
-                                                             {"until_s", network},
-                                                             {"hosts", network},
-                                                             {"percent", loss}};
-    for (const auto& [key, needed] : takes) {
-      if (needed == Reader::Present(f, key)) continue;
-      r.Fail(Join(prefix, key), needed ? std::string("missing required key for action ") + action
-                                       : std::string("does not apply to action ") + action);
-    }
     if (server_fault) {
       const std::string key = Join(prefix, "process");
+      if (Reader::Present(f, "drone")) r.Fail(key, "a fault names a drone or a process, not both");
       const std::string process = r.String(f["process"], key);
       if (process != "discovery")
         r.Fail(key, "unknown process '" + Cut(process) +
@@ -858,9 +853,20 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
       if (s->network.discovery != NetworkConfig::Discovery::kServer)
         r.Fail(key, "this run has no discovery server (network.discovery: peers)");
       event.drone = kDiscoveryMember;
-    } else if (!network) {
-      event.drone = DroneId(r, f["drone"], Join(prefix, "drone"), *s);
     }
+    const std::vector<std::pair<const char*, bool>> takes = {{"drone", !network && !server_fault},
+                                                             {"offset_ms", offset},
+                                                             {"until_s", network},
+                                                             {"hosts", network},
+                                                             {"percent", loss}};
+    for (const auto& [key, needed] : takes) {
+      if (needed == Reader::Present(f, key)) continue;
+      r.Fail(Join(prefix, key),
+             needed ? std::string("missing required key for action ") + action +
+                          (std::string(key) == "drone" ? " (or process: discovery)" : "")
+                    : std::string("does not apply to action ") + action);
+    }
+    if (!network && !server_fault) event.drone = DroneId(r, f["drone"], Join(prefix, "drone"), *s);
     if (offset) {
       event.offset_ms = r.Number(f["offset_ms"], Join(prefix, "offset_ms"),
                                  Range{-kMaxClockOffsetMs, kMaxClockOffsetMs, "ms"});

@@ -979,18 +979,37 @@ int LaunchRun(const LaunchArgs& args) {
   // A domain of our choosing is one nobody on this host uses; one the user chose is theirs, but
   // a busy one is said (another run's samples would be dropped by the hundred).
   int domain = args.domain >= 0 ? args.domain : scenario.network.domain_id;
-  if (domain < 0) {
+  const bool fresh_domain = domain < 0;
+  if (fresh_domain) {
     try {
       domain = QuietDomain(FreshDomain(), BusyDomainPort);
     } catch (const std::exception& e) {
       std::cerr << "sprr_launch: " << e.what() << "\n";
       return kExitBadInput;
     }
-  } else if (const std::optional<int> port = BusyDomainPort(domain)) {
-    std::cerr << "sprr_launch: warning: DDS domain " << domain
-              << " is in use on this host (UDP port " << *port
-              << " is bound): another run's samples will arrive and be dropped; use "
-                 "network.domain_id: auto or another --domain\n";
+  }
+  // A server on a port another process holds could not start, and the drones would join
+  // whatever server holds it (one of another run relays them to that run). The hosts of a
+  // multi-host run are namespaces of their own, whose ports nobody else holds.
+  const NetworkConfig& net = scenario.network;
+  if (net.discovery == NetworkConfig::Discovery::kServer && scenario.hosts.empty() &&
+      PortTaken(net.DiscoveryPort(domain))) {
+    std::cerr << "sprr_launch: " << scenario.source_path << ": network.discovery_port: UDP port "
+              << net.DiscoveryPort(domain)
+              << " of the discovery server is in use on this host (another run's server?); "
+              << (net.discovery_port == NetworkConfig::kAutoDiscoveryPort
+                      ? "pass another --domain"
+                      : "set discovery_port: auto (each domain its own) or a free port")
+              << "\n";
+    return kExitBadInput;
+  }
+  if (!fresh_domain) {
+    if (const std::optional<int> port = BusyDomainPort(domain)) {
+      std::cerr << "sprr_launch: warning: DDS domain " << domain
+                << " is in use on this host (UDP port " << *port
+                << " is bound): another run's samples will arrive and be dropped; use "
+                   "network.domain_id: auto or another --domain\n";
+    }
   }
   const fs::path scenario_file = fs::absolute(args.scenario).lexically_normal();
   fs::path run_dir;

@@ -9,6 +9,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -529,9 +530,9 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
       json lost = json::object();
       for (int k = 0; k < num_drones; ++k) {
         if (!has_report[static_cast<std::size_t>(k)]) continue;
-        json ids = json::array();
+        std::set<int> ids;
         for (const PeerEventRecord& e : reports[static_cast<std::size_t>(k)].peer_events)
-          if (e.kind == "peer_lost" && e.wall_ns >= f.wall_ns) ids.push_back(e.id);
+          if (e.kind == "peer_lost" && e.wall_ns >= f.wall_ns) ids.insert(e.id);
         lost[std::to_string(k)] = ids;
       }
       entry["peers_lost_after"] = lost;

@@ -234,6 +234,9 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
       {"bad discovery port",
        team + base + "network: {discovery_port: 80}\n",
        {"network.discovery_port", "80"}},
+      {"a discovery port neither auto nor a number",
+       team + base + "network: {discovery_port: Auto}\n",
+       {"network.discovery_port", "auto or a UDP port", "'Auto'"}},
       {"state multicast not a multicast group",
        team + base + "network: {state_multicast: 10.0.0.1}\n",
        {"network.state_multicast", "multicast address", "'10.0.0.1'"}},
@@ -267,7 +270,7 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
         "kill, stop, resume, hang_planner, release_planner, clock_offset, cut, partition or loss"}},
       {"fault without a drone",
        team + base + "launch: {faults: [{at_s: 5, action: kill}]}\n",
-       {"launch.faults[0].drone", "missing required key"}},
+       {"launch.faults[0].drone", "missing required key", "or process: discovery"}},
       {"fault on an unknown drone",
        team + base + "launch: {faults: [{at_s: 5, drone: 3, action: kill}]}\n",
        {"launch.faults[0].drone", "[0, 2]"}},
@@ -337,6 +340,10 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
        team + base + "security: off\nnetwork: {discovery: server}\n" +
            "launch: {faults: [{at_s: 5, process: discovery, action: hang_planner}]}\n",
        {"launch.faults[0].process", "kill, stop or resume, not hang_planner"}},
+      {"a discovery server cut like a host",
+       team + base + "security: off\nnetwork: {discovery: server}\n" +
+           "launch: {faults: [{at_s: 5, process: discovery, action: cut}]}\n",
+       {"launch.faults[0].process", "kill, stop or resume, not cut"}},
       {"a fault of a drone and the server at once",
        team + base + "security: off\nnetwork: {discovery: server}\n" +
            "launch: {faults: [{at_s: 5, drone: 1, process: discovery, action: kill}]}\n",

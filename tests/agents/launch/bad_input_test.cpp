@@ -4,7 +4,9 @@
 // domain: each is refused first.
 
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -17,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "sprr/agents/config/scenario.h"
 #include "sprr/perception/map_io.h"
 #include "sprr/perception/world.h"
 #include "support/process.h"
@@ -129,6 +132,26 @@ TEST_F(BadInputTest, LauncherRefusesBadFilesOfTheScenario) {
                       {"one YAML document"});
   ExpectLaunchRefuses("octal", "team: {pursuers: 010}\nworld: {map: {seed: 1}}\n",
                       {"team.pursuers: must be a plain decimal integer"});
+}
+
+TEST_F(BadInputTest, LauncherRefusesADiscoveryServerPortSomebodyHolds) {
+  // GIVEN the discovery server's port of domain 229 held on loopback (as another run's server)
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(DiscoveryServerPort(229)));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)), 0);
+  // THEN a server run there is refused, naming the key and the port, whatever its port says
+  const std::string head = "team: {pursuers: 1}\nworld: {map: {seed: 1}}\nsecurity: off\n";
+  ExpectLaunchRefuses(
+      "auto_port", head + "network: {discovery: server}\n",
+      {"network.discovery_port", std::to_string(DiscoveryServerPort(229)), "another --domain"});
+  ExpectLaunchRefuses("fixed_port",
+                      head + "network: {discovery: server, discovery_port: " +
+                          std::to_string(DiscoveryServerPort(229)) + "}\n",
+                      {"network.discovery_port", "discovery_port: auto"});
+  close(fd);
 }
 
 TEST_F(BadInputTest, UnusableOutFolderIsBadInput) {

@@ -278,6 +278,7 @@ TEST(LaunchTest, TwoRunsThroughDiscoveryServersOnOneHostNeverHearEachOther) {
                                         "security: off\n");  // a 2.9 server: no security
     const std::string text = std::regex_replace(ReadFile(path), std::regex("\n  discovery: peers "),
                                                 "\n  discovery: server ");
+    EXPECT_NE(text.find("\n  discovery: server "), std::string::npos) << "default.yaml changed";
     std::ofstream(path) << text;
     return path;
   };
@@ -293,6 +294,11 @@ TEST(LaunchTest, TwoRunsThroughDiscoveryServersOnOneHostNeverHearEachOther) {
   for (const LaunchRun* run : {static_cast<const LaunchRun*>(&first), &second}) {
     EXPECT_EQ(run->exit_code, 0) << run->dir;
     ExpectSafeCapture(*run);
+    if (!run->summary.is_object()) continue;
+    const auto& processes = run->summary["processes"];
+    EXPECT_TRUE(std::any_of(processes.begin(), processes.end(), [](const nlohmann::json& p) {
+      return p.value("name", "") == "discovery" && p.value("ending", "") == "clean";
+    })) << processes.dump();
     for (int id = 0; id < 5; ++id) {
       const nlohmann::json report =
           nlohmann::json::parse(ReadFile(run->dir / DroneReportFile(id)), nullptr, false);

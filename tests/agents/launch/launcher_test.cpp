@@ -563,11 +563,11 @@ TEST(LauncherTest, TheDiscoveryServerCanBeFaultedAndItsScheduledKillIsNoCrash) {
   // AND a server frozen to the end is woken to hear the launcher's SIGINT, and ends clean
   const auto frozen = RunWithServerFaults({{0.5, kDiscoveryMember, A::kStop}});
   EXPECT_EQ(frozen->SignalsTo("discovery"), (std::vector<int>{SIGSTOP, SIGINT, SIGCONT}));
-  for (const ProcessOutcome& o : frozen->launcher->Outcomes()) {
-    if (o.name == "discovery") {
-      EXPECT_EQ(EndingOf(o), Ending::kClean);
-    }
-  }
+  const std::vector<ProcessOutcome> ends = frozen->launcher->Outcomes();
+  const auto server = std::find_if(ends.begin(), ends.end(),
+                                   [](const ProcessOutcome& o) { return o.name == "discovery"; });
+  ASSERT_NE(server, ends.end());
+  EXPECT_EQ(EndingOf(*server), Ending::kClean);
 }
 
 }  // namespace

@@ -36,7 +36,8 @@ inline constexpr int kMaxDomainId = 232;
 inline constexpr int UserMulticastPort(int domain_id) { return 7400 + 250 * domain_id + 1; }
 /// The discovery server's UDP port of a domain when network.discovery_port is auto: offset 2,
 /// between the user multicast port (d2 = 1) and the first unicast one (d1 = 10), a port the
-/// default mapping gives no participant of any domain. So each domain has its own server (two
+/// default mapping gives no participant id below 121 of any domain (ours go up to
+/// kPeerParticipantIds). So each domain has its own server (two
 /// runs on one host never share one: Fast DDS 2.9's server relays clients of any domain to each
 /// other), and a domain whose server port is taken is busy (the launcher's fresh domain).
 inline constexpr int DiscoveryServerPort(int domain_id) { return 7400 + 250 * domain_id + 2; }

@@ -132,7 +132,8 @@ struct RunSummaryView {
 /// realtime_planner_drones (the same of their planner threads), pinned_drones (whose process
 /// ran on one CPU), tick_phases (the distinct tick phases of those), cpu_percent {mean, max,
 /// by_drone}, drones, faults [{wall_ns, drone, action, noticed_by {K: s}, not_noticed_because {K:
-/// text}}], lost_drones, missing_at_start, missing_files, truncated_files.
+/// text}, a server's: process, peers_lost_after}], lost_drones, missing_at_start, missing_files,
+/// truncated_files.
 ///
 /// noticed_by: for each drone K (other than the faulted one) whose report exists, the seconds
 /// from the fault's wall_ns to K's first peer event about the faulted drone at or after it —
@@ -141,7 +142,7 @@ struct RunSummaryView {
 /// drone elsewhere; else any drone on them; a fault on every host: any other drone), peer_lost
 /// when applied, peer_regained when undone. A fault of the discovery server (drone null,
 /// process "discovery") is noticed by nobody; peers_lost_after {K: [ids]} lists the peers each
-/// drone logged lost at or after it (none: the team flew on without its server).
+/// drone logged lost at or after it, each once (none: the team flew on without its server).
 RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scenario, int domain_id,
                                const std::vector<ProcessOutcome>& processes,
                                const std::vector<FaultRecord>& faults);
