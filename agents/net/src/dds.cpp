@@ -1255,7 +1255,8 @@ void DdsExchange::Rejoin() {
 }
 
 DdsExchange::~DdsExchange() {
-  sender_.reset();  // first: it sends what is left through the node
+  sender_.reset();                               // first: it sends what is left through the node
+  std::this_thread::sleep_for(kTeardownLinger);  // for the readers to take it (dds.h)
   node_.reset();
 }
 

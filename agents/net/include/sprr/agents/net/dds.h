@@ -51,6 +51,7 @@
 // a writer whose first kSilencedAfterSamples samples were all dropped each get one log line at
 // the receiver naming the writer, its participant, the topic and the reason.
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -154,9 +155,16 @@ class DdsNode {
 /// exchange's own (normally scheduled, started with the exchange) and returns. A write takes
 /// locks of Fast DDS's that its normally scheduled threads hold, and on a core shared by
 /// real-time loops those wait for every loop of the core: a control loop writing its state
-/// itself waited up to milliseconds (README, "Deadlines"). The destructor sends what is left.
+/// itself waited up to milliseconds (README, "Deadlines"). The destructor sends what is left,
+/// then lingers kTeardownLinger before the participant goes: a reader whose participant hears
+/// of the writer's end first drops the samples of it that it had not yet taken (Fast DDS 2.9,
+/// DataReaderHistory::writer_unmatched), and on a loaded host the last state (the goodbye)
+/// lost that race to its own participant's removal: `DdsExchange.SendsWhatItWasHandedBeforeItGoes`
+/// failed in 6 of 7 runs of its module under `ctest -j2` beside two busy loops, none of 5 since.
 class DdsExchange : public Exchange {
  public:
+  static constexpr std::chrono::milliseconds kTeardownLinger{100};
+
   /// Throws std::runtime_error as DdsNode does.
   DdsExchange(const DdsOptions& options, const ValidationLimits& limits);
   ~DdsExchange() override;
