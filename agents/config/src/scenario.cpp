@@ -191,6 +191,18 @@ class Reader {
     return value;
   }
 
+  /// auto (auto_value) or an Integer in [lo, hi]; anything else is refused saying both, `what`
+  /// naming the number ("a UDP port").
+  long long AutoOrInteger(const YAML::Node& node, const std::string& key, long long lo,
+                          long long hi, long long auto_value, const std::string& what) const {
+    if (node.IsScalar() && node.Scalar() == "auto") return auto_value;
+    long long value = 0;
+    if (!node.IsScalar() || !PlainDecimal(node.Scalar(), &value))
+      Fail(key, "must be auto or " + what + " in [" + std::to_string(lo) + ", " +
+                    std::to_string(hi) + "], got " + Quoted(node));
+    return Integer(node, key, lo, hi);
+  }
+
   int Integer(const YAML::Node& parent, const std::string& prefix, const std::string& name, int lo,
               int hi, int fallback) const {
     if (!Present(parent, name)) return fallback;
@@ -614,13 +626,9 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
       }
     }
   }
-  if (Reader::Present(n, "domain_id")) {
-    const YAML::Node id = n["domain_id"];
-    if (id.IsScalar() && id.Scalar() == "auto")
-      net.domain_id = -1;
-    else
-      net.domain_id = static_cast<int>(r.Integer(id, "network.domain_id", 0, kMaxDomainId));
-  }
+  if (Reader::Present(n, "domain_id"))
+    net.domain_id = static_cast<int>(
+        r.AutoOrInteger(n["domain_id"], "network.domain_id", 0, kMaxDomainId, -1, "a domain id"));
   if (Reader::Present(n, "discovery")) {
     const std::string text = r.String(n["discovery"], "network.discovery");
     if (text == "peers")
@@ -637,18 +645,10 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
       r.Fail("network.discovery_server",
              "must be an IPv4 address, got '" + Cut(net.discovery_server) + "'");
   }
-  if (Reader::Present(n, "discovery_port")) {
-    const YAML::Node port = n["discovery_port"];
-    if (port.IsScalar() && port.Scalar() == "auto")
-      net.discovery_port = NetworkConfig::kAutoDiscoveryPort;
-    else if (port.IsScalar() && !port.Scalar().empty() &&
-             std::all_of(port.Scalar().begin(), port.Scalar().end(),
-                         [](char c) { return c >= '0' && c <= '9'; }))
-      net.discovery_port = static_cast<int>(r.Integer(port, "network.discovery_port", 1024, 65535));
-    else
-      r.Fail("network.discovery_port",
-             "must be auto or a UDP port in [1024, 65535], got " + Quoted(port));
-  }
+  if (Reader::Present(n, "discovery_port"))
+    net.discovery_port =
+        static_cast<int>(r.AutoOrInteger(n["discovery_port"], "network.discovery_port", 1024, 65535,
+                                         NetworkConfig::kAutoDiscoveryPort, "a UDP port"));
   if (emptiable("state_multicast", &net.state_multicast)) {
     if (!net.state_multicast.empty() && !ValidIpv4Multicast(net.state_multicast))
       r.Fail("network.state_multicast",

@@ -634,14 +634,12 @@ void Launcher::ApplyDueFaults(double t) {
     const FaultEvent& f = due.fault;
     const std::string kind = std::string("fault_") + ToString(f.action);
     Child* target = nullptr;
-    const bool server = f.drone == kDiscoveryMember;
     for (Child& c : children_)
-      if (server ? c.service && c.name == MemberName(kDiscoveryMember) : c.drone == f.drone)
-        target = &c;
+      if (c.drone == f.drone) target = &c;  // the server's is kDiscoveryMember
     if (target == nullptr || !target->Live()) {
       log_->Write(kind, f.drone,
-                  server ? "skipped: the discovery server is not running"
-                         : "skipped: the drone is not running");
+                  f.drone == kDiscoveryMember ? "skipped: the discovery server is not running"
+                                              : "skipped: the drone is not running");
       continue;
     }
     const int sig = FaultSignal(f.action);
@@ -762,6 +760,7 @@ std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenar
     const NetworkConfig own = NetworkFor(scenario, kDiscoveryMember);
     Child server;
     server.name = MemberName(kDiscoveryMember);
+    server.drone = kDiscoveryMember;
     server.service = true;
     const std::optional<fs::path> program = FindOnPath(kDiscoveryServerBinary);
     server.argv = inside(kDiscoveryMember,

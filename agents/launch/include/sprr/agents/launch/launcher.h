@@ -61,7 +61,7 @@ class SystemProcesses final : public ProcessControl {
 /// One process of a run.
 struct Child {
   std::string name;  ///< "referee", "drone_<K>" or "discovery"
-  int drone = -1;    ///< -1 for the referee and services
+  int drone = -1;    ///< -1 for the referee, kDiscoveryMember for the discovery server
   std::vector<std::string> argv;
   std::string output_path;  ///< stdout+stderr go here; empty = the launcher's own
   double start_delay_s = 0.0;
