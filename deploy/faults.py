@@ -43,6 +43,14 @@ WITH_SERVER = [
     {"name": "far", "runs": [3, 4]},
     {"name": "ds", "runs": ["discovery"]},
 ]
+# Two servers, the second beside the referee: either may go, a drone started later still meets
+# the team through the other.
+WITH_TWO_SERVERS = [
+    {"name": "ground", "runs": ["referee", "discovery2", 0, 1]},
+    {"name": "relay", "runs": [2]},
+    {"name": "far", "runs": [3, 4]},
+    {"name": "ds", "runs": ["discovery"]},
+]
 # The same with the server on the referee's host: the processes beside the server must be
 # discovered too (Fast DDS answers one of its own addresses by loopback unless told otherwise).
 SERVER_BESIDE_REFEREE = [
@@ -99,6 +107,14 @@ CASES = {
                                  "security": "off",
                                  "faults": [fault(8, "kill", process="discovery")]},
                                 "capture", False),
+    # The first of two servers gone 5 s in, pursuer 3 started at 10 s: it must meet the team
+    # through the second and fly (with one server it hears nobody, exit 3, not clean).
+    "discovery_server_killed_late_drone": ({"network": {"discovery": "server",
+                                                        "discovery_servers": 2},
+                                            "hosts": WITH_TWO_SERVERS, "security": "off",
+                                            "start_delay_s": {3: 10.0},
+                                            "faults": [fault(5, "kill", process="discovery")]},
+                                           "capture", False),
     "five_hosts": ({"hosts": FIVE_HOSTS}, "capture", False),
     # States as one multicast datagram to the group (network.state_multicast, as the swarms
     # run): the partition must cut the group's traffic as it cuts unicast, and loss thin it.
@@ -119,8 +135,9 @@ def scenario_for(case, seed, folder):
     s["airframe"] = os.path.normpath(os.path.join(os.path.dirname(BASE), s["airframe"]))
     s["start"] = {"seed": seed}
     add = CASES[case][0]
-    if "faults" in add:
-        s["launch"] = {"faults": add["faults"]}
+    for key in ("faults", "start_delay_s"):
+        if key in add:
+            s.setdefault("launch", {})[key] = add[key]
     if "network" in add:
         s.setdefault("network", {}).update(add["network"])
     if "hosts" in add:
@@ -262,7 +279,7 @@ def lost_after_server(run_dir, summary):
     reasons: drones that have met keep talking without the server."""
     why = []
     for f in summary.get("faults", []):
-        if f.get("process") != "discovery":
+        if not str(f.get("process", "")).startswith("discovery"):
             continue
         for name in sorted(os.listdir(run_dir)):
             if not (name.startswith("drone_") and name.endswith(".json")):

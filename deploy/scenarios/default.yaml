@@ -89,9 +89,14 @@ network:
                               #   process its client; with hosts: one host runs discovery;
                               #   security: off only: Fast DDS 2.9's server cannot be
                               #   secured, 2.10's can)
-  discovery_server: 127.0.0.1 # server: its address without hosts: (with hosts, its host's)
-  discovery_port: auto        # server: its UDP port, [1024, 65535], or auto: 7402 + 250
-                              #   domain_id, the domain's own (two runs never share a server)
+  discovery_servers: 1        # server: how many, [1, 2]; every process is a client of each, the
+                              #   second a server of the first: one lost, a drone started later
+                              #   still meets the team through the other (with hosts: a host
+                              #   runs discovery2)
+  discovery_server: 127.0.0.1 # server: their address without hosts: (with hosts, each its host's)
+  discovery_port: auto        # server: the first's UDP port, [1024, 65535], the second's the next,
+                              #   or auto: 7402 + 250 domain_id, the domain's own (two runs never
+                              #   share a server)
   state_multicast: ""         # "" = each state sample goes to every reader by unicast (N - 1
                               #   sends a sample) | an IPv4 multicast group, e.g. 239.255.0.1:
                               #   state readers also listen there (port 7401 + 250 domain_id) and
@@ -109,7 +114,8 @@ security: on
 # Where each process runs (README, "Multi-host runs"). Absent: every process on this host, on the
 # network: settings above (the default). Present: a list of hosts, each {name, runs, address}:
 #   name     [a-z0-9_-], 1..12 characters
-#   runs     referee, discovery (network.discovery: server) and drone ids; each exactly once
+#   runs     referee, discovery (network.discovery: server), discovery2 (with
+#            network.discovery_servers: 2) and drone ids; each exactly once
 #   address  its IPv4 address, default 10.77.0.<position + 1>; every host in one /24
 # sprr_launch makes each host a network namespace of its own on a bridge (as root; nothing
 # outside those namespaces is touched) and runs each process inside its host; each process
@@ -134,8 +140,9 @@ launch:
                               #          clock_offset (the drone's clock runs offset_ms off from its
                               #          start, [-10000, 10000] ms, at_s 0: an unsynchronised host;
                               #          beyond 50 ms it refuses to fly and exits 4)
-                              #   process discovery instead of drone: the discovery server
-                              #          (network.discovery: server), kill | stop | resume
+                              #   process discovery (or discovery2) instead of drone: that
+                              #          discovery server (network.discovery: server), kill |
+                              #          stop | resume
                               # Network faults (need hosts:) {at_s, until_s, hosts, action}:
                               #   until_s undone then, (at_s, 3600] s; hosts: names of hosts:
                               #   action cut (each host's link down) | partition (the hosts named

@@ -83,6 +83,12 @@ class ServerFaultTest(unittest.TestCase):
         self.assertEqual(faults.lost_after_server(self.dir, self.summary),
                          ["drone_1 lost peers [4] after the server's kill"])
 
+    def test_the_second_servers_kill_is_judged_alike(self):
+        self.summary["faults"][0]["process"] = "discovery2"
+        self.report(1, [{"kind": "peer_lost", "id": 4, "wall_ns": 2000}])
+        self.assertEqual(faults.lost_after_server(self.dir, self.summary),
+                         ["drone_1 lost peers [4] after the server's kill"])
+
     def test_a_team_that_flew_on_passes(self):
         self.report(0, [{"kind": "peer_lost", "id": 3, "wall_ns": 999}])
         self.assertEqual(faults.lost_after_server(self.dir, self.summary), [])

@@ -585,7 +585,8 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
   const YAML::Node n =
       r.Section(root, "", p,
                 SectionKeys(p, {"transport", "interface", "initial_peers", "domain_id", "discovery",
-                                "discovery_server", "discovery_port", "state_multicast"}));
+                                "discovery_servers", "discovery_server", "discovery_port",
+                                "state_multicast"}));
   NetworkConfig& net = s->network;
   if (Reader::Present(n, "transport")) {
     const std::string text = r.String(n["transport"], "network.transport");
@@ -645,10 +646,15 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
       r.Fail("network.discovery_server",
              "must be an IPv4 address, got '" + Cut(net.discovery_server) + "'");
   }
-  if (Reader::Present(n, "discovery_port"))
-    net.discovery_port =
-        static_cast<int>(r.AutoOrInteger(n["discovery_port"], "network.discovery_port", 1024, 65535,
-                                         NetworkConfig::kAutoDiscoveryPort, "a UDP port"));
+  net.discovery_servers =
+      r.Integer(n, p, "discovery_servers", 1, kMaxDiscoveryServers, net.discovery_servers);
+  if (Reader::Present(n, "discovery_port")) {
+    // The last server's port (the first's + discovery_servers - 1) must be a port too.
+    const int last = net.discovery_servers - 1;
+    net.discovery_port = static_cast<int>(
+        r.AutoOrInteger(n["discovery_port"], "network.discovery_port", 1024, 65535 - last,
+                        NetworkConfig::kAutoDiscoveryPort, "a UDP port"));
+  }
   if (emptiable("state_multicast", &net.state_multicast)) {
     if (!net.state_multicast.empty() && !ValidIpv4Multicast(net.state_multicast))
       r.Fail("network.state_multicast",
@@ -660,6 +666,8 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
   if (net.discovery == NetworkConfig::Discovery::kServer &&
       net.transport != NetworkConfig::Transport::kUdp)
     r.Fail("network.discovery", "server discovery needs network.transport: udp");
+  if (net.discovery_servers > 1 && net.discovery != NetworkConfig::Discovery::kServer)
+    r.Fail("network.discovery_servers", "more than one needs network.discovery: server");
   ReadTableKeys(r, n, p, s);
   if (!(net.announcement_period_s < net.participant_lease_s))
     r.Fail("network.announcement_period_s", "must be less than network.participant_lease_s = " +
@@ -681,7 +689,16 @@ bool ValidHostName(const std::string& name) {
 /// The first three octets of an IPv4 address ("10.77.0"): the hosts of a run share one /24.
 std::string Prefix24(const std::string& address) { return address.substr(0, address.rfind('.')); }
 
-// hosts: a list of {name, runs: [referee | discovery | drone id, ...], address (optional)}.
+/// k of the discovery server named `name` ("discovery", "discovery2"), -1 for any other name.
+int DiscoveryServerNamed(const std::string& name) {
+  for (int k = 0; k < kMaxDiscoveryServers; ++k) {
+    if (name == MemberName(DiscoveryMember(k))) return k;
+  }
+  return -1;
+}
+
+// hosts: a list of {name, runs: [referee | discovery | discovery2 | drone id, ...], address
+// (optional)}.
 void ReadHosts(const Reader& r, const YAML::Node& root, Scenario* s) {
   if (!Reader::Present(root, "hosts")) return;
   const YAML::Node list = root["hosts"];
@@ -695,7 +712,8 @@ void ReadHosts(const Reader& r, const YAML::Node& root, Scenario* s) {
   std::set<std::string> addresses;
   std::vector<int> host_of(static_cast<std::size_t>(s->num_drones()), -1);
   int referee_host = -1;
-  int discovery_host = -1;
+  std::vector<int> discovery_host(kMaxDiscoveryServers, -1);
+  const int servers = server ? s->network.discovery_servers : 0;
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string prefix = Indexed("hosts", i);
     const YAML::Node h = list[i];
@@ -721,7 +739,7 @@ void ReadHosts(const Reader& r, const YAML::Node& root, Scenario* s) {
       r.Fail(Join(prefix, "address"), "duplicate address " + host.address);
     const YAML::Node runs = h["runs"];
     if (!runs.IsSequence())
-      r.Fail(Join(prefix, "runs"), "must be a list of referee, discovery or drone ids");
+      r.Fail(Join(prefix, "runs"), "must be a list of referee, discovery, discovery2 or drone ids");
     for (std::size_t j = 0; j < runs.size(); ++j) {
       const std::string key = Indexed(Join(prefix, "runs"), j);
       const YAML::Node m = runs[j];
@@ -729,10 +747,13 @@ void ReadHosts(const Reader& r, const YAML::Node& root, Scenario* s) {
       if (m.IsScalar() && m.Scalar() == "referee") {
         host.referee = true;
         owner = &referee_host;
-      } else if (m.IsScalar() && m.Scalar() == "discovery") {
+      } else if (const int k = m.IsScalar() ? DiscoveryServerNamed(m.Scalar()) : -1; k >= 0) {
         if (!server) r.Fail(key, "a discovery server needs network.discovery: server");
-        host.discovery = true;
-        owner = &discovery_host;
+        if (k >= servers)
+          r.Fail(key, "'" + m.Scalar() + "' needs network.discovery_servers: " +
+                          std::to_string(k + 1) + " (it is " + std::to_string(servers) + ")");
+        host.discovery.push_back(k);
+        owner = &discovery_host[static_cast<std::size_t>(k)];
       } else {
         const int id = DroneId(r, m, key, *s);
         host.drones.push_back(id);
@@ -746,8 +767,11 @@ void ReadHosts(const Reader& r, const YAML::Node& root, Scenario* s) {
     s->hosts.push_back(host);
   }
   if (referee_host < 0) r.Fail("hosts", "no host runs the referee");
-  if (server && discovery_host < 0)
-    r.Fail("hosts", "network.discovery is server but no host runs discovery");
+  for (int k = 0; k < servers; ++k) {
+    if (discovery_host[static_cast<std::size_t>(k)] < 0)
+      r.Fail("hosts",
+             "network.discovery is server but no host runs " + MemberName(DiscoveryMember(k)));
+  }
   for (int id = 0; id < s->num_drones(); ++id) {
     if (host_of[static_cast<std::size_t>(id)] < 0)
       r.Fail("hosts", "no host runs drone " + std::to_string(id));
@@ -844,15 +868,20 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
       const std::string key = Join(prefix, "process");
       if (Reader::Present(f, "drone")) r.Fail(key, "a fault names a drone or a process, not both");
       const std::string process = r.String(f["process"], key);
-      if (process != "discovery")
+      const int k = DiscoveryServerNamed(process);
+      if (k < 0)
         r.Fail(key, "unknown process '" + Cut(process) +
-                        "' (expected discovery, the discovery server; a drone is drone: ID)");
+                        "' (expected discovery or discovery2, a discovery server; a drone is "
+                        "drone: ID)");
       if (event.action != FaultEvent::Action::kKill && event.action != FaultEvent::Action::kStop &&
           event.action != FaultEvent::Action::kResume)
         r.Fail(key, "the discovery server takes kill, stop or resume, not " + action);
       if (s->network.discovery != NetworkConfig::Discovery::kServer)
         r.Fail(key, "this run has no discovery server (network.discovery: peers)");
-      event.drone = kDiscoveryMember;
+      if (k >= s->network.discovery_servers)
+        r.Fail(key, "this run has no " + process + " (network.discovery_servers: " +
+                        std::to_string(s->network.discovery_servers) + ")");
+      event.drone = DiscoveryMember(k);
     }
     const std::vector<std::pair<const char*, bool>> takes = {{"drone", !network && !server_fault},
                                                              {"offset_ms", offset},
@@ -1007,7 +1036,14 @@ Scenario ReadScenario(const std::string& path) {
 std::string MemberName(int member) {
   if (member == kRefereeMember) return "referee";
   if (member == kDiscoveryMember) return "discovery";
+  if (IsDiscoveryMember(member)) return "discovery" + std::to_string(DiscoveryIndex(member) + 1);
   return "drone" + std::to_string(member);
+}
+
+std::string DiscoveryServerGuidPrefix(int k) {
+  char prefix[40];
+  std::snprintf(prefix, sizeof prefix, "44.53.%02x.5f.45.50.52.4f.53.49.4d.41", k & 0xff);
+  return prefix;
 }
 
 const char* ToString(FaultEvent::Action action) {
@@ -1036,10 +1072,12 @@ const char* ToString(FaultEvent::Action action) {
 
 const HostConfig* HostOf(const Scenario& scenario, int member) {
   for (const HostConfig& h : scenario.hosts) {
-    const bool runs = member == kRefereeMember ? h.referee
-                      : member == kDiscoveryMember
-                          ? h.discovery
-                          : std::find(h.drones.begin(), h.drones.end(), member) != h.drones.end();
+    const auto has = [](const std::vector<int>& list, int x) {
+      return std::find(list.begin(), list.end(), x) != list.end();
+    };
+    const bool runs = member == kRefereeMember    ? h.referee
+                      : IsDiscoveryMember(member) ? has(h.discovery, DiscoveryIndex(member))
+                                                  : has(h.drones, member);
     if (runs) return &h;
   }
   return nullptr;
@@ -1052,8 +1090,11 @@ NetworkConfig NetworkFor(const Scenario& scenario, int member) {
   net.interface = own->address;
   net.initial_peers.clear();
   for (const HostConfig& h : scenario.hosts) net.initial_peers.push_back(h.address);
-  if (const HostConfig* server = HostOf(scenario, kDiscoveryMember))
-    net.discovery_server = server->address;
+  net.discovery_addresses.clear();
+  for (int k = 0; k < net.discovery_servers; ++k) {
+    if (const HostConfig* server = HostOf(scenario, DiscoveryMember(k)))
+      net.discovery_addresses.push_back(server->address);
+  }
   return net;
 }
 

@@ -240,16 +240,18 @@ void WriteRunFile(const fs::path& path, const std::string& text) {
 void WriteHostsFile(const Scenario& scenario, const HostNetwork& hosts, const fs::path& run_dir) {
   nlohmann::json list = nlohmann::json::array();
   for (const HostConfig& h : scenario.hosts) {
-    const int member = h.referee          ? kRefereeMember
-                       : h.discovery      ? kDiscoveryMember
-                       : h.drones.empty() ? kRefereeMember
-                                          : h.drones.front();
+    const int member = h.referee              ? kRefereeMember
+                       : !h.discovery.empty() ? DiscoveryMember(h.discovery.front())
+                       : h.drones.empty()     ? kRefereeMember
+                                              : h.drones.front();
     const NetworkConfig net = NetworkFor(scenario, member);
+    std::vector<std::string> servers;
+    for (int k : h.discovery) servers.push_back(MemberName(DiscoveryMember(k)));
     list.push_back({{"name", h.name},
                     {"namespace", hosts.NamespaceOf(h.name)},
                     {"address", h.address},
                     {"referee", h.referee},
-                    {"discovery", h.discovery},
+                    {"discovery", servers},
                     {"drones", h.drones},
                     {"interface", net.interface},
                     {"initial_peers", net.initial_peers}});
@@ -260,11 +262,15 @@ void WriteHostsFile(const Scenario& scenario, const HostNetwork& hosts, const fs
 
 }  // namespace
 
-std::string DiscoveryServerProfile(const Scenario& scenario) {
-  const std::string address = NetworkFor(scenario, kDiscoveryMember).interface;
+std::string DiscoveryProfileFile(int k) { return MemberName(DiscoveryMember(k)) + ".xml"; }
+
+std::string DiscoveryServerProfile(const Scenario& scenario, int k, int domain) {
+  const NetworkConfig net = NetworkFor(scenario, DiscoveryMember(k));
+  const std::string& address = net.interface;
   std::ostringstream xml;
   xml << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-      << "<!-- sprr_launch: the discovery server of this run (fast-discovery-server -x) -->\n"
+      << "<!-- sprr_launch: discovery server " << k << " of this run (fast-discovery-server -i "
+      << k << " -x) -->\n"
       << "<dds xmlns=\"http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles\">\n"
       << "  <profiles>\n"
       << "    <transport_descriptors>\n"
@@ -286,8 +292,20 @@ std::string DiscoveryServerProfile(const Scenario& scenario) {
       << "        </userTransports>\n"
       << "        <builtin>\n"
       << "          <discovery_config>\n"
-      << "            <discoveryProtocol>SERVER</discoveryProtocol>\n"
-      << "          </discovery_config>\n"
+      << "            <discoveryProtocol>SERVER</discoveryProtocol>\n";
+  if (k > 0) {
+    xml << "            <discoveryServersList>\n";
+    for (int j = 0; j < k; ++j) {
+      xml << "              <RemoteServer prefix=\"" << DiscoveryServerGuidPrefix(j) << "\">\n"
+          << "                <metatrafficUnicastLocatorList>\n"
+          << "                  <locator><udpv4><address>" << net.DiscoveryAddress(j)
+          << "</address><port>" << net.DiscoveryPort(domain, j) << "</port></udpv4></locator>\n"
+          << "                </metatrafficUnicastLocatorList>\n"
+          << "              </RemoteServer>\n";
+    }
+    xml << "            </discoveryServersList>\n";
+  }
+  xml << "          </discovery_config>\n"
       << "        </builtin>\n"
       << "      </rtps>\n"
       << "    </participant>\n"
@@ -635,11 +653,12 @@ void Launcher::ApplyDueFaults(double t) {
     const std::string kind = std::string("fault_") + ToString(f.action);
     Child* target = nullptr;
     for (Child& c : children_)
-      if (c.drone == f.drone) target = &c;  // the server's is kDiscoveryMember
+      if (c.drone == f.drone) target = &c;  // a server's is its DiscoveryMember
     if (target == nullptr || !target->Live()) {
       log_->Write(kind, f.drone,
-                  f.drone == kDiscoveryMember ? "skipped: the discovery server is not running"
-                                              : "skipped: the drone is not running");
+                  IsDiscoveryMember(f.drone)
+                      ? "skipped: discovery server " + MemberName(f.drone) + " is not running"
+                      : std::string("skipped: the drone is not running"));
       continue;
     }
     const int sig = FaultSignal(f.action);
@@ -740,7 +759,7 @@ std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenar
                                 const fs::path& bin_dir, const fs::path& run_dir, int domain,
                                 bool quiet, const HostNetwork* hosts, const fs::path& pki) {
   const auto inside = [&](int member, std::vector<std::string> argv) {
-    if (!pki.empty() && member != kDiscoveryMember) {
+    if (!pki.empty() && !IsDiscoveryMember(member)) {
       const HostConfig* host = scenario.hosts.empty() ? nullptr : HostOf(scenario, member);
       argv.insert(argv.end(), {"--pki", host != nullptr ? (pki / "hosts" / host->name).string()
                                                         : pki.string()});
@@ -756,18 +775,23 @@ std::vector<Child> PlanChildren(const Scenario& scenario, const fs::path& scenar
                                            "--out",      run_dir.string()};
   std::vector<Child> children;
   const NetworkConfig& net = scenario.network;
-  if (net.discovery == NetworkConfig::Discovery::kServer) {
-    const NetworkConfig own = NetworkFor(scenario, kDiscoveryMember);
+  const int servers =
+      net.discovery == NetworkConfig::Discovery::kServer ? net.discovery_servers : 0;
+  const std::optional<fs::path> server_program =
+      servers > 0 ? FindOnPath(kDiscoveryServerBinary) : std::nullopt;
+  for (int k = 0; k < servers; ++k) {
+    const int member = DiscoveryMember(k);
+    const NetworkConfig own = NetworkFor(scenario, member);
     Child server;
-    server.name = MemberName(kDiscoveryMember);
-    server.drone = kDiscoveryMember;
+    server.name = MemberName(member);
+    server.drone = member;
     server.service = true;
-    const std::optional<fs::path> program = FindOnPath(kDiscoveryServerBinary);
-    server.argv = inside(kDiscoveryMember,
-                         {program ? program->string() : kDiscoveryServerBinary, "-i", "0", "-l",
-                          own.discovery_server, "-p", std::to_string(own.DiscoveryPort(domain)),
-                          "-x", (run_dir / kDiscoveryProfileFile).string()});
-    server.output_path = (run_dir / "discovery.log").string();
+    server.argv =
+        inside(member, {server_program ? server_program->string() : kDiscoveryServerBinary, "-i",
+                        std::to_string(k), "-l", own.DiscoveryAddress(k), "-p",
+                        std::to_string(own.DiscoveryPort(domain, k)), "-x",
+                        (run_dir / DiscoveryProfileFile(k)).string()});
+    server.output_path = (run_dir / (server.name + ".log")).string();
     children.push_back(server);
   }
   Child referee;
@@ -860,8 +884,11 @@ std::optional<int> BusyDomainPort(int domain_id) {
         return port;
     }
   }
-  // A discovery server of the domain (network.discovery_port: auto) holds this one.
-  return PortTaken(DiscoveryServerPort(domain_id));
+  // The discovery servers of the domain (network.discovery_port: auto) hold these.
+  for (int k = 0; k < kMaxDiscoveryServers; ++k) {
+    if (const std::optional<int> port = PortTaken(DiscoveryServerPort(domain_id) + k)) return port;
+  }
+  return std::nullopt;
 }
 
 int QuietDomain(int first, const std::function<std::optional<int>(int)>& busy_port) {
@@ -991,11 +1018,15 @@ int LaunchRun(const LaunchArgs& args) {
   // whatever server holds it (one of another run relays them to that run). The hosts of a
   // multi-host run are namespaces of their own, whose ports nobody else holds.
   const NetworkConfig& net = scenario.network;
-  if (net.discovery == NetworkConfig::Discovery::kServer && scenario.hosts.empty() &&
-      PortTaken(net.DiscoveryPort(domain))) {
+  const int servers = net.discovery == NetworkConfig::Discovery::kServer && scenario.hosts.empty()
+                          ? net.discovery_servers
+                          : 0;
+  for (int k = 0; k < servers; ++k) {
+    if (!PortTaken(net.DiscoveryPort(domain, k))) continue;
     std::cerr << "sprr_launch: " << scenario.source_path << ": network.discovery_port: UDP port "
-              << net.DiscoveryPort(domain)
-              << " of the discovery server is in use on this host (another run's server?); "
+              << net.DiscoveryPort(domain, k) << " of discovery server "
+              << MemberName(DiscoveryMember(k))
+              << " is in use on this host (another run's server?); "
               << (net.discovery_port == NetworkConfig::kAutoDiscoveryPort
                       ? "pass another --domain"
                       : "set discovery_port: auto (each domain its own) or a free port")
@@ -1051,8 +1082,11 @@ int LaunchRun(const LaunchArgs& args) {
         std::cerr << "sprr_launch: " << scenario.hosts.size() << " hosts on the switch "
                   << hosts->SwitchNamespace() << " (run_dir/hosts.json)\n";
     }
-    if (scenario.network.discovery == NetworkConfig::Discovery::kServer)
-      WriteRunFile(run_dir / kDiscoveryProfileFile, DiscoveryServerProfile(scenario));
+    if (scenario.network.discovery == NetworkConfig::Discovery::kServer) {
+      for (int k = 0; k < scenario.network.discovery_servers; ++k)
+        WriteRunFile(run_dir / DiscoveryProfileFile(k),
+                     DiscoveryServerProfile(scenario, k, domain));
+    }
   } catch (const std::exception& e) {
     std::cerr << "sprr_launch: " << e.what() << "\n";
     if (!scenario.hosts.empty() && geteuid() != 0)

@@ -526,7 +526,7 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
                   {"not_noticed_because", unnoticed}};
     if (f.server()) {
       // Each drone's own word on what it lost afterwards: the peers it logged lost.
-      entry["process"] = MemberName(kDiscoveryMember);
+      entry["process"] = MemberName(f.drone);
       json lost = json::object();
       for (int k = 0; k < num_drones; ++k) {
         if (!has_report[static_cast<std::size_t>(k)]) continue;

@@ -77,8 +77,6 @@ namespace rtps = eprosima::fastrtps::rtps;
 using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
 
 constexpr std::uint32_t kMaxPort = 65535;
-/// The GUID prefix of fast-discovery-server -i 0 (Fast DDS's well-known server prefix with id 0).
-constexpr const char* kDiscoveryServerGuidPrefix = "44.53.00.5f.45.50.52.4f.53.49.4d.41";
 
 /// Keyed readers hold one sample per drone; room for twice the drones keeps a few rogue ids
 /// from crowding out real ones.
@@ -608,22 +606,23 @@ dds::DomainParticipantQos DdsNode::Impl::ParticipantQos() const {
   }
   const bool server = net.discovery == NetworkConfig::Discovery::kServer;
   if (server) {
-    // A client of the discovery server: it announces itself to the server only and learns every
-    // other participant from it (DESIGN.md section 7), so discovery traffic grows with the team,
-    // not with its square.
-    if (!rtps::IPLocator::isIPv4(net.discovery_server)) {
-      throw std::runtime_error("DDS: discovery server '" + net.discovery_server +
-                               "' is not an IPv4 address");
-    }
+    // A client of the discovery servers: it announces itself to the servers only and learns
+    // every other participant from them (DESIGN.md section 7), so discovery traffic grows with
+    // the team, not with its square. Of each server it needs no more than one to be up.
     auto& discovery = qos.wire_protocol().builtin.discovery_config;
     discovery.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
-    eprosima::fastdds::rtps::RemoteServerAttributes remote;
-    remote.ReadguidPrefix(kDiscoveryServerGuidPrefix);
-    rtps::Locator_t locator;
-    rtps::IPLocator::setIPv4(locator, net.discovery_server);
-    locator.port = static_cast<std::uint32_t>(net.DiscoveryPort(options.domain_id));
-    remote.metatrafficUnicastLocatorList.push_back(locator);
-    discovery.m_DiscoveryServers.push_back(remote);
+    for (int k = 0; k < net.discovery_servers; ++k) {
+      const std::string& address = net.DiscoveryAddress(k);
+      if (!rtps::IPLocator::isIPv4(address))
+        throw std::runtime_error("DDS: discovery server '" + address + "' is not an IPv4 address");
+      eprosima::fastdds::rtps::RemoteServerAttributes remote;
+      remote.ReadguidPrefix(DiscoveryServerGuidPrefix(k).c_str());
+      rtps::Locator_t locator;
+      rtps::IPLocator::setIPv4(locator, address);
+      locator.port = static_cast<std::uint32_t>(net.DiscoveryPort(options.domain_id, k));
+      remote.metatrafficUnicastLocatorList.push_back(locator);
+      discovery.m_DiscoveryServers.push_back(remote);
+    }
   } else {
     AddInitialPeers(net, options.domain_id, options.team_size, &qos);
   }

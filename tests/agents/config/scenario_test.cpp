@@ -344,6 +344,28 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
        team + base + "security: off\nnetwork: {discovery: server}\n" +
            "launch: {faults: [{at_s: 5, process: discovery, action: cut}]}\n",
        {"launch.faults[0].process", "kill, stop or resume, not cut"}},
+      {"a second discovery server of a run of one",
+       team + base + "security: off\nnetwork: {discovery: server}\n" +
+           "hosts: [{name: a, runs: [referee, discovery, discovery2, 0, 1, 2]}]\n",
+       {"hosts[0].runs[2]", "'discovery2' needs network.discovery_servers: 2 (it is 1)"}},
+      {"two discovery servers and no host for the second",
+       team + base + "security: off\nnetwork: {discovery: server, discovery_servers: 2}\n" +
+           "hosts: [{name: a, runs: [referee, discovery, 0, 1, 2]}]\n",
+       {"hosts", "no host runs discovery2"}},
+      {"a fault of a second discovery server the run has not",
+       team + base + "security: off\nnetwork: {discovery: server}\n" +
+           "launch: {faults: [{at_s: 5, process: discovery2, action: kill}]}\n",
+       {"launch.faults[0].process", "no discovery2", "discovery_servers: 1"}},
+      {"three discovery servers",
+       team + base + "security: off\nnetwork: {discovery: server, discovery_servers: 3}\n",
+       {"network.discovery_servers", "[1, 2]", "3"}},
+      {"discovery servers without server discovery",
+       team + base + "network: {discovery_servers: 2}\n",
+       {"network.discovery_servers", "more than one needs network.discovery: server"}},
+      {"a fixed port whose second server's port is none",
+       team + base + "security: off\n" +
+           "network: {discovery: server, discovery_servers: 2, discovery_port: 65535}\n",
+       {"network.discovery_port", "65534", "65535"}},
       {"a fault of a drone and the server at once",
        team + base + "security: off\nnetwork: {discovery: server}\n" +
            "launch: {faults: [{at_s: 5, drone: 1, process: discovery, action: kill}]}\n",
@@ -501,6 +523,56 @@ TEST_F(ScenarioTest, LaunchScheduleIsRead) {
   ASSERT_EQ(served.launch.faults.size(), 1u);
   EXPECT_EQ(served.launch.faults[0].drone, kDiscoveryMember);
   EXPECT_EQ(served.launch.faults[0].action, FaultEvent::Action::kKill);
+  EXPECT_EQ(served.network.discovery_servers, 1);
+}
+
+TEST_F(ScenarioTest, TwoDiscoveryServersOnTwoHostsAreEveryProcesssServers) {
+  // GIVEN network.discovery_servers: 2, the first on host ds, the second beside the referee,
+  // and a fault that kills the first
+  const Scenario s =
+      LoadScenario(Write("two.yaml",
+                         "team: {pursuers: 2}\nworld: {map: {seed: 1}}\nsecurity: off\n"
+                         "network: {discovery: server, discovery_servers: 2}\n"
+                         "hosts:\n"
+                         "  - {name: ground, runs: [referee, discovery2, 0]}\n"
+                         "  - {name: ds, runs: [discovery]}\n"
+                         "  - {name: far, runs: [1, 2]}\n"
+                         "launch: {faults: [{at_s: 5, process: discovery, action: kill}]}\n"));
+  // THEN each server is on its host, named discovery and discovery2
+  EXPECT_EQ(MemberName(DiscoveryMember(0)), "discovery");
+  EXPECT_EQ(MemberName(DiscoveryMember(1)), "discovery2");
+  EXPECT_EQ(HostOf(s, DiscoveryMember(0))->name, "ds");
+  EXPECT_EQ(HostOf(s, DiscoveryMember(1))->name, "ground");
+  EXPECT_EQ(s.hosts[0].discovery, (std::vector<int>{1}));
+  // AND every process knows both: each at its host's address, the second one port above the
+  // first, each with its own GUID prefix
+  for (int member : {kRefereeMember, 0, 2, DiscoveryMember(0), DiscoveryMember(1)}) {
+    const NetworkConfig net = NetworkFor(s, member);
+    EXPECT_EQ(net.discovery_servers, 2) << member;
+    EXPECT_EQ(net.DiscoveryAddress(0), "10.77.0.2") << member;
+    EXPECT_EQ(net.DiscoveryAddress(1), "10.77.0.1") << member;
+  }
+  EXPECT_EQ(s.network.DiscoveryPort(9, 0), DiscoveryServerPort(9));
+  EXPECT_EQ(s.network.DiscoveryPort(9, 1), DiscoveryServerPort(9) + 1);
+  EXPECT_EQ(DiscoveryServerGuidPrefix(0), "44.53.00.5f.45.50.52.4f.53.49.4d.41");
+  EXPECT_EQ(DiscoveryServerGuidPrefix(1), "44.53.01.5f.45.50.52.4f.53.49.4d.41");
+  // AND the fault names the first server
+  ASSERT_EQ(s.launch.faults.size(), 1u);
+  EXPECT_EQ(s.launch.faults[0].drone, DiscoveryMember(0));
+  // AND a second server's port, taken or not, lies below any participant's of any domain:
+  // the last domain's second server fits in 16 bits, and no unicast port of the domain
+  // before, for every participant id we use, is it
+  EXPECT_LE(DiscoveryServerPort(kMaxDomainId) + kMaxDiscoveryServers - 1, 65535);
+  for (int d = 1; d <= kMaxDomainId; ++d) {
+    for (int pid = 0; pid < kPeerParticipantIds; ++pid) {
+      for (int k = 0; k < kMaxDiscoveryServers; ++k) {
+        const int port = DiscoveryServerPort(d) + k;
+        ASSERT_NE(MetatrafficUnicastPort(d - 1, pid), port);
+        ASSERT_NE(MetatrafficUnicastPort(d - 1, pid) + 1, port);
+        ASSERT_NE(MetatrafficUnicastPort(d, pid), port);
+      }
+    }
+  }
 }
 
 TEST_F(ScenarioTest, ItsMissionIsWhatEveryDroneFlies) {
@@ -601,7 +673,7 @@ TEST_F(ScenarioTest, EachProcessOfAMultiHostRunTakesItsHostsAddress) {
   EXPECT_EQ(net.interface, "10.77.0.9");
   EXPECT_EQ(net.initial_peers, (std::vector<std::string>{"10.77.0.1", "10.77.0.2", "10.77.0.9"}));
   EXPECT_EQ(net.discovery, NetworkConfig::Discovery::kServer);
-  EXPECT_EQ(net.discovery_server, "10.77.0.2");
+  EXPECT_EQ(net.DiscoveryAddress(0), "10.77.0.2");
   // AND the loss fault is read with its window and share
   ASSERT_EQ(s.launch.faults.size(), 1u);
   const FaultEvent& f = s.launch.faults[0];
@@ -636,11 +708,14 @@ TEST_F(ScenarioTest, TheShippedSwarmScenarioIsTheLargestTeamOnFourHosts) {
   // AND each state goes to the peers as one multicast datagram, participants announce 1 s apart
   EXPECT_EQ(s.network.state_multicast, "239.255.0.1");
   EXPECT_DOUBLE_EQ(s.network.announcement_period_s, 1.0);
-  // AND discovery goes through a server on the referee's host (a drone checks one lease, the
-  // server's, and the launcher runs the loops real time: README, "Large swarms")
+  // AND discovery goes through a server on the referee's host (a drone checks the servers'
+  // leases alone, and the launcher runs the loops real time: README, "Large swarms") and a
+  // second on charlie, so that neither is a single point of failure
   EXPECT_EQ(s.network.discovery, NetworkConfig::Discovery::kServer);
-  EXPECT_TRUE(s.hosts.front().discovery);
+  EXPECT_EQ(s.hosts.front().discovery, (std::vector<int>{0}));
   EXPECT_TRUE(s.hosts.front().referee);
+  EXPECT_EQ(s.network.discovery_servers, 2);
+  EXPECT_EQ(HostOf(s, DiscoveryMember(1))->name, "charlie");
 }
 
 TEST_F(ScenarioTest, TheShippedSixteenPursuerScenarioIsOneLoopbackHost) {

@@ -36,9 +36,9 @@ class RecordedCommands : public CommandRunner {
 Scenario ThreeHosts() {
   Scenario s;
   s.mission.num_pursuers = 3;
-  s.hosts = {{"ground", "10.77.0.1", true, false, {0, 1}},
-             {"relay", "10.77.0.2", false, false, {2}},
-             {"far", "10.77.0.3", false, false, {3}}};
+  s.hosts = {{"ground", "10.77.0.1", true, {}, {0, 1}},
+             {"relay", "10.77.0.2", false, {}, {2}},
+             {"far", "10.77.0.3", false, {}, {3}}};
   return s;
 }
 

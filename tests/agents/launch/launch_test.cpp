@@ -268,6 +268,19 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
   }
 }
 
+/// Rewrites a WriteScenario file to discover through `servers` discovery servers.
+void UseDiscoveryServers(const fs::path& path, int servers) {
+  std::string text = ReadFile(path);
+  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
+           {"\n  discovery: peers ", "\n  discovery: server "},
+           {"\n  discovery_servers: 1 ",
+            "\n  discovery_servers: " + std::to_string(servers) + " "}}) {
+    EXPECT_NE(text.find(from), std::string::npos) << "default.yaml changed: " << from;
+    text = std::regex_replace(text, std::regex(from), to);
+  }
+  std::ofstream(path) << text;
+}
+
 TEST(LaunchTest, TwoRunsThroughDiscoveryServersOnOneHostNeverHearEachOther) {
   // GIVEN two runs of the default scenario at once on this host, each discovering through its
   // own discovery server, in its own domain (a server relays clients of any domain: when both
@@ -276,10 +289,7 @@ TEST(LaunchTest, TwoRunsThroughDiscoveryServersOnOneHostNeverHearEachOther) {
   const auto scenario = [](const std::string& name) {
     const fs::path path = WriteScenario(FreshFolder(name), "{}", "[]", 20.0, 4, 120,
                                         "security: off\n");  // a 2.9 server: no security
-    const std::string text = std::regex_replace(ReadFile(path), std::regex("\n  discovery: peers "),
-                                                "\n  discovery: server ");
-    EXPECT_NE(text.find("\n  discovery: server "), std::string::npos) << "default.yaml changed";
-    std::ofstream(path) << text;
+    UseDiscoveryServers(path, 1);
     return path;
   };
   const fs::path first_scenario = scenario("server_a");
@@ -304,6 +314,40 @@ TEST(LaunchTest, TwoRunsThroughDiscoveryServersOnOneHostNeverHearEachOther) {
           nlohmann::json::parse(ReadFile(run->dir / DroneReportFile(id)), nullptr, false);
       EXPECT_EQ(report.value("rejected_messages", -1), 0) << run->dir << " drone " << id;
     }
+  }
+}
+
+TEST(LaunchTest, ADroneStartedAfterADiscoveryServerDiedMeetsTheTeamThroughTheSecond) {
+  // GIVEN the default scenario discovering through two servers, the first killed 2 s after the
+  // drones started, pursuer 2 started 8 s after the others (so after the kill, and after the
+  // mission's start: the referee waits 6 s) and a 30 s limit (this is a test of meeting, not of
+  // capture). With one server, such a drone hears nobody: no mission, exit 3.
+  const fs::path path = WriteScenario(FreshFolder("second_server"), "{2: 8.0}",
+                                      "[{at_s: 2.0, process: discovery, action: kill}]", 6.0, 4, 30,
+                                      "security: off\n");
+  UseDiscoveryServers(path, 2);
+  // WHEN the launcher runs it
+  const LaunchRun run = LaunchScenario(path, 226);
+  // THEN the run is safe and pursuer 2 joined in flight: the referee's word and its own report
+  EXPECT_TRUE(run.exit_code == 0 || run.exit_code == 1) << run.exit_code;
+  ExpectSafeRun(run);
+  ASSERT_TRUE(run.summary.is_object());
+  const auto& s = run.summary;
+  EXPECT_EQ(s["missing_at_start"], nlohmann::json::array({2})) << s["missing_at_start"].dump();
+  EXPECT_TRUE(s["drones"]["2"].value("joined_late", false)) << s["drones"]["2"].dump();
+  const nlohmann::json own =
+      nlohmann::json::parse(ReadFile(run.dir / DroneReportFile(2)), nullptr, false);
+  ASSERT_TRUE(own.is_object()) << run.dir;
+  EXPECT_GT(own.value("replans", 0), 0) << own.dump();
+  // AND the kill was the first server's, after which no drone lost a peer; the second server
+  // served to the end, and every drone and the referee ended clean
+  ASSERT_EQ(s["faults"].size(), 1u) << s["faults"].dump();
+  EXPECT_EQ(s["faults"][0].value("process", ""), "discovery");
+  for (const auto& [id, lost] : s["faults"][0]["peers_lost_after"].items())
+    EXPECT_TRUE(lost.empty()) << "drone " << id << " lost " << lost.dump();
+  for (const auto& p : s["processes"]) {
+    const std::string name = p.value("name", "");
+    EXPECT_EQ(p.value("ending", ""), name == "discovery" ? "fault_killed" : "clean") << p.dump();
   }
 }
 

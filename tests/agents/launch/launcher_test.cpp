@@ -384,7 +384,7 @@ Scenario TwoHosts() {
   s.mission.num_pursuers = 2;
   s.launch.start_delay_s = {0.0, 0.0, 0.0};
   s.launch.shutdown_grace_s = 4.0;
-  s.hosts = {{"a", "10.77.0.1", true, false, {0}}, {"b", "10.77.0.2", false, false, {1, 2}}};
+  s.hosts = {{"a", "10.77.0.1", true, {}, {0}}, {"b", "10.77.0.2", false, {}, {1, 2}}};
   FaultEvent cut;
   cut.at_s = 1.0;
   cut.until_s = 3.0;
@@ -463,12 +463,13 @@ TEST(LauncherTest, TheDiscoveryServersProfileKeepsItToItsHostsAddress) {
   HostConfig ground;
   ground.name = "ground";
   ground.address = "10.77.0.1";
-  ground.referee = ground.discovery = true;
+  ground.referee = true;
+  ground.discovery = {0};
   ground.drones = {0, 1};
   s.hosts = {ground};
   // THEN its profile is a server on UDPv4 alone (no shared memory), on that address only: a
   // server on every interface answered the processes of its own host at 127.0.0.1
-  const std::string xml = DiscoveryServerProfile(s);
+  const std::string xml = DiscoveryServerProfile(s, 0, 7);
   EXPECT_NE(xml.find("<discoveryProtocol>SERVER</discoveryProtocol>"), std::string::npos) << xml;
   EXPECT_NE(xml.find("<useBuiltinTransports>false</useBuiltinTransports>"), std::string::npos);
   EXPECT_NE(xml.find("<type>UDPv4</type>"), std::string::npos);
@@ -478,9 +479,64 @@ TEST(LauncherTest, TheDiscoveryServersProfileKeepsItToItsHostsAddress) {
   // AND without hosts it takes network.interface, and no list where that is every interface
   s.hosts.clear();
   s.network.interface = "127.0.0.1";
-  EXPECT_NE(DiscoveryServerProfile(s).find("<address>127.0.0.1</address>"), std::string::npos);
+  EXPECT_NE(DiscoveryServerProfile(s, 0, 7).find("<address>127.0.0.1</address>"),
+            std::string::npos);
   s.network.interface.clear();
-  EXPECT_EQ(DiscoveryServerProfile(s).find("interfaceWhiteList"), std::string::npos);
+  EXPECT_EQ(DiscoveryServerProfile(s, 0, 7).find("interfaceWhiteList"), std::string::npos);
+  // AND the first server knows no other server
+  EXPECT_EQ(xml.find("discoveryServersList"), std::string::npos);
+}
+
+TEST(LauncherTest, ASecondDiscoveryServerIsAServerOfTheFirstsAndStartsBesideIt) {
+  // GIVEN two discovery servers, the first on host ds (10.77.0.2), the second beside the
+  // referee (10.77.0.1), in domain 7
+  Scenario s;
+  s.mission.num_pursuers = 1;
+  s.launch.start_delay_s = {0.0, 0.0};
+  s.network.discovery = NetworkConfig::Discovery::kServer;
+  s.network.discovery_servers = 2;
+  HostConfig ground;
+  ground.name = "ground";
+  ground.address = "10.77.0.1";
+  ground.referee = true;
+  ground.discovery = {1};
+  ground.drones = {0, 1};
+  HostConfig ds;
+  ds.name = "ds";
+  ds.address = "10.77.0.2";
+  ds.discovery = {0};
+  s.hosts = {ground, ds};
+  // THEN the second's profile lists the first (its prefix, address and port) as its server,
+  // so that both learn every client
+  const std::string xml = DiscoveryServerProfile(s, 1, 7);
+  EXPECT_NE(xml.find("<RemoteServer prefix=\"44.53.00.5f.45.50.52.4f.53.49.4d.41\">"),
+            std::string::npos)
+      << xml;
+  EXPECT_NE(xml.find("<address>10.77.0.2</address><port>" + std::to_string(DiscoveryServerPort(7)) +
+                     "</port>"),
+            std::string::npos)
+      << xml;
+  EXPECT_NE(xml.find("<interfaceWhiteList>\n          <address>10.77.0.1</address>"),
+            std::string::npos)
+      << xml;
+  // AND both start before everybody else, each with its id, address, port and profile
+  const std::vector<Child> children = PlanChildren(s, "/s.yaml", "/bin", "/run", 7, true);
+  ASSERT_EQ(children.size(), 5u);
+  const std::vector<std::vector<std::string>> expected = {
+      {"-i", "0", "-l", "10.77.0.2", "-p", std::to_string(DiscoveryServerPort(7)), "-x",
+       "/run/discovery.xml"},
+      {"-i", "1", "-l", "10.77.0.1", "-p", std::to_string(DiscoveryServerPort(7) + 1), "-x",
+       "/run/discovery2.xml"}};
+  for (int k = 0; k < 2; ++k) {
+    const Child& c = children[static_cast<std::size_t>(k)];
+    EXPECT_TRUE(c.service) << k;
+    EXPECT_EQ(c.drone, DiscoveryMember(k));
+    EXPECT_EQ(c.name, k == 0 ? "discovery" : "discovery2");
+    EXPECT_EQ(c.output_path, k == 0 ? "/run/discovery.log" : "/run/discovery2.log");
+    EXPECT_EQ(std::vector<std::string>(c.argv.begin() + 1, c.argv.end()),
+              expected[static_cast<std::size_t>(k)]);
+  }
+  EXPECT_EQ(children[2].name, "referee");
 }
 
 /// Runs a server-discovery team (the server a service that ends on SIGINT; the others end at
@@ -600,8 +656,8 @@ TEST(SecuredLaunchTest, AFreshPkiPerRunAndEachHostGetsOnlyItsOwnMembersKeys) {
   s.security = true;
   s.mission.num_pursuers = 2;
   s.launch.start_delay_s = {0.0, 0.0, 0.0};
-  HostConfig ground{"ground", "10.77.0.1", true, false, {0, 1}};
-  HostConfig far{"far", "10.77.0.2", false, false, {2}};
+  HostConfig ground{"ground", "10.77.0.1", true, {}, {0, 1}};
+  HostConfig far{"far", "10.77.0.2", false, {}, {2}};
   s.hosts = {ground, far};
   // WHEN the launcher prepares its PKI without --pki
   RecordedCommands commands;

@@ -431,6 +431,13 @@ TEST_F(RunSummaryTest, AServerFaultListsThePeersEachDroneLostAfterItAndNoNotice)
   EXPECT_EQ(fault["peers_lost_after"]["0"], json::array({1, 2}));
   EXPECT_EQ(fault["peers_lost_after"]["1"], json::array({2}));
   EXPECT_FALSE(fault["peers_lost_after"].contains("2"));
+  // AND a second server's fault is named as that server
+  faults_ = {{kFaultWallNs, DiscoveryMember(1), "stop"}};
+  Write();
+  const json second = ReadSummary(dir_.path())["faults"][0];
+  EXPECT_EQ(second["process"], "discovery2");
+  EXPECT_TRUE(second["drone"].is_null());
+  EXPECT_TRUE(second["noticed_by"].empty());
 }
 
 TEST_F(RunSummaryTest, AbsentAndCutOffFilesAreListed) {

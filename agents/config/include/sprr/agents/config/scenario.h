@@ -40,7 +40,14 @@ inline constexpr int UserMulticastPort(int domain_id) { return 7400 + 250 * doma
 /// kPeerParticipantIds). So each domain has its own server (two
 /// runs on one host never share one: Fast DDS 2.9's server relays clients of any domain to each
 /// other), and a domain whose server port is taken is busy (the launcher's fresh domain).
+/// A second server (network.discovery_servers: 2) takes the next port, offset 3, as free.
 inline constexpr int DiscoveryServerPort(int domain_id) { return 7400 + 250 * domain_id + 2; }
+/// The most discovery servers of a run (network.discovery_servers). Every client lists them all
+/// and the later servers list the earlier ones, so each server knows the whole team: one of two
+/// lost, a drone started after that still meets everybody through the other (README, "Large
+/// swarms"). Each server adds a copy of the discovery traffic; two are the redundancy that
+/// matters, and offsets 2 and 3 the free ports.
+inline constexpr int kMaxDiscoveryServers = 2;
 
 /// The most pursuers a scenario may have (team.pursuers): 32 drones in all with the evader.
 inline constexpr int kMaxPursuers = 31;
@@ -87,15 +94,26 @@ struct NetworkConfig {
     kServer,  ///< Fast DDS discovery server (fast-discovery-server); every process its client
   };
   Discovery discovery = Discovery::kPeers;
-  /// kServer: the server's address (with hosts, the address of the host that runs it).
+  /// kServer: how many servers, [1, kMaxDiscoveryServers]; every process is a client of each.
+  int discovery_servers = 1;
+  /// kServer: the servers' address without hosts (the network.discovery_server key).
   std::string discovery_server = "127.0.0.1";
-  /// kServer: the server's UDP port; kAutoDiscoveryPort = DiscoveryServerPort(domain id).
+  /// kServer with hosts (NetworkFor): server k's address, the address of the host that runs it.
+  std::vector<std::string> discovery_addresses;
+  /// kServer: the first server's UDP port, server k's is k above it; kAutoDiscoveryPort =
+  /// DiscoveryServerPort(domain id).
   int discovery_port = kAutoDiscoveryPort;
   static constexpr int kAutoDiscoveryPort = 0;
-  /// The server's port in domain_id (the run's domain, which may be the launcher's choice).
-  int DiscoveryPort(int run_domain_id) const {
-    return discovery_port == kAutoDiscoveryPort ? DiscoveryServerPort(run_domain_id)
-                                                : discovery_port;
+  /// Server k's port in domain_id (the run's domain, which may be the launcher's choice).
+  int DiscoveryPort(int run_domain_id, int k = 0) const {
+    return k + (discovery_port == kAutoDiscoveryPort ? DiscoveryServerPort(run_domain_id)
+                                                     : discovery_port);
+  }
+  /// Server k's address.
+  const std::string& DiscoveryAddress(int k) const {
+    return static_cast<std::size_t>(k) < discovery_addresses.size()
+               ? discovery_addresses[static_cast<std::size_t>(k)]
+               : discovery_server;
   }
 };
 
@@ -105,15 +123,27 @@ struct HostConfig {
   std::string name;     ///< [a-z0-9_-], at most 12 characters (it names the namespace)
   std::string address;  ///< its IPv4 address; default 10.77.0.<position in the list + 1>
   bool referee = false;
-  bool discovery = false;   ///< runs the discovery server (network.discovery: server)
-  std::vector<int> drones;  ///< drone ids
+  std::vector<int> discovery;  ///< the discovery servers it runs (indices k; discovery: server)
+  std::vector<int> drones;     ///< drone ids
 };
 
-/// A member of a run that a host can run: a drone id, the referee or the discovery server.
+/// A member of a run that a host can run: a drone id, the referee or a discovery server.
 inline constexpr int kRefereeMember = -1;
+/// The first discovery server ("discovery"); server k is DiscoveryMember(k) ("discovery2" for
+/// the second).
 inline constexpr int kDiscoveryMember = -2;
+inline constexpr int DiscoveryMember(int k) { return kDiscoveryMember - k; }
+inline constexpr bool IsDiscoveryMember(int member) {
+  return member <= kDiscoveryMember && member > kDiscoveryMember - kMaxDiscoveryServers;
+}
+/// k of DiscoveryMember(k).
+inline constexpr int DiscoveryIndex(int member) { return kDiscoveryMember - member; }
+/// The GUID prefix of discovery server k (fast-discovery-server -i k): Fast DDS's well-known
+/// server prefix with k in its third byte, "44.53.00.5f.45.50.52.4f.53.49.4d.41" for the first.
+std::string DiscoveryServerGuidPrefix(int k);
 /// A member's name in a secured run's PKI (deploy/security/make-pki.sh) and the DDS partition
-/// its writers publish in: "droneK" for drone K, "referee" for kRefereeMember.
+/// its writers publish in: "droneK" for drone K, "referee" for kRefereeMember; for a discovery
+/// server its name in hosts: and faults (and of its files): "discovery", "discovery2".
 std::string MemberName(int member);
 
 struct FaultEvent {
@@ -134,7 +164,7 @@ struct FaultEvent {
     kLoss,       ///< each host of hosts drops percent % of what it receives (nftables)
   };
   double at_s = 0.0;  ///< seconds after the launcher started the drones
-  /// Process faults: the drone, or kDiscoveryMember (process: discovery; kill, stop, resume).
+  /// Process faults: the drone, or a DiscoveryMember (process: discovery; kill, stop, resume).
   int drone = 0;
   Action action = Action::kKill;
   double offset_ms = 0.0;               ///< kClockOffset only
@@ -223,12 +253,12 @@ double DefaultOf(const ScenarioKey& key);
 /// the wrong type or outside its range, or a map file that does not exist.
 Scenario LoadScenario(const std::string& path);
 
-/// The host that runs member (a drone id, kRefereeMember or kDiscoveryMember), or null when the
-/// scenario has no hosts: section (or, for kDiscoveryMember, no discovery server).
+/// The host that runs member (a drone id, kRefereeMember or a DiscoveryMember), or null when the
+/// scenario has no hosts: section (or, for a DiscoveryMember, no such discovery server).
 const HostConfig* HostOf(const Scenario& scenario, int member);
 /// The network settings of member's process: network: as written when there are no hosts;
 /// with hosts, the interface is its host's address, the initial peers are every host's address
-/// and the discovery server's address is its host's. A real multi-host run uses this too: every
+/// and each discovery server's address is its host's. A real multi-host run uses this too: every
 /// machine reads the same scenario and each process takes its own host's part.
 NetworkConfig NetworkFor(const Scenario& scenario, int member);
 /// The drone ids running on the given hosts.

@@ -147,19 +147,21 @@ class Launcher {
   double services_kill_at_s_;
 };
 
-/// The discovery server's Fast DDS profile in a run folder (network.discovery: server), which
-/// sprr_launch writes before it starts the server (fast-discovery-server -x).
-inline constexpr const char* kDiscoveryProfileFile = "discovery.xml";
+/// Discovery server k's Fast DDS profile in a run folder (network.discovery: server), which
+/// sprr_launch writes before it starts the server (fast-discovery-server -x):
+/// run_dir/<its MemberName>.xml, discovery.xml for the first.
+std::string DiscoveryProfileFile(int k);
 /// That profile: a SERVER on UDPv4 alone (no shared memory) and, when the server's
 /// network.interface (NetworkFor) is an address, on that address only, as every participant of
 /// ours. Without the address list the server answered a client on its own host at 127.0.0.1
 /// (Fast DDS sends to one of its own addresses by the loopback one), where a client bound to the
 /// host's address does not listen: the referee and drones beside the server were never
-/// discovered.
-std::string DiscoveryServerProfile(const Scenario& scenario);
+/// discovered. Server k > 0 lists the servers before it as its own servers (their ports in
+/// `domain`), so that every server learns every client, the clients of each other too.
+std::string DiscoveryServerProfile(const Scenario& scenario, int k, int domain);
 
-/// The processes of a run: the discovery server (network.discovery: server; fast-discovery-server
-/// from PATH with run_dir/kDiscoveryProfileFile, its output in run_dir/discovery.log), the referee,
+/// The processes of a run: the discovery servers (network.discovery: server; fast-discovery-server
+/// from PATH with run_dir/DiscoveryProfileFile(k), its output in run_dir/<name>.log), the referee,
 /// then drone 0..n (sprr_agent --id K --role ...), each with the scenario's start delay, its
 /// output in run_dir/drone_<K>.log, and a clock_offset fault as its --clock-offset-ms. With
 /// hosts, each command runs inside its host (hosts->ExecPrefix). With a PKI (a secured run), the

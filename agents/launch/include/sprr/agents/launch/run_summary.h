@@ -61,7 +61,7 @@ bool IsCrash(const ProcessOutcome& outcome);
 /// "partition", "loss" and, when undone, "cut_end", "partition_end", "loss_end").
 struct FaultRecord {
   std::int64_t wall_ns = 0;
-  /// Process faults: the drone, or kDiscoveryMember for the discovery server; network faults:
+  /// Process faults: the drone, or a DiscoveryMember for a discovery server; network faults:
   /// kNetworkFault.
   int drone = 0;
   static constexpr int kNetworkFault = -1;
@@ -72,7 +72,7 @@ struct FaultRecord {
   bool undo = false;        ///< the end of a network fault (noticed as peer_regained)
   std::string detail = {};  ///< what was done, as the event log says it
   bool network() const { return drone == kNetworkFault; }
-  bool server() const { return drone == kDiscoveryMember; }
+  bool server() const { return IsDiscoveryMember(drone); }
 };
 
 /// The headline numbers of a summary, for the launcher's result table. A value that no file
@@ -141,8 +141,9 @@ struct RunSummaryView {
 /// network fault, the event is about any drone across it from K (K on the named hosts: any
 /// drone elsewhere; else any drone on them; a fault on every host: any other drone), peer_lost
 /// when applied, peer_regained when undone. A fault of the discovery server (drone null,
-/// process "discovery") is noticed by nobody; peers_lost_after {K: [ids]} lists the peers each
-/// drone logged lost at or after it, each once (none: the team flew on without its server).
+/// process "discovery" or "discovery2") is noticed by nobody; peers_lost_after {K: [ids]} lists the
+/// peers each drone logged lost at or after it, each once (none: the team flew on without its
+/// server).
 RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scenario, int domain_id,
                                const std::vector<ProcessOutcome>& processes,
                                const std::vector<FaultRecord>& faults);
