@@ -115,6 +115,12 @@ CASES = {
                                             "start_delay_s": {3: 10.0},
                                             "faults": [fault(5, "kill", process="discovery")]},
                                            "capture", False),
+    # The same with the second server (beside the referee) gone instead.
+    "discovery2_killed_late_drone": ({"network": {"discovery": "server", "discovery_servers": 2},
+                                      "hosts": WITH_TWO_SERVERS, "security": "off",
+                                      "start_delay_s": {3: 10.0},
+                                      "faults": [fault(5, "kill", process="discovery2")]},
+                                     "capture", False),
     "five_hosts": ({"hosts": FIVE_HOSTS}, "capture", False),
     # States as one multicast datagram to the group (network.state_multicast, as the swarms
     # run): the partition must cut the group's traffic as it cuts unicast, and loss thin it.

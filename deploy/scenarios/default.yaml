@@ -86,17 +86,16 @@ network:
                               #   (a lost drone is seen within 1 s)
   discovery: peers            # peers (every participant announces itself to initial_peers) |
                               #   server (Fast DDS discovery server, fast-discovery-server; every
-                              #   process its client; with hosts: one host runs discovery;
+                              #   process its client; with hosts: a host runs discovery;
                               #   security: off only: Fast DDS 2.9's server cannot be
                               #   secured, 2.10's can)
-  discovery_servers: 1        # server: how many, [1, 2]; every process is a client of each, the
-                              #   second a server of the first: one lost, a drone started later
-                              #   still meets the team through the other (with hosts: a host
-                              #   runs discovery2)
+  discovery_servers: 1        # server: how many, [1, 2]; every process is a client of each, so
+                              #   with one lost a drone started later still meets the team
+                              #   through the other (with hosts: a host runs discovery2)
   discovery_server: 127.0.0.1 # server: their address without hosts: (with hosts, each its host's)
-  discovery_port: auto        # server: the first's UDP port, [1024, 65535], the second's the next,
-                              #   or auto: 7402 + 250 domain_id, the domain's own (two runs never
-                              #   share a server)
+  discovery_port: auto        # server: the first's UDP port, [1024, 65535] (65534 with two:
+                              #   the second's is the next), or auto: 7402 + 250 domain_id, the
+                              #   domain's own (two runs never share a server)
   state_multicast: ""         # "" = each state sample goes to every reader by unicast (N - 1
                               #   sends a sample) | an IPv4 multicast group, e.g. 239.255.0.1:
                               #   state readers also listen there (port 7401 + 250 domain_id) and

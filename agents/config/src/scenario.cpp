@@ -649,11 +649,17 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
   net.discovery_servers =
       r.Integer(n, p, "discovery_servers", 1, kMaxDiscoveryServers, net.discovery_servers);
   if (Reader::Present(n, "discovery_port")) {
+    net.discovery_port =
+        static_cast<int>(r.AutoOrInteger(n["discovery_port"], "network.discovery_port", 1024, 65535,
+                                         NetworkConfig::kAutoDiscoveryPort, "a UDP port"));
     // The last server's port (the first's + discovery_servers - 1) must be a port too.
     const int last = net.discovery_servers - 1;
-    net.discovery_port = static_cast<int>(
-        r.AutoOrInteger(n["discovery_port"], "network.discovery_port", 1024, 65535 - last,
-                        NetworkConfig::kAutoDiscoveryPort, "a UDP port"));
+    if (net.discovery_port + last > 65535)
+      r.Fail("network.discovery_port",
+             "must be at most " + std::to_string(65535 - last) +
+                 " with discovery_servers: " + std::to_string(net.discovery_servers) +
+                 " (the second server takes the next port), got " +
+                 std::to_string(net.discovery_port));
   }
   if (emptiable("state_multicast", &net.state_multicast)) {
     if (!net.state_multicast.empty() && !ValidIpv4Multicast(net.state_multicast))
@@ -769,8 +775,9 @@ void ReadHosts(const Reader& r, const YAML::Node& root, Scenario* s) {
   if (referee_host < 0) r.Fail("hosts", "no host runs the referee");
   for (int k = 0; k < servers; ++k) {
     if (discovery_host[static_cast<std::size_t>(k)] < 0)
-      r.Fail("hosts",
-             "network.discovery is server but no host runs " + MemberName(DiscoveryMember(k)));
+      r.Fail("hosts", k == 0 ? std::string("network.discovery is server but no host runs discovery")
+                             : "network.discovery_servers is " + std::to_string(servers) +
+                                   " but no host runs " + MemberName(DiscoveryMember(k)));
   }
   for (int id = 0; id < s->num_drones(); ++id) {
     if (host_of[static_cast<std::size_t>(id)] < 0)

@@ -264,9 +264,8 @@ void WriteHostsFile(const Scenario& scenario, const HostNetwork& hosts, const fs
 
 std::string DiscoveryProfileFile(int k) { return MemberName(DiscoveryMember(k)) + ".xml"; }
 
-std::string DiscoveryServerProfile(const Scenario& scenario, int k, int domain) {
-  const NetworkConfig net = NetworkFor(scenario, DiscoveryMember(k));
-  const std::string& address = net.interface;
+std::string DiscoveryServerProfile(const Scenario& scenario, int k) {
+  const std::string address = NetworkFor(scenario, DiscoveryMember(k)).interface;
   std::ostringstream xml;
   xml << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
       << "<!-- sprr_launch: discovery server " << k << " of this run (fast-discovery-server -i "
@@ -292,20 +291,8 @@ std::string DiscoveryServerProfile(const Scenario& scenario, int k, int domain) 
       << "        </userTransports>\n"
       << "        <builtin>\n"
       << "          <discovery_config>\n"
-      << "            <discoveryProtocol>SERVER</discoveryProtocol>\n";
-  if (k > 0) {
-    xml << "            <discoveryServersList>\n";
-    for (int j = 0; j < k; ++j) {
-      xml << "              <RemoteServer prefix=\"" << DiscoveryServerGuidPrefix(j) << "\">\n"
-          << "                <metatrafficUnicastLocatorList>\n"
-          << "                  <locator><udpv4><address>" << net.DiscoveryAddress(j)
-          << "</address><port>" << net.DiscoveryPort(domain, j) << "</port></udpv4></locator>\n"
-          << "                </metatrafficUnicastLocatorList>\n"
-          << "              </RemoteServer>\n";
-    }
-    xml << "            </discoveryServersList>\n";
-  }
-  xml << "          </discovery_config>\n"
+      << "            <discoveryProtocol>SERVER</discoveryProtocol>\n"
+      << "          </discovery_config>\n"
       << "        </builtin>\n"
       << "      </rtps>\n"
       << "    </participant>\n"
@@ -657,7 +644,7 @@ void Launcher::ApplyDueFaults(double t) {
     if (target == nullptr || !target->Live()) {
       log_->Write(kind, f.drone,
                   IsDiscoveryMember(f.drone)
-                      ? "skipped: discovery server " + MemberName(f.drone) + " is not running"
+                      ? "skipped: the discovery server '" + MemberName(f.drone) + "' is not running"
                       : std::string("skipped: the drone is not running"));
       continue;
     }
@@ -1024,12 +1011,13 @@ int LaunchRun(const LaunchArgs& args) {
   for (int k = 0; k < servers; ++k) {
     if (!PortTaken(net.DiscoveryPort(domain, k))) continue;
     std::cerr << "sprr_launch: " << scenario.source_path << ": network.discovery_port: UDP port "
-              << net.DiscoveryPort(domain, k) << " of discovery server "
-              << MemberName(DiscoveryMember(k))
+              << net.DiscoveryPort(domain, k) << " of the discovery server '"
+              << MemberName(DiscoveryMember(k)) << "'"
               << " is in use on this host (another run's server?); "
-              << (net.discovery_port == NetworkConfig::kAutoDiscoveryPort
-                      ? "pass another --domain"
-                      : "set discovery_port: auto (each domain its own) or a free port")
+              << (net.discovery_port == NetworkConfig::kAutoDiscoveryPort ? "pass another --domain"
+                  : servers > 1 ? "set discovery_port: auto (each domain its own) or a port "
+                                  "that is free with the next one"
+                                : "set discovery_port: auto (each domain its own) or a free port")
               << "\n";
     return kExitBadInput;
   }
@@ -1084,8 +1072,7 @@ int LaunchRun(const LaunchArgs& args) {
     }
     if (scenario.network.discovery == NetworkConfig::Discovery::kServer) {
       for (int k = 0; k < scenario.network.discovery_servers; ++k)
-        WriteRunFile(run_dir / DiscoveryProfileFile(k),
-                     DiscoveryServerProfile(scenario, k, domain));
+        WriteRunFile(run_dir / DiscoveryProfileFile(k), DiscoveryServerProfile(scenario, k));
     }
   } catch (const std::exception& e) {
     std::cerr << "sprr_launch: " << e.what() << "\n";

@@ -608,7 +608,7 @@ dds::DomainParticipantQos DdsNode::Impl::ParticipantQos() const {
   if (server) {
     // A client of the discovery servers: it announces itself to the servers only and learns
     // every other participant from them (DESIGN.md section 7), so discovery traffic grows with
-    // the team, not with its square. Of each server it needs no more than one to be up.
+    // the team, not with its square. Any one of the servers up is enough.
     auto& discovery = qos.wire_protocol().builtin.discovery_config;
     discovery.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
     for (int k = 0; k < net.discovery_servers; ++k) {

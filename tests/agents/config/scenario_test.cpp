@@ -351,7 +351,7 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
       {"two discovery servers and no host for the second",
        team + base + "security: off\nnetwork: {discovery: server, discovery_servers: 2}\n" +
            "hosts: [{name: a, runs: [referee, discovery, 0, 1, 2]}]\n",
-       {"hosts", "no host runs discovery2"}},
+       {"hosts", "network.discovery_servers is 2 but no host runs discovery2"}},
       {"a fault of a second discovery server the run has not",
        team + base + "security: off\nnetwork: {discovery: server}\n" +
            "launch: {faults: [{at_s: 5, process: discovery2, action: kill}]}\n",
@@ -365,7 +365,8 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
       {"a fixed port whose second server's port is none",
        team + base + "security: off\n" +
            "network: {discovery: server, discovery_servers: 2, discovery_port: 65535}\n",
-       {"network.discovery_port", "65534", "65535"}},
+       {"network.discovery_port", "at most 65534 with discovery_servers: 2",
+        "the second server takes the next port", "got 65535"}},
       {"a fault of a drone and the server at once",
        team + base + "security: off\nnetwork: {discovery: server}\n" +
            "launch: {faults: [{at_s: 5, drone: 1, process: discovery, action: kill}]}\n",
@@ -559,9 +560,9 @@ TEST_F(ScenarioTest, TwoDiscoveryServersOnTwoHostsAreEveryProcesssServers) {
   // AND the fault names the first server
   ASSERT_EQ(s.launch.faults.size(), 1u);
   EXPECT_EQ(s.launch.faults[0].drone, DiscoveryMember(0));
-  // AND a second server's port, taken or not, lies below any participant's of any domain:
-  // the last domain's second server fits in 16 bits, and no unicast port of the domain
-  // before, for every participant id we use, is it
+  // AND neither server's port is a participant's: the last domain's second server fits in 16
+  // bits, and no participant id we use in the domain before has it (the domain's own start
+  // at offset 10)
   EXPECT_LE(DiscoveryServerPort(kMaxDomainId) + kMaxDiscoveryServers - 1, 65535);
   for (int d = 1; d <= kMaxDomainId; ++d) {
     for (int pid = 0; pid < kPeerParticipantIds; ++pid) {
@@ -569,7 +570,6 @@ TEST_F(ScenarioTest, TwoDiscoveryServersOnTwoHostsAreEveryProcesssServers) {
         const int port = DiscoveryServerPort(d) + k;
         ASSERT_NE(MetatrafficUnicastPort(d - 1, pid), port);
         ASSERT_NE(MetatrafficUnicastPort(d - 1, pid) + 1, port);
-        ASSERT_NE(MetatrafficUnicastPort(d, pid), port);
       }
     }
   }

@@ -151,6 +151,11 @@ TEST_F(BadInputTest, LauncherRefusesADiscoveryServerPortSomebodyHolds) {
                       head + "network: {discovery: server, discovery_port: " +
                           std::to_string(DiscoveryServerPort(229)) + "}\n",
                       {"network.discovery_port", "discovery_port: auto"});
+  // AND so is a run of two servers whose second's port (the first's + 1) is held
+  ExpectLaunchRefuses("second_port",
+                      head + "network: {discovery: server, discovery_servers: 2, discovery_port: " +
+                          std::to_string(DiscoveryServerPort(229) - 1) + "}\n",
+                      {"network.discovery_port", "'discovery2'", "free with the next one"});
   close(fd);
 }
 

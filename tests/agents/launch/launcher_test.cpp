@@ -469,7 +469,7 @@ TEST(LauncherTest, TheDiscoveryServersProfileKeepsItToItsHostsAddress) {
   s.hosts = {ground};
   // THEN its profile is a server on UDPv4 alone (no shared memory), on that address only: a
   // server on every interface answered the processes of its own host at 127.0.0.1
-  const std::string xml = DiscoveryServerProfile(s, 0, 7);
+  const std::string xml = DiscoveryServerProfile(s, 0);
   EXPECT_NE(xml.find("<discoveryProtocol>SERVER</discoveryProtocol>"), std::string::npos) << xml;
   EXPECT_NE(xml.find("<useBuiltinTransports>false</useBuiltinTransports>"), std::string::npos);
   EXPECT_NE(xml.find("<type>UDPv4</type>"), std::string::npos);
@@ -479,15 +479,12 @@ TEST(LauncherTest, TheDiscoveryServersProfileKeepsItToItsHostsAddress) {
   // AND without hosts it takes network.interface, and no list where that is every interface
   s.hosts.clear();
   s.network.interface = "127.0.0.1";
-  EXPECT_NE(DiscoveryServerProfile(s, 0, 7).find("<address>127.0.0.1</address>"),
-            std::string::npos);
+  EXPECT_NE(DiscoveryServerProfile(s, 0).find("<address>127.0.0.1</address>"), std::string::npos);
   s.network.interface.clear();
-  EXPECT_EQ(DiscoveryServerProfile(s, 0, 7).find("interfaceWhiteList"), std::string::npos);
-  // AND the first server knows no other server
-  EXPECT_EQ(xml.find("discoveryServersList"), std::string::npos);
+  EXPECT_EQ(DiscoveryServerProfile(s, 0).find("interfaceWhiteList"), std::string::npos);
 }
 
-TEST(LauncherTest, ASecondDiscoveryServerIsAServerOfTheFirstsAndStartsBesideIt) {
+TEST(LauncherTest, TwoDiscoveryServersStartFirstEachOnItsOwnHostAndPort) {
   // GIVEN two discovery servers, the first on host ds (10.77.0.2), the second beside the
   // referee (10.77.0.1), in domain 7
   Scenario s;
@@ -495,30 +492,16 @@ TEST(LauncherTest, ASecondDiscoveryServerIsAServerOfTheFirstsAndStartsBesideIt) 
   s.launch.start_delay_s = {0.0, 0.0};
   s.network.discovery = NetworkConfig::Discovery::kServer;
   s.network.discovery_servers = 2;
-  HostConfig ground;
-  ground.name = "ground";
-  ground.address = "10.77.0.1";
-  ground.referee = true;
-  ground.discovery = {1};
-  ground.drones = {0, 1};
-  HostConfig ds;
-  ds.name = "ds";
-  ds.address = "10.77.0.2";
-  ds.discovery = {0};
-  s.hosts = {ground, ds};
-  // THEN the second's profile lists the first (its prefix, address and port) as its server,
-  // so that both learn every client
-  const std::string xml = DiscoveryServerProfile(s, 1, 7);
-  EXPECT_NE(xml.find("<RemoteServer prefix=\"44.53.00.5f.45.50.52.4f.53.49.4d.41\">"),
-            std::string::npos)
-      << xml;
-  EXPECT_NE(xml.find("<address>10.77.0.2</address><port>" + std::to_string(DiscoveryServerPort(7)) +
-                     "</port>"),
-            std::string::npos)
-      << xml;
-  EXPECT_NE(xml.find("<interfaceWhiteList>\n          <address>10.77.0.1</address>"),
-            std::string::npos)
-      << xml;
+  s.hosts = {{"ground", "10.77.0.1", true, {1}, {0, 1}}, {"ds", "10.77.0.2", false, {0}, {}}};
+  // THEN each profile keeps its server to its own host's address, neither names the other
+  // (every process is a client of both)
+  for (const auto& [k, address] : {std::pair{0, "10.77.0.2"}, std::pair{1, "10.77.0.1"}}) {
+    const std::string xml = DiscoveryServerProfile(s, k);
+    EXPECT_NE(xml.find(std::string("<interfaceWhiteList>\n          <address>") + address),
+              std::string::npos)
+        << xml;
+    EXPECT_EQ(xml.find("RemoteServer"), std::string::npos) << xml;
+  }
   // AND both start before everybody else, each with its id, address, port and profile
   const std::vector<Child> children = PlanChildren(s, "/s.yaml", "/bin", "/run", 7, true);
   ASSERT_EQ(children.size(), 5u);
@@ -539,9 +522,10 @@ TEST(LauncherTest, ASecondDiscoveryServerIsAServerOfTheFirstsAndStartsBesideIt) 
   EXPECT_EQ(children[2].name, "referee");
 }
 
-/// Runs a server-discovery team (the server a service that ends on SIGINT; the others end at
-/// 2 s) with these faults; returns the fixture to look at.
-std::unique_ptr<LaunchFixture> RunWithServerFaults(const std::vector<FaultEvent>& faults) {
+/// Runs a server-discovery team (`servers` servers, services that end on SIGINT; the others end
+/// at 2 s) with these faults; returns the fixture to look at.
+std::unique_ptr<LaunchFixture> RunWithServerFaults(const std::vector<FaultEvent>& faults,
+                                                   int servers = 1) {
   auto f = std::make_unique<LaunchFixture>();
   f->scenario.launch.faults = faults;
   f->launcher = std::make_unique<Launcher>(f->scenario, f->dir, true, &f->processes, &f->clock,
@@ -550,15 +534,20 @@ std::unique_ptr<LaunchFixture> RunWithServerFaults(const std::vector<FaultEvent>
   planned.mission.num_pursuers = 1;
   planned.launch.start_delay_s = {0.0, 0.0};
   planned.network.discovery = NetworkConfig::Discovery::kServer;
-  Child server = PlanChildren(planned, "/s.yaml", "/bin", "/run", 7, true).front();
-  server.argv = {"discovery"};
-  f->launcher->Add(server);
+  planned.network.discovery_servers = servers;
+  const std::vector<Child> plan = PlanChildren(planned, "/s.yaml", "/bin", "/run", 7, true);
+  for (int k = 0; k < servers; ++k) {
+    Child server = plan[static_cast<std::size_t>(k)];
+    server.argv = {server.name};
+    f->launcher->Add(server);
+  }
   f->launcher->Add({"referee", -1, {"referee"}, "", 0.0});
   for (int k = 0; k < f->scenario.num_drones(); ++k)
     f->launcher->Add({DroneName(k), k, {DroneName(k)}, "", 0.0});
   LaunchFixture* raw = f.get();
   raw->clock.on_advance = [raw](std::int64_t now) {
-    if (raw->Pid("discovery") > 0) raw->processes.exits_on_int[raw->Pid("discovery")] = true;
+    for (const char* server : {"discovery", "discovery2"})
+      if (raw->Pid(server) > 0) raw->processes.exits_on_int[raw->Pid(server)] = true;
     if (now < kT0_ns + 2 * kNsPerS) return;
     for (const char* p : {"referee", "drone_0", "drone_1", "drone_2"})
       if (raw->Pid(p) > 0) raw->processes.End(raw->Pid(p), 0);
@@ -624,6 +613,23 @@ TEST(LauncherTest, TheDiscoveryServerCanBeFaultedAndItsScheduledKillIsNoCrash) {
                                    [](const ProcessOutcome& o) { return o.name == "discovery"; });
   ASSERT_NE(server, ends.end());
   EXPECT_EQ(EndingOf(*server), Ending::kClean);
+}
+
+TEST(LauncherTest, AFaultOfTheSecondDiscoveryServerIsItsAlone) {
+  // GIVEN two servers and a kill of the second (process: discovery2) at 1 s
+  const auto f = RunWithServerFaults({{1.0, DiscoveryMember(1), FaultEvent::Action::kKill}}, 2);
+  // THEN the second got the kill and the first only the launcher's SIGINT at the end
+  EXPECT_EQ(f->SignalsTo("discovery2"), (std::vector<int>{SIGKILL}));
+  EXPECT_EQ(f->SignalsTo("discovery"), (std::vector<int>{SIGINT}));
+  ASSERT_EQ(f->launcher->Faults().size(), 1u);
+  EXPECT_TRUE(f->launcher->Faults()[0].server());
+  EXPECT_EQ(f->launcher->Faults()[0].drone, DiscoveryMember(1));
+  // AND the kill is the fault's, no crash; the first server ends clean
+  for (const ProcessOutcome& o : f->launcher->Outcomes()) {
+    EXPECT_FALSE(IsCrash(o)) << o.name;
+    EXPECT_EQ(EndingOf(o), o.name == "discovery2" ? Ending::kFaultKilled : Ending::kClean)
+        << o.name;
+  }
 }
 
 }  // namespace

@@ -42,11 +42,11 @@ inline constexpr int UserMulticastPort(int domain_id) { return 7400 + 250 * doma
 /// other), and a domain whose server port is taken is busy (the launcher's fresh domain).
 /// A second server (network.discovery_servers: 2) takes the next port, offset 3, as free.
 inline constexpr int DiscoveryServerPort(int domain_id) { return 7400 + 250 * domain_id + 2; }
-/// The most discovery servers of a run (network.discovery_servers). Every client lists them all
-/// and the later servers list the earlier ones, so each server knows the whole team: one of two
-/// lost, a drone started after that still meets everybody through the other (README, "Large
-/// swarms"). Each server adds a copy of the discovery traffic; two are the redundancy that
-/// matters, and offsets 2 and 3 the free ports.
+/// The most discovery servers of a run (network.discovery_servers). Every process is a client of
+/// each, so each server knows the whole team (Fast DDS's "server redundancy"; the servers need
+/// no link): one of two lost, a drone started after that still meets everybody through the other
+/// (README, "Multi-host runs"). Each server adds a copy of the discovery traffic; two are the
+/// redundancy that matters, and offsets 2 and 3 the free ports.
 inline constexpr int kMaxDiscoveryServers = 2;
 
 /// The most pursuers a scenario may have (team.pursuers): 32 drones in all with the evader.
@@ -164,7 +164,8 @@ struct FaultEvent {
     kLoss,       ///< each host of hosts drops percent % of what it receives (nftables)
   };
   double at_s = 0.0;  ///< seconds after the launcher started the drones
-  /// Process faults: the drone, or a DiscoveryMember (process: discovery; kill, stop, resume).
+  /// Process faults: the drone, or a DiscoveryMember (process: discovery or discovery2; kill,
+  /// stop, resume).
   int drone = 0;
   Action action = Action::kKill;
   double offset_ms = 0.0;               ///< kClockOffset only
@@ -208,7 +209,7 @@ struct Scenario {
   std::string airframe_path;  ///< resolved; empty = dynamics defaults
   NetworkConfig network;
   /// Empty: every process on this host (the default). Else each of the referee and the drones
-  /// (and the discovery server, if used) on exactly one host; see NetworkFor.
+  /// (and each discovery server, if used) on exactly one host; see NetworkFor.
   std::vector<HostConfig> hosts;
   LaunchConfig launch;
   /// DDS Security (README "Security"): every process authenticates with its own certificate,

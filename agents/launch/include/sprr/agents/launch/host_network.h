@@ -68,7 +68,7 @@ class HostNetwork final : public NetworkFaults {
   std::vector<std::string> Down();
 
   /// The command prefix that runs a program inside the host of member (a drone id,
-  /// kRefereeMember or kDiscoveryMember): {"ip", "netns", "exec", <namespace>}.
+  /// kRefereeMember or a DiscoveryMember): {"ip", "netns", "exec", <namespace>}.
   std::vector<std::string> ExecPrefix(int member) const;
   std::string NamespaceOf(const std::string& host) const;
   std::string SwitchNamespace() const;

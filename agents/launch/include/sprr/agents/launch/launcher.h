@@ -60,8 +60,8 @@ class SystemProcesses final : public ProcessControl {
 
 /// One process of a run.
 struct Child {
-  std::string name;  ///< "referee", "drone_<K>" or "discovery"
-  int drone = -1;    ///< -1 for the referee, kDiscoveryMember for the discovery server
+  std::string name;  ///< "referee", "drone_<K>", "discovery" or "discovery2"
+  int drone = -1;    ///< -1 for the referee, DiscoveryMember(k) for discovery server k
   std::vector<std::string> argv;
   std::string output_path;  ///< stdout+stderr go here; empty = the launcher's own
   double start_delay_s = 0.0;
@@ -156,9 +156,9 @@ std::string DiscoveryProfileFile(int k);
 /// ours. Without the address list the server answered a client on its own host at 127.0.0.1
 /// (Fast DDS sends to one of its own addresses by the loopback one), where a client bound to the
 /// host's address does not listen: the referee and drones beside the server were never
-/// discovered. Server k > 0 lists the servers before it as its own servers (their ports in
-/// `domain`), so that every server learns every client, the clients of each other too.
-std::string DiscoveryServerProfile(const Scenario& scenario, int k, int domain);
+/// discovered. The servers are independent of each other (Fast DDS's "server redundancy"): each
+/// knows the whole team because every process is a client of each.
+std::string DiscoveryServerProfile(const Scenario& scenario, int k);
 
 /// The processes of a run: the discovery servers (network.discovery: server; fast-discovery-server
 /// from PATH with run_dir/DiscoveryProfileFile(k), its output in run_dir/<name>.log), the referee,
