@@ -720,6 +720,15 @@ int LocalDrones(const Scenario& scenario) {
   return drones;
 }
 
+std::string DiscoveryServersNote(const Scenario& scenario) {
+  const NetworkConfig& net = scenario.network;
+  if (net.discovery != NetworkConfig::Discovery::kServer || net.discovery_servers < 2) return "";
+  const HostConfig* first = HostOf(scenario, DiscoveryMember(0));
+  if (first == nullptr || first != HostOf(scenario, DiscoveryMember(1))) return "";
+  return "sprr_launch: discovery and discovery2 both run on host '" + first->name +
+         "': losing that host loses both (give discovery2 another host)";
+}
+
 int ControlPriorityFor(const Scenario& scenario, int asked, int cores, bool quiet) {
   if (asked >= 0) return asked;
   const int drones = LocalDrones(scenario);
@@ -1097,6 +1106,8 @@ int LaunchRun(const LaunchArgs& args) {
   const int cores = std::max(1, static_cast<int>(cpus.size()));
   const int control_priority =
       ControlPriorityFor(scenario, args.control_priority, cores, args.quiet);
+  if (const std::string note = DiscoveryServersNote(scenario); !note.empty() && !args.quiet)
+    std::cout << note << "\n";
   // Real-time control loops pinned, one drone to a core in turn: otherwise the scheduler
   // moves them between cores to run each at once, and on a virtual machine every move is an
   // interrupt to the other core (16 pursuers on 2 cores: 2.8 % of a core a drone, not 3.1).

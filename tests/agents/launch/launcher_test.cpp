@@ -522,6 +522,27 @@ TEST(LauncherTest, TwoDiscoveryServersStartFirstEachOnItsOwnHostAndPort) {
   EXPECT_EQ(children[2].name, "referee");
 }
 
+TEST(LauncherTest, TwoDiscoveryServersOnOneHostAreToldOf) {
+  // GIVEN two servers on host ground of a hosts: run
+  Scenario s;
+  s.mission.num_pursuers = 1;
+  s.network.discovery = NetworkConfig::Discovery::kServer;
+  s.network.discovery_servers = 2;
+  s.hosts = {{"ground", "10.77.0.1", true, {0, 1}, {0, 1}}, {"far", "10.77.0.2", false, {}, {2}}};
+  // THEN the launcher's note names the host: losing it loses both
+  EXPECT_NE(DiscoveryServersNote(s).find("both run on host 'ground'"), std::string::npos)
+      << DiscoveryServersNote(s);
+  // AND on two hosts, with one server, or without hosts (one machine anyway) nothing is said
+  s.hosts[0].discovery = {0};
+  s.hosts[1].discovery = {1};
+  EXPECT_EQ(DiscoveryServersNote(s), "");
+  s.hosts.clear();
+  EXPECT_EQ(DiscoveryServersNote(s), "");
+  s.network.discovery_servers = 1;
+  s.hosts = {{"ground", "10.77.0.1", true, {0}, {0, 1, 2}}};
+  EXPECT_EQ(DiscoveryServersNote(s), "");
+}
+
 /// Runs a server-discovery team (`servers` servers, services that end on SIGINT; the others end
 /// at 2 s) with these faults; returns the fixture to look at.
 std::unique_ptr<LaunchFixture> RunWithServerFaults(const std::vector<FaultEvent>& faults,

@@ -197,6 +197,9 @@ inline constexpr int kMaxRealtimeDronesPerCore = 10;
 /// has one such check to race a removal, not one per peer; 16 a core, the most measured: no abort
 /// in 38 such runs of 32 drones on 2 cores (README, Large swarms).
 inline constexpr int kMaxRealtimeDronesPerCoreWithServer = 16;
+/// What sprr_launch says of a hosts: run whose two discovery servers share a host (losing that
+/// host loses both, which a second server is there to survive); empty otherwise.
+std::string DiscoveryServersNote(const Scenario& scenario);
 /// The drones of `scenario` that run on this host (not the external ones).
 int LocalDrones(const Scenario& scenario);
 /// The --control-priority every drone of the scenario gets: `asked` if >= 0; else -1
