@@ -67,6 +67,14 @@ def fault(at, action, **kw):
     return dict({"at_s": at, "action": action}, **kw)
 
 
+def late_drone_after_kill(server):
+    """A case of two servers on WITH_TWO_SERVERS, `server` killed at 5 s and pursuer 3 started
+    at 10 s, which must capture with every process clean but the killed server."""
+    return ({"network": {"discovery": "server", "discovery_servers": 2},
+             "hosts": WITH_TWO_SERVERS, "security": "off", "start_delay_s": {3: 10.0},
+             "faults": [fault(5, "kill", process=server)]}, "capture", False)
+
+
 # name: (what it adds to the scenario, what it must show, the short campaign's too)
 # expect: "capture"  captured, every process clean, safe
 #         "safe"     every process clean (or fault_killed / refused as the case says), safe,
@@ -109,18 +117,9 @@ CASES = {
                                 "capture", False),
     # The first of two servers gone 5 s in, pursuer 3 started at 10 s: it must meet the team
     # through the second and fly (with one server it hears nobody, exit 3, not clean).
-    "discovery_server_killed_late_drone": ({"network": {"discovery": "server",
-                                                        "discovery_servers": 2},
-                                            "hosts": WITH_TWO_SERVERS, "security": "off",
-                                            "start_delay_s": {3: 10.0},
-                                            "faults": [fault(5, "kill", process="discovery")]},
-                                           "capture", False),
+    "discovery_server_killed_late_drone": late_drone_after_kill("discovery"),
     # The same with the second server (beside the referee) gone instead.
-    "discovery2_killed_late_drone": ({"network": {"discovery": "server", "discovery_servers": 2},
-                                      "hosts": WITH_TWO_SERVERS, "security": "off",
-                                      "start_delay_s": {3: 10.0},
-                                      "faults": [fault(5, "kill", process="discovery2")]},
-                                     "capture", False),
+    "discovery2_killed_late_drone": late_drone_after_kill("discovery2"),
     "five_hosts": ({"hosts": FIVE_HOSTS}, "capture", False),
     # States as one multicast datagram to the group (network.state_multicast, as the swarms
     # run): the partition must cut the group's traffic as it cuts unicast, and loss thin it.
