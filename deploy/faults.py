@@ -120,6 +120,15 @@ CASES = {
     "discovery_server_killed_late_drone": late_drone_after_kill("discovery"),
     # The same with the second server (beside the referee) gone instead.
     "discovery2_killed_late_drone": late_drone_after_kill("discovery2"),
+    # One server gone 5 s in and started again on its host at 8 s, pursuer 3 started at 10 s:
+    # it must meet the team through the server started again.
+    "discovery_server_restarted_late_drone": ({"network": {"discovery": "server"},
+                                               "hosts": WITH_SERVER, "security": "off",
+                                               "start_delay_s": {3: 10.0},
+                                               "faults": [fault(5, "kill", process="discovery"),
+                                                          fault(8, "restart",
+                                                                process="discovery")]},
+                                              "capture", False),
     "five_hosts": ({"hosts": FIVE_HOSTS}, "capture", False),
     # States as one multicast datagram to the group (network.state_multicast, as the swarms
     # run): the partition must cut the group's traffic as it cuts unicast, and loss thin it.
@@ -156,7 +165,14 @@ def scenario_for(case, seed, folder):
 
 
 def endings(summary):
-    return {p["name"]: p["ending"] for p in summary.get("processes", [])}
+    """Each process's ending by name; a server started again has a second run, "NAME (run 2)"."""
+    out = {}
+    for p in summary.get("processes", []):
+        name, run = p["name"], 2
+        while name in out:
+            name, run = "%s (run %d)" % (p["name"], run), run + 1
+        out[name] = p["ending"]
+    return out
 
 
 NOTICED = {"kill", "stop", "cut", "partition"}  # a drone goes out of sight

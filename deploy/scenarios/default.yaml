@@ -141,7 +141,8 @@ launch:
                               #          beyond 50 ms it refuses to fly and exits 4)
                               #   process discovery (or discovery2) instead of drone: that
                               #          discovery server (network.discovery: server), kill |
-                              #          stop | resume
+                              #          stop | resume | restart (started again, its log
+                              #          appended to, >= participant_lease_s after a kill)
                               # Network faults (need hosts:) {at_s, until_s, hosts, action}:
                               #   until_s undone then, (at_s, 3600] s; hosts: names of hosts:
                               #   action cut (each host's link down) | partition (the hosts named

@@ -93,6 +93,22 @@ class ServerFaultTest(unittest.TestCase):
         self.report(0, [{"kind": "peer_lost", "id": 3, "wall_ns": 999}])
         self.assertEqual(faults.lost_after_server(self.dir, self.summary), [])
 
+    def test_a_server_started_again_is_judged_by_both_its_runs(self):
+        summary = {"captured": True, "faults": [],
+                   "processes": [{"name": "discovery", "ending": "fault_killed"},
+                                 {"name": "drone_0", "ending": "clean"},
+                                 {"name": "discovery", "ending": "crashed"}]}
+        self.assertEqual(faults.endings(summary), {"discovery": "fault_killed",
+                                                   "drone_0": "clean",
+                                                   "discovery (run 2)": "crashed"})
+        safe = {"separation_ok": True, "clearance_ok": True}
+        ok, why = faults.judge("discovery_server_restarted_late_drone", summary, safe, 0, [])
+        self.assertFalse(ok)
+        self.assertIn("'discovery (run 2)': 'crashed'", why)
+        summary["processes"][2]["ending"] = "clean"
+        self.assertEqual(faults.judge("discovery_server_restarted_late_drone", summary, safe, 0,
+                                      []), (True, ""))
+
 
 if __name__ == "__main__":
     unittest.main()

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -809,6 +810,37 @@ std::vector<std::string> FaultHosts(const Reader& r, const YAML::Node& node, con
   return out;
 }
 
+// A restart starts a killed server again: in the launcher's order (by at_s, then as listed),
+// the server's kill or restart before it must be a kill, at least a participant lease
+// earlier. Sooner, its clients still hold the dead server (Fast DDS 2.9), and with the server
+// killed at 5 s and started again 0.3 s later, a drone started at 12 s heard nobody in 2 runs
+// of 4 (README, Multi-host runs).
+void CheckServerRestarts(const Reader& r, const std::vector<FaultEvent>& faults, double lease_s) {
+  std::vector<std::size_t> order(faults.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return faults[a].at_s < faults[b].at_s; });
+  std::map<int, double> killed_at;  // servers whose last kill or restart so far was a kill
+  for (const std::size_t i : order) {
+    const FaultEvent& f = faults[i];
+    if (!IsDiscoveryMember(f.drone) || f.IsNetwork()) continue;
+    if (f.action == FaultEvent::Action::kKill) killed_at[f.drone] = f.at_s;
+    if (f.action != FaultEvent::Action::kRestart) continue;
+    const std::string key = Indexed("launch.faults", i);
+    const std::string what = "restart of " + MemberName(f.drone) + " at " + WithUnit(f.at_s, "s");
+    const auto kill = killed_at.find(f.drone);
+    if (kill == killed_at.end())
+      r.Fail(key, what + " has no kill of it before (a running server is not started twice)");
+    if (f.at_s - kill->second < lease_s)
+      r.Fail(key, what + " is " + WithUnit(f.at_s - kill->second, "s") +
+                      " after its kill; it must wait network.participant_lease_s = " +
+                      WithUnit(lease_s, "s") +
+                      " (until then its clients still hold the dead server, and a drone "
+                      "started later may hear nobody)");
+    killed_at.erase(kill);
+  }
+}
+
 void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
   const std::string p = "launch";
   const YAML::Node n = r.Section(root, "", p, SectionKeys(p, {"start_delay_s", "faults"}));
@@ -856,21 +888,28 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
         {"partition", FaultEvent::Action::kPartition},
         {"loss", FaultEvent::Action::kLoss},
         {"hang_planner", FaultEvent::Action::kHangPlanner},
-        {"release_planner", FaultEvent::Action::kReleasePlanner}};
+        {"release_planner", FaultEvent::Action::kReleasePlanner},
+        {"restart", FaultEvent::Action::kRestart}};
     const auto found = std::find_if(actions.begin(), actions.end(),
                                     [&](const auto& a) { return action == a.first; });
     if (found == actions.end())
       r.Fail(Join(prefix, "action"), "unknown action '" + Cut(action) +
-                                         "' (expected kill, stop, resume, hang_planner, "
-                                         "release_planner, clock_offset, cut, partition or "
-                                         "loss)");
+                                         "' (expected kill, stop, resume, restart, "
+                                         "hang_planner, release_planner, clock_offset, cut, "
+                                         "partition or loss)");
     event.action = found->second;
     // Which keys each kind takes: the process faults a drone, the network faults hosts.
     const bool network = event.IsNetwork();
     const bool offset = event.action == FaultEvent::Action::kClockOffset;
     const bool loss = event.action == FaultEvent::Action::kLoss;
-    // A process fault names a drone, or (kill, stop, resume) the discovery server instead.
+    // A process fault names a drone, or (kill, stop, resume, restart) a discovery server
+    // instead. Restart is a server's alone: a drone started over in flight knows nobody, and
+    // the pursuers' planes (README, Not covered) do not hold for it.
     const bool server_fault = Reader::Present(f, "process");
+    if (event.action == FaultEvent::Action::kRestart && !server_fault)
+      r.Fail(Join(prefix, "action"),
+             "restart takes process: discovery or discovery2 (a discovery server killed "
+             "earlier), not a drone");
     if (server_fault) {
       const std::string key = Join(prefix, "process");
       if (Reader::Present(f, "drone")) r.Fail(key, "a fault names a drone or a process, not both");
@@ -881,8 +920,9 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
                         "' (expected discovery or discovery2, a discovery server; a drone is "
                         "drone: ID)");
       if (event.action != FaultEvent::Action::kKill && event.action != FaultEvent::Action::kStop &&
-          event.action != FaultEvent::Action::kResume)
-        r.Fail(key, "the discovery server takes kill, stop or resume, not " + action);
+          event.action != FaultEvent::Action::kResume &&
+          event.action != FaultEvent::Action::kRestart)
+        r.Fail(key, "the discovery server takes kill, stop, resume or restart, not " + action);
       if (s->network.discovery != NetworkConfig::Discovery::kServer)
         r.Fail(key, "this run has no discovery server (network.discovery: peers)");
       if (k >= s->network.discovery_servers)
@@ -922,6 +962,7 @@ void ReadLaunch(const Reader& r, const YAML::Node& root, Scenario* s) {
       event.percent = r.Number(f["percent"], Join(prefix, "percent"), Range{0.0, 100.0, "%", true});
     launch.faults.push_back(event);
   }
+  CheckServerRestarts(r, launch.faults, s->network.participant_lease_s);
 }
 
 // Checks what an explicit start needs regardless of the map: every point inside Q, the pursuers
@@ -1065,6 +1106,8 @@ const char* ToString(FaultEvent::Action action) {
       return "hang_planner";
     case FaultEvent::Action::kReleasePlanner:
       return "release_planner";
+    case FaultEvent::Action::kRestart:
+      return "restart";
     case FaultEvent::Action::kClockOffset:
       return "clock_offset";
     case FaultEvent::Action::kCut:

@@ -108,6 +108,7 @@ int FaultSignal(FaultEvent::Action action) {
       return kHangPlannerSignal;
     case FaultEvent::Action::kReleasePlanner:
       return kReleasePlannerSignal;
+    case FaultEvent::Action::kRestart:      // a new process (Launcher::RestartChild)
     case FaultEvent::Action::kClockOffset:  // the drone's command line (PlanChildren)
     case FaultEvent::Action::kCut:          // the network (HostNetwork)
     case FaultEvent::Action::kPartition:
@@ -142,8 +143,8 @@ void CleanSharedMemoryIfNeeded(const std::vector<ProcessOutcome>& outcomes,
   const std::optional<fs::path> fastdds = FindOnPath("fastdds");
   if (!fastdds) return;
   SystemProcesses system;
-  const pid_t pid =
-      system.Spawn({fastdds->string(), "shm", "clean"}, (run_dir / "shm_clean.log").string());
+  const pid_t pid = system.Spawn({fastdds->string(), "shm", "clean"},
+                                 (run_dir / "shm_clean.log").string(), false);
   if (pid < 0) return;
   SystemClock clock;
   const std::int64_t deadline_ns = clock.NowNs() + SecondsToNs(kShmCleanTimeoutS);
@@ -260,6 +261,27 @@ void WriteHostsFile(const Scenario& scenario, const HostNetwork& hosts, const fs
   WriteRunFile(run_dir / "hosts.json", doc.dump(2) + "\n");
 }
 
+/// A Fast DDS XML durationType: <sec>S</sec><nanosec>N</nanosec>.
+std::string XmlDuration(double seconds) {
+  const std::int64_t ns = SecondsToNs(seconds);
+  return "<sec>" + std::to_string(ns / 1'000'000'000) + "</sec><nanosec>" +
+         std::to_string(ns % 1'000'000'000) + "</nanosec>";
+}
+
+ProcessOutcome OutcomeOf(const Child& c) {
+  ProcessOutcome o;
+  o.name = c.name;
+  o.drone = c.drone;
+  o.pid = static_cast<int>(c.pid);
+  o.exited = WIFEXITED(c.status);
+  o.exit_code = o.exited ? WEXITSTATUS(c.status) : 0;
+  o.signal = WIFSIGNALED(c.status) ? WTERMSIG(c.status) : 0;
+  o.expected = !o.exited && o.signal == SIGKILL && c.killed_by_fault;
+  o.forced_by_launcher = c.forced_by_launcher;
+  o.stopped_at_end = c.stopped_at_end && !c.forced_by_launcher;
+  return o;
+}
+
 }  // namespace
 
 std::string DiscoveryProfileFile(int k) { return MemberName(DiscoveryMember(k)) + ".xml"; }
@@ -292,6 +314,16 @@ std::string DiscoveryServerProfile(const Scenario& scenario, int k) {
       << "        <builtin>\n"
       << "          <discovery_config>\n"
       << "            <discoveryProtocol>SERVER</discoveryProtocol>\n"
+      // The team's lease, not Fast DDS's 20 s. With 20 s, a server started again 5 s after its
+      // death let no late drone in in 4 runs of 9; with the team's, one started again a lease
+      // or more after its death did in every run (README, Multi-host runs). Our reading of
+      // Fast DDS 2.9: a client drops the dead server within the lease, and
+      // PDPClient::removeRemoteEndpoints then restarts its pings, so the server started again
+      // is matched afresh.
+      << "            <leaseDuration>" << XmlDuration(scenario.network.participant_lease_s)
+      << "</leaseDuration>\n"
+      << "            <leaseAnnouncement>" << XmlDuration(scenario.network.announcement_period_s)
+      << "</leaseAnnouncement>\n"
       << "          </discovery_config>\n"
       << "        </builtin>\n"
       << "      </rtps>\n"
@@ -330,7 +362,8 @@ class Launcher::EventLog {
   Clock* clock_;
 };
 
-pid_t SystemProcesses::Spawn(const std::vector<std::string>& argv, const std::string& output_path) {
+pid_t SystemProcesses::Spawn(const std::vector<std::string>& argv, const std::string& output_path,
+                             bool append) {
   std::vector<char*> args;
   args.reserve(argv.size() + 1);
   for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
@@ -357,7 +390,8 @@ pid_t SystemProcesses::Spawn(const std::vector<std::string>& argv, const std::st
     close(null_fd);
   }
   if (!output_path.empty()) {
-    const int fd = open(output_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int fd =
+        open(output_path.c_str(), O_WRONLY | O_CREAT | (append ? O_APPEND : O_TRUNC), 0644);
     if (fd >= 0) {
       dup2(fd, STDOUT_FILENO);
       dup2(fd, STDERR_FILENO);
@@ -419,11 +453,7 @@ void Launcher::Run() {
     }
     // Applied through the drone's command line from its start.
     log_->Write("fault_clock_offset", f.drone, Fixed(f.offset_ms, 1, " ms") + " from the start");
-    FaultRecord record;
-    record.wall_ns = t0_ns_;
-    record.drone = f.drone;
-    record.action = ToString(f.action);
-    applied_faults_.push_back(record);
+    RecordProcessFault(f, t0_ns_);
   }
   std::stable_sort(pending_faults_.begin(), pending_faults_.end(),
                    [](const Scheduled& a, const Scheduled& b) { return a.at_s < b.at_s; });
@@ -481,21 +511,9 @@ void Launcher::Run() {
 }
 
 std::vector<ProcessOutcome> Launcher::Outcomes() const {
-  std::vector<ProcessOutcome> out;
-  for (const Child& c : children_) {
-    if (!c.reaped) continue;
-    ProcessOutcome o;
-    o.name = c.name;
-    o.drone = c.drone;
-    o.pid = static_cast<int>(c.pid);
-    o.exited = WIFEXITED(c.status);
-    o.exit_code = o.exited ? WEXITSTATUS(c.status) : 0;
-    o.signal = WIFSIGNALED(c.status) ? WTERMSIG(c.status) : 0;
-    o.expected = !o.exited && o.signal == SIGKILL && c.killed_by_fault;
-    o.forced_by_launcher = c.forced_by_launcher;
-    o.stopped_at_end = c.stopped_at_end && !c.forced_by_launcher;
-    out.push_back(o);
-  }
+  std::vector<ProcessOutcome> out = earlier_runs_;
+  for (const Child& c : children_)
+    if (c.reaped) out.push_back(OutcomeOf(c));
   return out;
 }
 
@@ -503,8 +521,8 @@ void Launcher::Say(const std::string& line) const {
   if (!quiet_) std::cerr << "sprr_launch: " << line << std::endl;
 }
 
-void Launcher::StartChild(Child& c) {
-  const pid_t pid = processes_->Spawn(c.argv, c.output_path);
+void Launcher::StartChild(Child& c, bool append) {
+  const pid_t pid = processes_->Spawn(c.argv, c.output_path, append);
   if (pid < 0) {
     // Could not even fork: recorded as an exit with the exec-failure code, so it counts as
     // a crash in the summary.
@@ -518,6 +536,25 @@ void Launcher::StartChild(Child& c) {
   log_->Write("start", c.drone, c.name + " pid " + std::to_string(pid) + ": " + Join(c.argv));
   Say("started " + c.name + " (pid " + std::to_string(pid) + ")" +
       (c.output_path.empty() ? "" : ", log " + c.output_path));
+}
+
+void Launcher::RestartChild(Child& c, const FaultEvent& f, double t) {
+  earlier_runs_.push_back(OutcomeOf(c));
+  const Child fresh = {c.name, c.drone, c.argv, c.output_path, c.start_delay_s, c.service};
+  c = fresh;
+  const std::int64_t wall_ns = clock_->NowNs();
+  StartChild(c, true);
+  log_->Write("fault_restart", f.drone, c.name + " started again at " + Fixed(t, 3) + " s");
+  Say("fault: " + c.name + " started again");
+  RecordProcessFault(f, wall_ns);
+}
+
+void Launcher::RecordProcessFault(const FaultEvent& f, std::int64_t wall_ns) {
+  FaultRecord record;
+  record.wall_ns = wall_ns;
+  record.drone = f.drone;
+  record.action = ToString(f.action);
+  applied_faults_.push_back(record);
 }
 
 Child* Launcher::Find(pid_t pid) {
@@ -641,6 +678,18 @@ void Launcher::ApplyDueFaults(double t) {
     Child* target = nullptr;
     for (Child& c : children_)
       if (c.drone == f.drone) target = &c;  // a server's is its DiscoveryMember
+    if (f.action == FaultEvent::Action::kRestart) {
+      // The loader saw a kill before it; the server has ended once it is reaped.
+      if (target != nullptr && target->Live() && target->killed_by_fault) {
+        pending_faults_.insert(pending_faults_.begin(), due);  // the kill is not reaped yet
+        return;
+      }
+      if (target != nullptr && target->started && target->reaped)
+        RestartChild(*target, f, t);
+      else
+        log_->Write(kind, f.drone, "skipped: '" + MemberName(f.drone) + "' is still running");
+      continue;
+    }
     if (target == nullptr || !target->Live()) {
       log_->Write(kind, f.drone,
                   IsDiscoveryMember(f.drone)
@@ -659,11 +708,7 @@ void Launcher::ApplyDueFaults(double t) {
     if (f.action == FaultEvent::Action::kResume) target->stopped_by_fault = false;
     log_->Write(kind, f.drone, target->name + " " + SignalName(sig) + " at " + Fixed(t, 3) + " s");
     Say("fault: " + SignalName(sig) + " to " + target->name);
-    FaultRecord record;
-    record.wall_ns = wall_ns;
-    record.drone = f.drone;
-    record.action = ToString(f.action);
-    applied_faults_.push_back(record);
+    RecordProcessFault(f, wall_ns);
   }
 }
 

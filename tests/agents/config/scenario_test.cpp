@@ -267,7 +267,8 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
       {"bad fault action",
        team + base + "launch: {faults: [{at_s: 5, drone: 1, action: explode}]}\n",
        {"launch.faults[0].action", "'explode'",
-        "kill, stop, resume, hang_planner, release_planner, clock_offset, cut, partition or loss"}},
+        "kill, stop, resume, restart, hang_planner, release_planner, clock_offset, cut, partition "
+        "or loss"}},
       {"fault without a drone",
        team + base + "launch: {faults: [{at_s: 5, action: kill}]}\n",
        {"launch.faults[0].drone", "missing required key", "or process: discovery"}},
@@ -339,11 +340,11 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
       {"a discovery server with a planner to hang",
        team + base + "security: off\nnetwork: {discovery: server}\n" +
            "launch: {faults: [{at_s: 5, process: discovery, action: hang_planner}]}\n",
-       {"launch.faults[0].process", "kill, stop or resume, not hang_planner"}},
+       {"launch.faults[0].process", "kill, stop, resume or restart, not hang_planner"}},
       {"a discovery server cut like a host",
        team + base + "security: off\nnetwork: {discovery: server}\n" +
            "launch: {faults: [{at_s: 5, process: discovery, action: cut}]}\n",
-       {"launch.faults[0].process", "kill, stop or resume, not cut"}},
+       {"launch.faults[0].process", "kill, stop, resume or restart, not cut"}},
       {"a second discovery server of a run of one",
        team + base + "security: off\nnetwork: {discovery: server}\n" +
            "hosts: [{name: a, runs: [referee, discovery, discovery2, 0, 1, 2]}]\n",
@@ -367,6 +368,26 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
            "network: {discovery: server, discovery_servers: 2, discovery_port: 65535}\n",
        {"network.discovery_port", "at most 65534 with discovery_servers: 2",
         "the second server takes the next port", "got 65535"}},
+      {"a drone restarted",
+       team + base + "launch: {faults: [{at_s: 5, drone: 1, action: kill}, " +
+           "{at_s: 8, drone: 1, action: restart}]}\n",
+       {"launch.faults[1].action", "restart takes process: discovery", "not a drone"}},
+      {"a discovery server restarted that nothing killed",
+       team + base + "security: off\nnetwork: {discovery: server}\n" +
+           "launch: {faults: [{at_s: 5, process: discovery, action: restart}]}\n",
+       {"launch.faults[0]", "restart of discovery at 5 s has no kill of it before"}},
+      {"a discovery server restarted twice after one kill",
+       team + base + "security: off\nnetwork: {discovery: server}\n" +
+           "launch: {faults: [{at_s: 9, process: discovery, action: restart}, " +
+           "{at_s: 4, process: discovery, action: kill}, " +
+           "{at_s: 6, process: discovery, action: restart}]}\n",
+       {"launch.faults[0]", "restart of discovery at 9 s has no kill of it before"}},
+      {"a discovery server restarted within a lease of its kill",
+       team + base + "security: off\nnetwork: {discovery: server, participant_lease_s: 2}\n" +
+           "launch: {faults: [{at_s: 5, process: discovery, action: kill}, " +
+           "{at_s: 6.5, process: discovery, action: restart}]}\n",
+       {"launch.faults[1]", "restart of discovery at 6.5 s is 1.5 s after its kill",
+        "network.participant_lease_s = 2 s"}},
       {"a fault of a drone and the server at once",
        team + base + "security: off\nnetwork: {discovery: server}\n" +
            "launch: {faults: [{at_s: 5, drone: 1, process: discovery, action: kill}]}\n",
@@ -515,15 +536,18 @@ TEST_F(ScenarioTest, LaunchScheduleIsRead) {
   EXPECT_EQ(s.network.domain_id, 7);
   EXPECT_TRUE(s.network.initial_peers.empty());
   EXPECT_EQ(s.network.DiscoveryPort(7), 12000);
-  // AND a run with a discovery server may fault it: process: discovery
+  // AND a run with a discovery server may fault it (process: discovery), and start it again
+  // after a kill, in any order of the list
   const Scenario served =
       LoadScenario(Write("served.yaml",
                          "team: {pursuers: 2}\nworld: {map: {seed: 1}}\nsecurity: off\n"
                          "network: {discovery: server}\n"
-                         "launch: {faults: [{at_s: 8, process: discovery, action: kill}]}\n"));
-  ASSERT_EQ(served.launch.faults.size(), 1u);
+                         "launch: {faults: [{at_s: 12, process: discovery, action: restart}, "
+                         "{at_s: 8, process: discovery, action: kill}]}\n"));
+  ASSERT_EQ(served.launch.faults.size(), 2u);
   EXPECT_EQ(served.launch.faults[0].drone, kDiscoveryMember);
-  EXPECT_EQ(served.launch.faults[0].action, FaultEvent::Action::kKill);
+  EXPECT_EQ(served.launch.faults[0].action, FaultEvent::Action::kRestart);
+  EXPECT_EQ(served.launch.faults[1].action, FaultEvent::Action::kKill);
   EXPECT_EQ(served.network.discovery_servers, 1);
 }
 

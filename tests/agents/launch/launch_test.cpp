@@ -317,15 +317,17 @@ TEST(LaunchTest, TwoRunsThroughDiscoveryServersOnOneHostNeverHearEachOther) {
   }
 }
 
-TEST(LaunchTest, ADroneStartedAfterADiscoveryServerDiedMeetsTheTeamThroughTheSecond) {
-  // GIVEN the default scenario discovering through two servers, the first killed 2 s after the
-  // drones started, pursuer 2 started 8 s after the others (so after the kill, and after the
-  // mission's start: the referee waits 6 s) and a 30 s limit (this is a test of meeting, not of
-  // capture). With one server, such a drone hears nobody: no mission, exit 3.
-  const fs::path path = WriteScenario(FreshFolder("second_server"), "{2: 8.0}",
-                                      "[{at_s: 2.0, process: discovery, action: kill}]", 6.0, 4, 30,
-                                      "security: off\n");
-  UseDiscoveryServers(path, 2);
+/// Runs the default scenario discovering through `servers` servers with `faults` (of the
+/// servers, the first a kill of the first server), pursuer 2 started `late_s` after the others
+/// (after the kill, and after the mission's start: the referee waits 6 s) and a limit 22 s after
+/// pursuer 2's start (a test of meeting, not of capture). Expects pursuer 2 to have joined in
+/// flight and flown, no drone to have lost a peer after any of the faults, and every process to
+/// have ended clean but the killed server's run.
+void ExpectALateDroneToJoinAfterServerFaults(const std::string& name, int servers,
+                                             const std::string& faults, int late_s) {
+  const fs::path path = WriteScenario(FreshFolder(name), "{2: " + std::to_string(late_s) + "}",
+                                      faults, 6.0, 4, late_s + 22, "security: off\n");
+  UseDiscoveryServers(path, servers);
   // WHEN the launcher runs it
   const LaunchRun run = LaunchScenario(path, 226);
   // THEN the run is safe and pursuer 2 joined in flight: the referee's word and its own report
@@ -339,16 +341,39 @@ TEST(LaunchTest, ADroneStartedAfterADiscoveryServerDiedMeetsTheTeamThroughTheSec
       nlohmann::json::parse(ReadFile(run.dir / DroneReportFile(2)), nullptr, false);
   ASSERT_TRUE(own.is_object()) << run.dir;
   EXPECT_GT(own.value("replans", 0), 0) << own.dump();
-  // AND the kill was the first server's, after which no drone lost a peer; the second server
-  // served to the end, and every drone and the referee ended clean
-  ASSERT_EQ(s["faults"].size(), 1u) << s["faults"].dump();
-  EXPECT_EQ(s["faults"][0].value("process", ""), "discovery");
-  for (const auto& [id, lost] : s["faults"][0]["peers_lost_after"].items())
-    EXPECT_TRUE(lost.empty()) << "drone " << id << " lost " << lost.dump();
-  for (const auto& p : s["processes"]) {
-    const std::string name = p.value("name", "");
-    EXPECT_EQ(p.value("ending", ""), name == "discovery" ? "fault_killed" : "clean") << p.dump();
+  // AND every fault was a server's, after which no drone lost a peer; one run of the first
+  // server ended by the kill, and every other process (the drones, the referee, a server
+  // started again or the second) ended clean
+  ASSERT_FALSE(s["faults"].empty());
+  for (const auto& f : s["faults"]) {
+    EXPECT_EQ(f.value("process", ""), "discovery") << f.dump();
+    for (const auto& [id, lost] : f["peers_lost_after"].items())
+      EXPECT_TRUE(lost.empty()) << "drone " << id << " lost " << lost.dump();
   }
+  int killed = 0;
+  for (const auto& p : s["processes"]) {
+    const bool fault_killed = p.value("ending", "") == "fault_killed";
+    killed += fault_killed ? 1 : 0;
+    EXPECT_TRUE(p.value("ending", "") == "clean" || (fault_killed && p["name"] == "discovery"))
+        << p.dump();
+  }
+  EXPECT_EQ(killed, 1);
+}
+
+TEST(LaunchTest, ADroneStartedAfterADiscoveryServerDiedMeetsTheTeamThroughTheSecond) {
+  // GIVEN two servers, the first killed 2 s after the drones started (with one server, such a
+  // drone hears nobody: no mission, exit 3)
+  ExpectALateDroneToJoinAfterServerFaults("second_server", 2,
+                                          "[{at_s: 2.0, process: discovery, action: kill}]", 8);
+}
+
+TEST(LaunchTest, ADroneStartedAfterTheDiscoveryServerWasStartedAgainMeetsTheTeam) {
+  // GIVEN one server, killed at 5 s and started again at 10 s, 2 s before pursuer 2 (with Fast
+  // DDS's own 20 s server lease, such a drone often heard nobody: no mission, exit 3)
+  ExpectALateDroneToJoinAfterServerFaults("restarted_server", 1,
+                                          "[{at_s: 5.0, process: discovery, action: kill}, "
+                                          "{at_s: 10.0, process: discovery, action: restart}]",
+                                          12);
 }
 
 TEST(LaunchTest, LateDroneJoinsInFlightAndMalformedSamplesAreDroppedAndCounted) {

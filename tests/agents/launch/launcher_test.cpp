@@ -36,10 +36,11 @@ constexpr std::int64_t kT0_ns = 1'700'000'000 * kNsPerS;
 class FakeProcesses : public ProcessControl {
  public:
   explicit FakeProcesses(Clock* clock) : clock_(clock) {}
-  pid_t Spawn(const std::vector<std::string>& argv, const std::string& /*output*/) override {
+  pid_t Spawn(const std::vector<std::string>& argv, const std::string& /*output*/,
+              bool append) override {
     const pid_t pid = next_pid_++;
     names[pid] = argv.front();
-    spawned.push_back({NsToSeconds(clock_->NowNs() - kT0_ns), argv});
+    spawned.push_back({NsToSeconds(clock_->NowNs() - kT0_ns), argv, append});
     return pid;
   }
   int Signal(pid_t pid, int sig) override {
@@ -65,6 +66,7 @@ class FakeProcesses : public ProcessControl {
   struct Spawned {
     double t_s;
     std::vector<std::string> argv;
+    bool append;
   };
   struct Sent {
     double t_s;
@@ -116,15 +118,23 @@ struct LaunchFixture {
                      "",
                      scenario.launch.start_delay_s[static_cast<std::size_t>(k)]});
   }
+  /// The newest process of that name (a restarted server has two).
   pid_t Pid(const std::string& name) const {
+    pid_t newest = -1;
     for (const auto& [pid, n] : processes.names)
-      if (n == name) return pid;
-    return -1;
+      if (n == name) newest = pid;
+    return newest;
   }
+  /// launch_events.csv as it stands.
+  std::string Events() const {
+    std::ifstream events(dir / kLaunchEventsFile);
+    return {std::istreambuf_iterator<char>(events), std::istreambuf_iterator<char>()};
+  }
+  /// Signals to every process of that name, in order.
   std::vector<int> SignalsTo(const std::string& name) const {
     std::vector<int> out;
     for (const auto& s : processes.signals)
-      if (s.pid == Pid(name)) out.push_back(s.sig);
+      if (processes.names.at(s.pid) == name) out.push_back(s.sig);
     return out;
   }
 };
@@ -449,9 +459,7 @@ TEST(LauncherTest, WithoutHostsANetworkFaultIsLoggedAsSkipped) {
   };
   f.launcher->Run();
   EXPECT_TRUE(f.launcher->Faults().empty());
-  std::ifstream events(f.dir / kLaunchEventsFile);
-  const std::string text((std::istreambuf_iterator<char>(events)),
-                         std::istreambuf_iterator<char>());
+  const std::string text = f.Events();
   EXPECT_NE(text.find("fault_cut,,skipped: this run has no hosts"), std::string::npos) << text;
 }
 
@@ -482,6 +490,18 @@ TEST(LauncherTest, TheDiscoveryServersProfileKeepsItToItsHostsAddress) {
   EXPECT_NE(DiscoveryServerProfile(s, 0).find("<address>127.0.0.1</address>"), std::string::npos);
   s.network.interface.clear();
   EXPECT_EQ(DiscoveryServerProfile(s, 0).find("interfaceWhiteList"), std::string::npos);
+  // AND the server's lease and announcements are the team's (with Fast DDS's own, 20 s and 3 s,
+  // a server started again 5 s after its death often let no late drone in)
+  s.network.participant_lease_s = 2.5;
+  s.network.announcement_period_s = 0.25;
+  const std::string timed = DiscoveryServerProfile(s, 0);
+  EXPECT_NE(timed.find("<leaseDuration><sec>2</sec><nanosec>500000000</nanosec></leaseDuration>"),
+            std::string::npos)
+      << timed;
+  EXPECT_NE(
+      timed.find("<leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>"),
+      std::string::npos)
+      << timed;
 }
 
 TEST(LauncherTest, TwoDiscoveryServersStartFirstEachOnItsOwnHostAndPort) {
@@ -634,6 +654,51 @@ TEST(LauncherTest, TheDiscoveryServerCanBeFaultedAndItsScheduledKillIsNoCrash) {
                                    [](const ProcessOutcome& o) { return o.name == "discovery"; });
   ASSERT_NE(server, ends.end());
   EXPECT_EQ(EndingOf(*server), Ending::kClean);
+}
+
+TEST(LauncherTest, AKilledDiscoveryServerIsStartedAgainByARestartItsLogKept) {
+  // GIVEN the server killed at 0.5 s and restarted at 1 s
+  using A = FaultEvent::Action;
+  const auto f = RunWithServerFaults(
+      {{0.5, kDiscoveryMember, A::kKill}, {1.0, kDiscoveryMember, A::kRestart}});
+  // THEN it was spawned twice, the second time at the restart with its log appended to, not
+  // truncated; the first got the kill, the second the launcher's SIGINT at the end
+  std::vector<FakeProcesses::Spawned> runs;
+  for (const auto& s : f->processes.spawned)
+    if (s.argv.front() == "discovery") runs.push_back(s);
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_FALSE(runs[0].append);
+  EXPECT_TRUE(runs[1].append);
+  EXPECT_NEAR(runs[1].t_s, 1.0, 0.1);
+  EXPECT_EQ(f->SignalsTo("discovery"), (std::vector<int>{SIGKILL, SIGINT}));
+  // AND both faults are the server's, and the summary's processes hold both runs: the killed
+  // one first (the fault's end, no crash), then the restarted one, clean like the drones
+  ASSERT_EQ(f->launcher->Faults().size(), 2u);
+  EXPECT_EQ(f->launcher->Faults()[1].action, "restart");
+  EXPECT_TRUE(f->launcher->Faults()[1].server());
+  std::vector<Ending> server_ends;
+  for (const ProcessOutcome& o : f->launcher->Outcomes()) {
+    if (o.name == "discovery")
+      server_ends.push_back(EndingOf(o));
+    else
+      EXPECT_EQ(EndingOf(o), Ending::kClean) << o.name;
+  }
+  EXPECT_EQ(server_ends, (std::vector<Ending>{Ending::kFaultKilled, Ending::kClean}));
+  // AND a restart at the kill's own time waits for the kill's end, then starts it again
+  const auto at_once = RunWithServerFaults(
+      {{0.5, kDiscoveryMember, A::kKill}, {0.5, kDiscoveryMember, A::kRestart}});
+  EXPECT_EQ(at_once->SignalsTo("discovery"), (std::vector<int>{SIGKILL, SIGINT}));
+  EXPECT_EQ(at_once->launcher->Faults().size(), 2u);
+  // AND a restart of a server still running is skipped and logged, not a second server
+  const auto running = RunWithServerFaults({{1.0, kDiscoveryMember, A::kRestart}});
+  EXPECT_EQ(running->processes.spawned.front().argv.front(), "discovery");
+  EXPECT_EQ(std::count_if(running->processes.spawned.begin(), running->processes.spawned.end(),
+                          [](const auto& s) { return s.argv.front() == "discovery"; }),
+            1);
+  EXPECT_TRUE(running->launcher->Faults().empty());
+  const std::string events = running->Events();
+  EXPECT_NE(events.find("fault_restart,,skipped: 'discovery' is still running"), std::string::npos)
+      << events;
 }
 
 TEST(LauncherTest, AFaultOfTheSecondDiscoveryServerIsItsAlone) {

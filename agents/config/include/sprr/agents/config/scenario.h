@@ -155,6 +155,9 @@ struct FaultEvent {
     /// trajectory to its end, then holding there); kReleasePlanner (SIGUSR2) ends it.
     kHangPlanner,
     kReleasePlanner,
+    /// A discovery server (process: only) killed by an earlier fault is started again, the
+    /// same command, its log appended to.
+    kRestart,
     /// The drone's process runs with its clock offset_ms off the host's (sprr_agent
     /// --clock-offset-ms), from its start: a host whose clock is not synchronised. at_s is 0.
     kClockOffset,
@@ -165,7 +168,7 @@ struct FaultEvent {
   };
   double at_s = 0.0;  ///< seconds after the launcher started the drones
   /// Process faults: the drone, or a DiscoveryMember (process: discovery or discovery2; kill,
-  /// stop, resume).
+  /// stop, resume, restart).
   int drone = 0;
   Action action = Action::kKill;
   double offset_ms = 0.0;               ///< kClockOffset only

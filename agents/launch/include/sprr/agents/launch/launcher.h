@@ -39,8 +39,10 @@ class ProcessControl {
  public:
   virtual ~ProcessControl() = default;
   /// Starts argv (argv[0] the executable) with stdout and stderr into output_path (empty: the
-  /// launcher's own); returns its pid, or -1 (errno set) if it could not be started.
-  virtual pid_t Spawn(const std::vector<std::string>& argv, const std::string& output_path) = 0;
+  /// launcher's own), truncated or, with append, added to; returns its pid, or -1 (errno set)
+  /// if it could not be started.
+  virtual pid_t Spawn(const std::vector<std::string>& argv, const std::string& output_path,
+                      bool append) = 0;
   /// Sends sig; 0 or -1 (errno set), as kill(2).
   virtual int Signal(pid_t pid, int sig) = 0;
   /// One process that has ended since the last call, without waiting: true with its pid and
@@ -53,7 +55,8 @@ class ProcessControl {
 /// exec failure exits the child with 127. Reap is waitpid(-1, WNOHANG).
 class SystemProcesses final : public ProcessControl {
  public:
-  pid_t Spawn(const std::vector<std::string>& argv, const std::string& output_path) override;
+  pid_t Spawn(const std::vector<std::string>& argv, const std::string& output_path,
+              bool append) override;
   int Signal(pid_t pid, int sig) override;
   bool Reap(pid_t* pid, int* status) override;
 };
@@ -99,6 +102,7 @@ class Launcher {
   /// Runs every child to its end; returns when all started ones are reaped.
   void Run();
 
+  /// Every process that has ended: a restarted server's earlier runs first, then the children.
   std::vector<ProcessOutcome> Outcomes() const;
   const std::vector<FaultRecord>& Faults() const { return applied_faults_; }
 
@@ -113,7 +117,11 @@ class Launcher {
   };
   class EventLog;
   void Say(const std::string& line) const;
-  void StartChild(Child& c);
+  void StartChild(Child& c, bool append = false);
+  /// The restart fault: c (a killed server) started again, its log appended to.
+  void RestartChild(Child& c, const FaultEvent& f, double t);
+  /// A fault of a drone or a server, applied at wall_ns, for the summary.
+  void RecordProcessFault(const FaultEvent& f, std::int64_t wall_ns);
   Child* Find(pid_t pid);
   void Reap();
   /// Sends sig to every live child; a child the schedule froze also gets SIGCONT so that it
@@ -137,6 +145,7 @@ class Launcher {
   std::function<int()> interrupts_;
   std::unique_ptr<EventLog> log_;
   std::vector<Child> children_;
+  std::vector<ProcessOutcome> earlier_runs_;  ///< of restarted servers, as they ended
   NetworkFaults* network_ = nullptr;
   std::vector<Scheduled> pending_faults_;
   std::set<int> network_applied_;  ///< network faults applied and not yet undone
