@@ -319,24 +319,28 @@ TEST(LaunchTest, TwoRunsThroughDiscoveryServersOnOneHostNeverHearEachOther) {
 
 /// Runs the default scenario discovering through `servers` servers with `faults` (of the
 /// servers, the first a kill of the first server), pursuer 2 started `late_s` after the others
-/// (after the kill, and after the mission's start: the referee waits 6 s) and a limit 22 s after
-/// pursuer 2's start (a test of meeting, not of capture). Expects pursuer 2 to have joined in
-/// flight and flown, no drone to have lost a peer after any of the faults, and every process to
-/// have ended clean but the killed server's run.
+/// (after the kill), the referee waiting up to `peer_wait_s` for it, and a 30 s limit (a test
+/// of meeting, not of capture). Expects pursuer 2 to have been heard: at the start if it came
+/// before the wait ran out, else joining in flight; to have flown; no drone to have lost a peer
+/// after any of the faults; and every process to have ended clean but the killed server's run.
 void ExpectALateDroneToJoinAfterServerFaults(const std::string& name, int servers,
-                                             const std::string& faults, int late_s) {
+                                             const std::string& faults, int late_s,
+                                             double peer_wait_s) {
   const fs::path path = WriteScenario(FreshFolder(name), "{2: " + std::to_string(late_s) + "}",
-                                      faults, 6.0, 4, late_s + 22, "security: off\n");
+                                      faults, peer_wait_s, 4, 30, "security: off\n");
   UseDiscoveryServers(path, servers);
   // WHEN the launcher runs it
   const LaunchRun run = LaunchScenario(path, 226);
-  // THEN the run is safe and pursuer 2 joined in flight: the referee's word and its own report
+  // THEN the run is safe and pursuer 2 was there, at the start or joining in flight: the
+  // referee's word and its own report
   EXPECT_TRUE(run.exit_code == 0 || run.exit_code == 1) << run.exit_code;
   ExpectSafeRun(run);
   ASSERT_TRUE(run.summary.is_object());
   const auto& s = run.summary;
-  EXPECT_EQ(s["missing_at_start"], nlohmann::json::array({2})) << s["missing_at_start"].dump();
-  EXPECT_TRUE(s["drones"]["2"].value("joined_late", false)) << s["drones"]["2"].dump();
+  const bool in_flight = late_s > peer_wait_s;
+  EXPECT_EQ(s["missing_at_start"], in_flight ? nlohmann::json::array({2}) : nlohmann::json::array())
+      << s["missing_at_start"].dump();
+  EXPECT_EQ(s["drones"]["2"].value("joined_late", false), in_flight) << s["drones"]["2"].dump();
   const nlohmann::json own =
       nlohmann::json::parse(ReadFile(run.dir / DroneReportFile(2)), nullptr, false);
   ASSERT_TRUE(own.is_object()) << run.dir;
@@ -350,30 +354,34 @@ void ExpectALateDroneToJoinAfterServerFaults(const std::string& name, int server
     for (const auto& [id, lost] : f["peers_lost_after"].items())
       EXPECT_TRUE(lost.empty()) << "drone " << id << " lost " << lost.dump();
   }
-  int killed = 0;
+  int killed = 0, first_server_runs = 0, restarts = 0;
   for (const auto& p : s["processes"]) {
     const bool fault_killed = p.value("ending", "") == "fault_killed";
     killed += fault_killed ? 1 : 0;
+    first_server_runs += p["name"] == "discovery" ? 1 : 0;
     EXPECT_TRUE(p.value("ending", "") == "clean" || (fault_killed && p["name"] == "discovery"))
         << p.dump();
   }
+  for (const auto& f : s["faults"]) restarts += f["action"] == "restart" ? 1 : 0;
   EXPECT_EQ(killed, 1);
+  EXPECT_EQ(first_server_runs, 1 + restarts);
 }
 
 TEST(LaunchTest, ADroneStartedAfterADiscoveryServerDiedMeetsTheTeamThroughTheSecond) {
-  // GIVEN two servers, the first killed 2 s after the drones started (with one server, such a
-  // drone hears nobody: no mission, exit 3)
-  ExpectALateDroneToJoinAfterServerFaults("second_server", 2,
-                                          "[{at_s: 2.0, process: discovery, action: kill}]", 8);
+  // GIVEN two servers, the first killed 2 s after the drones started, pursuer 2 started at 8 s,
+  // after the mission's start (with one server, such a drone hears nobody: no mission, exit 3)
+  ExpectALateDroneToJoinAfterServerFaults(
+      "second_server", 2, "[{at_s: 2.0, process: discovery, action: kill}]", 8, 6.0);
 }
 
 TEST(LaunchTest, ADroneStartedAfterTheDiscoveryServerWasStartedAgainMeetsTheTeam) {
-  // GIVEN one server, killed at 5 s and started again at 10 s, 2 s before pursuer 2 (with Fast
-  // DDS's own 20 s server lease, such a drone often heard nobody: no mission, exit 3)
+  // GIVEN one server, killed at 5 s and started again at 10 s, 2 s before pursuer 2, which the
+  // referee waits for (with Fast DDS's own 20 s server lease, such a drone heard nobody in 4
+  // runs of 9 by hand: the referee started without it, and it exited 3)
   ExpectALateDroneToJoinAfterServerFaults("restarted_server", 1,
                                           "[{at_s: 5.0, process: discovery, action: kill}, "
                                           "{at_s: 10.0, process: discovery, action: restart}]",
-                                          12);
+                                          12, 20.0);
 }
 
 TEST(LaunchTest, LateDroneJoinsInFlightAndMalformedSamplesAreDroppedAndCounted) {
