@@ -684,7 +684,7 @@ void Launcher::ApplyDueFaults(double t) {
         pending_faults_.insert(pending_faults_.begin(), due);  // the kill is not reaped yet
         return;
       }
-      if (target != nullptr && target->started && target->reaped)
+      if (target != nullptr && target->reaped)  // (a service is started before any fault)
         RestartChild(*target, f, t);
       else
         log_->Write(kind, f.drone, "skipped: '" + MemberName(f.drone) + "' is still running");
