@@ -13,6 +13,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <regex>
@@ -131,10 +132,17 @@ class Rogues {
   ~Rogues() { Stop(); }
   /// SIGINT to each (they print what they sent and exit), then reaps them.
   void Stop() {
-    for (const pid_t pid : pids_) kill(pid, SIGINT);
-    for (const pid_t pid : pids_) waitpid(pid, nullptr, 0);
+    for (const auto& [name, pid] : pids_) kill(pid, SIGINT);
+    for (const auto& [name, pid] : pids_) {
+      int status = 0;
+      waitpid(pid, &status, 0);
+      endings_[name] = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
     pids_.clear();
   }
+  /// After Stop: each rogue's exit code (128 + signal if one killed it), by name.
+  const std::map<std::string, int>& Endings() const { return endings_; }
+  fs::path Log(const std::string& name) const { return folder_ / ("rogue_" + name + ".log"); }
   Rogues(const Rogues&) = delete;
   Rogues& operator=(const Rogues&) = delete;
 
@@ -149,15 +157,16 @@ class Rogues {
                                      "--duration",
                                      "200"};
     argv.insert(argv.end(), args.begin(), args.end());
-    const pid_t pid = test::StartProcess(argv, folder_ / ("rogue_" + name + ".log"));
-    if (pid > 0) pids_.push_back(pid);
+    const pid_t pid = test::StartProcess(argv, Log(name));
+    if (pid > 0) pids_.emplace_back(name, pid);
   }
 
  private:
   fs::path folder_;
   fs::path scenario_;
   int domain_;
-  std::vector<pid_t> pids_;
+  std::vector<std::pair<std::string, pid_t>> pids_;
+  std::map<std::string, int> endings_;
 };
 
 /// Every row of a drone's CSV log as (t, position).
@@ -494,9 +503,14 @@ TEST(LaunchTest, SecuredRunCapturesWhileEveryImpostorFails) {
     EXPECT_NE(text.find("refused participant"), std::string::npos) << log;
     EXPECT_NE(text.find("unauthorised (writer"), std::string::npos) << log;
   }
-  EXPECT_NE(ReadFile(base / "rogue_hijack.log").find("never heard a started mission"),
-            std::string::npos)
-      << "the keyless hijacker heard the mission's epoch";
+  // (and each impostor ran to the end: one that died early would have proved nothing)
+  ASSERT_EQ(rogues.Endings().size(), 6u);
+  for (const auto& [name, code] : rogues.Endings())
+    EXPECT_EQ(code, 0) << name << ":\n" << ReadFile(rogues.Log(name));
+  const std::string hijack = ReadFile(rogues.Log("hijack"));
+  EXPECT_NE(hijack.find("never heard a started mission"), std::string::npos)
+      << "the keyless hijacker heard the mission's epoch, or said nothing:\n"
+      << hijack;
 }
 
 TEST(LaunchTest, KilledDroneIsNoticedWithinASecondAndTheRestCapture) {
