@@ -76,8 +76,13 @@ add_test(NAME outside_drone_mission
          COMMAND ${SPRR_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tests/outside_drone/run_mission.py
                  --build-dir ${CMAKE_BINARY_DIR}
                  --work ${CMAKE_CURRENT_BINARY_DIR}/outside_drone)
-set_tests_properties(outside_drone_mission PROPERTIES LABELS outside_drone_slow TIMEOUT 900
-                     RUN_SERIAL TRUE)
+# The same through a discovery server, the outside evader its client (external.json names it).
+add_test(NAME outside_drone_mission_server
+         COMMAND ${SPRR_SYSTEM_PYTHON} ${PROJECT_SOURCE_DIR}/tests/outside_drone/run_mission.py
+                 --build-dir ${CMAKE_BINARY_DIR} --discovery server
+                 --work ${CMAKE_CURRENT_BINARY_DIR}/outside_drone_server)
+set_tests_properties(outside_drone_mission outside_drone_mission_server PROPERTIES
+                     LABELS outside_drone_slow TIMEOUT 900 RUN_SERIAL TRUE)
 
 # The replay viewer (deploy/view.sh, deploy/export-mcap.sh) on real runs made by the test, in
 # Debian's headless Chromium with puppeteer-core and read back with @mcap/core (Node.js; the

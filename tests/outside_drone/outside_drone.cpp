@@ -10,6 +10,11 @@
 // Exit codes: 0 mission ended (or SIGINT/SIGTERM), 1 DDS failure, 2 bad command line,
 // 3 no mission end within --timeout.
 
+#include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <fastdds/rtps/common/InstanceHandle.h>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -19,12 +24,6 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <map>
-#include <memory>
-#include <string>
-#include <thread>
-#include <vector>
-
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -34,9 +33,11 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastdds/rtps/common/InstanceHandle.h>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastrtps/utils/IPLocator.h>
+#include <map>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "sprr_msgs.h"
 #include "sprr_msgsPubSubTypes.h"
@@ -87,6 +88,11 @@ struct Options {
   bool have_start = false, have_box = false;
   double v_max = 1.0, a_max = 2.0, timeout_s = 300.0;
   std::string peer = "127.0.0.1";
+  struct Server {
+    std::string address, guid_prefix;
+    int port = 0;
+  };
+  std::vector<Server> servers;  // --server: a client of these, not initial peers
 };
 
 void Usage(std::FILE* out) {
@@ -97,6 +103,10 @@ void Usage(std::FILE* out) {
                "  --v-max V           speed limit, m/s (default 1.0)\n"
                "  --a-max A           acceleration limit, m/s^2 (default 2.0)\n"
                "  --peer ADDR         IPv4 address of the stack's hosts (default 127.0.0.1)\n"
+               "  --server ADDR PORT PREFIX\n"
+               "                      discover through this discovery server (external.json:\n"
+               "                      network.discovery_servers; repeat for each) instead of\n"
+               "                      announcing to the team's ports at --peer\n"
                "  --participant-id P  RTPS participant id (default K+1)\n"
                "  --timeout S         give up (exit 3) with no mission end by then (default 300)\n"
                "  --help              this text\n");
@@ -163,6 +173,20 @@ Options ParseOptions(int argc, char** argv) {
     } else if (opt == "--peer") {
       need(1);
       o.peer = next();
+    } else if (opt == "--server") {
+      need(3);
+      Options::Server server;
+      server.address = next();
+      server.port = ParseInt(opt, next());
+      server.guid_prefix = next();
+      if (!rtps::IPLocator::isIPv4(server.address)) BadOption(opt, "not an IPv4 address");
+      if (server.port < 1 || server.port > 65535) BadOption(opt, "port must be 1..65535");
+      // 12 octets in hex, dot-separated: "44.53.00.5f.45.50.52.4f.53.49.4d.41"
+      eprosima::fastdds::rtps::RemoteServerAttributes parsed;
+      if (server.guid_prefix.size() != 35 || !parsed.ReadguidPrefix(server.guid_prefix.c_str())) {
+        BadOption(opt, "'" + server.guid_prefix + "' is not a GUID prefix of 12 hex octets");
+      }
+      o.servers.push_back(server);
     } else {
       BadOption(opt, "unknown option");
     }
@@ -242,11 +266,26 @@ fdds::DomainParticipantQos ParticipantQos(const Options& o) {
   qos.wire_protocol().participant_id = o.participant_id;
   builtin.discovery_config.leaseDuration = eprosima::fastrtps::Duration_t(2.0);
   builtin.discovery_config.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0.25);
-  for (int pid = 0; pid < kPeerParticipantIds; ++pid) {
-    rtps::Locator_t peer;
-    rtps::IPLocator::setIPv4(peer, o.peer);
-    peer.port = MetaUnicastPort(o.domain, pid);
-    builtin.initialPeersList.push_back(peer);
+  if (o.servers.empty()) {
+    for (int pid = 0; pid < kPeerParticipantIds; ++pid) {
+      rtps::Locator_t peer;
+      rtps::IPLocator::setIPv4(peer, o.peer);
+      peer.port = MetaUnicastPort(o.domain, pid);
+      builtin.initialPeersList.push_back(peer);
+    }
+  } else {
+    // A client of the run's discovery servers: it announces itself to them and learns the team
+    // from them (CONTRACT.md, section 2).
+    builtin.discovery_config.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
+    for (const Options::Server& server : o.servers) {
+      eprosima::fastdds::rtps::RemoteServerAttributes remote;
+      remote.ReadguidPrefix(server.guid_prefix.c_str());
+      rtps::Locator_t locator;
+      rtps::IPLocator::setIPv4(locator, server.address);
+      locator.port = static_cast<std::uint32_t>(server.port);
+      remote.metatrafficUnicastLocatorList.push_back(locator);
+      builtin.discovery_config.m_DiscoveryServers.push_back(remote);
+    }
   }
   rtps::Locator_t own;
   rtps::IPLocator::setIPv4(own, loopback ? "127.0.0.1" : "0.0.0.0");
@@ -260,8 +299,10 @@ bool CreateDds(const Options& o, Dds* d) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   d->participant = factory->create_participant(o.domain, ParticipantQos(o));
   if (d->participant == nullptr) {
-    std::fprintf(stderr, "sprr_outside_drone: cannot create the participant (domain %d, "
-                         "participant id %d: is the id taken?)\n", o.domain, o.participant_id);
+    std::fprintf(stderr,
+                 "sprr_outside_drone: cannot create the participant (domain %d, "
+                 "participant id %d: is the id taken?)\n",
+                 o.domain, o.participant_id);
     return false;
   }
   d->own_prefix = d->participant->guid().guidPrefix;
@@ -273,7 +314,7 @@ bool CreateDds(const Options& o, Dds* d) {
     return false;
   }
   fdds::Topic* state_topic = d->participant->create_topic("sprr/state", state_type.get_type_name(),
-                                                         fdds::TOPIC_QOS_DEFAULT);
+                                                          fdds::TOPIC_QOS_DEFAULT);
   fdds::Topic* mission_topic = d->participant->create_topic(
       "sprr/mission", mission_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
 
@@ -428,8 +469,12 @@ int main(int argc, char** argv) {
     DestroyDds(&d);
     return 1;
   }
-  Log("drone %d (evader) of a team of %d on domain %d, participant id %d, peer %s", o.id, o.team,
-      o.domain, o.participant_id, o.peer.c_str());
+  std::string via = "peer " + o.peer;
+  if (!o.servers.empty()) via = "discovery server";
+  for (const Options::Server& server : o.servers)
+    via += " " + server.address + ":" + std::to_string(server.port);
+  Log("drone %d (evader) of a team of %d on domain %d, participant id %d, %s", o.id, o.team,
+      o.domain, o.participant_id, via.c_str());
 
   Evader e;
   e.p = o.start;
@@ -440,8 +485,8 @@ int main(int argc, char** argv) {
   int done_cycles = 0;  // > 0 once the mission has ended
   int exit_code = 0;
   const auto t_start = SteadyClock::now();
-  const auto period = std::chrono::duration_cast<SteadyClock::duration>(
-      std::chrono::duration<double>(kPeriodS));
+  const auto period =
+      std::chrono::duration_cast<SteadyClock::duration>(std::chrono::duration<double>(kPeriodS));
   auto next = SteadyClock::now();
 
   while (!g_stop) {

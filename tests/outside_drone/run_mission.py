@@ -8,7 +8,10 @@ what the launcher wrote to external.json, and checks that the run is judged as a
 captured, safe, every sample of the outside drone taken by the referee and by every pursuer (their
 own reports), the launcher's exit code, the outside program's own log.
 
-Usage: run_mission.py --build-dir BUILD --work DIR [--keep]
+With --discovery server the team discovers through a Fast DDS discovery server, and the outside
+evader is that server's client, as external.json names it.
+
+Usage: run_mission.py --build-dir BUILD --work DIR [--discovery peers|server]
 Exit 0 when every check holds, 1 otherwise (each failed check is printed).
 """
 
@@ -34,7 +37,8 @@ def run(cmd, log, timeout):
         subprocess.run(cmd, stdout=out, stderr=subprocess.STDOUT, check=True, timeout=timeout)
 
 
-def scenario_text(prefix):
+def scenario_text(prefix, discovery):
+    network = "network: {discovery: server}\n" if discovery == "server" else ""
     return f"""name: outside
 team:
   pursuers: 3
@@ -49,7 +53,7 @@ peers:
   wait_s: 30
 airframe: {prefix}/share/sprr/airframes/default.yaml
 security: off
-"""
+""" + network
 
 
 def outside_args(external, binary):
@@ -66,7 +70,9 @@ def outside_args(external, binary):
             "--box", *map(str, world["min_m"] + world["max_m"]),
             "--v-max", str(limits["v_max_mps"]),
             "--a-max", str(limits["a_max_mps2"]),
-            "--peer", external["network"]["initial_peers"][0]]
+            "--peer", external["network"]["initial_peers"][0],
+            *[a for s in external["network"]["discovery_servers"]
+              for a in ("--server", s["address"], str(s["port"]), s["guid_prefix"])]]
 
 
 def wait_for(path, seconds, alive):
@@ -99,6 +105,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--build-dir", required=True, type=pathlib.Path)
     parser.add_argument("--work", required=True, type=pathlib.Path)
+    parser.add_argument("--discovery", choices=("peers", "server"), default="peers",
+                        help="how the team discovers (network.discovery); default peers")
     args = parser.parse_args()
     work = args.work.resolve()
     if work.exists():
@@ -127,7 +135,7 @@ def main():
     binary = od_build / "sprr_outside_drone"
 
     scenario = work / "outside.yaml"
-    scenario.write_text(scenario_text(prefix))
+    scenario.write_text(scenario_text(prefix, args.discovery))
     run_dir = work / "run"
     launcher = outsider = None
     launcher_log = work / "launcher.log"
@@ -144,6 +152,10 @@ def main():
             return 1
         time.sleep(0.2)  # written whole before the launcher prints the line
         external = json.loads(external_file.read_text())
+        servers = external["network"]["discovery_servers"]
+        if (external["network"]["discovery"] == "server") != (args.discovery == "server") or \
+                len(servers) != (1 if args.discovery == "server" else 0):
+            failures.append(f"external.json's discovery is not the scenario's: {external['network']}")
         with open(outsider_log, "w") as out:
             outsider = subprocess.Popen(outside_args(external, binary), stdout=out,
                                         stderr=subprocess.STDOUT, start_new_session=True)
@@ -169,6 +181,8 @@ def main():
         failures.append(f"the launcher exited {launcher_rc}, not 0 (captured)")
     if outsider_rc != 0:
         failures.append(f"the outside drone exited {outsider_rc}, not 0")
+    if args.discovery == "server" and "discovery server 127.0.0.1:" not in outsider_text:
+        failures.append("the outside drone did not say it discovers through the server")
     if "mission captured" not in outsider_text:
         failures.append("the outside drone never heard the capture")
 

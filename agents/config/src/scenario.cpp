@@ -1011,13 +1011,6 @@ void CheckExternal(const Reader& r, const Scenario& s) {
     r.Fail("team.external", "not with hosts: (an external drone joins on this host's loopback)");
   if (static_cast<int>(s.external.size()) == s.num_drones())
     r.Fail("team.external", "lists every drone; the launcher must start at least one");
-  // An outside drone discovers as idl/CONTRACT.md says, by unicast announcements to the team's
-  // ports; the team's clients of a discovery server learn participants from the server alone
-  // and never heard it (tests/outside_drone's mission, tried with server discovery).
-  if (s.network.discovery == NetworkConfig::Discovery::kServer)
-    r.Fail("team.external",
-           "not with network.discovery: server (an external drone discovers by the contract's "
-           "unicast peers, idl/CONTRACT.md, which clients of the server never hear)");
   for (const int id : s.external) {
     if (s.launch.start_delay_s[static_cast<std::size_t>(id)] > 0.0)
       r.Fail("launch.start_delay_s." + std::to_string(id),

@@ -236,9 +236,24 @@ void WriteRunFile(const fs::path& path, const std::string& text) {
   if (!file) throw std::runtime_error(path.string() + ": cannot write");
 }
 
+/// The run's discovery servers as a client must name them (hosts.json, external.json): each
+/// one's name, address, UDP port and GUID prefix. Empty with peer discovery.
+nlohmann::json DiscoveryServersJson(const Scenario& scenario, int domain_id) {
+  nlohmann::json servers = nlohmann::json::array();
+  const NetworkConfig& net = scenario.network;
+  if (net.discovery != NetworkConfig::Discovery::kServer) return servers;
+  for (int k = 0; k < net.discovery_servers; ++k)
+    servers.push_back({{"name", MemberName(DiscoveryMember(k))},
+                       {"address", NetworkFor(scenario, DiscoveryMember(k)).interface},
+                       {"port", net.DiscoveryPort(domain_id, k)},
+                       {"guid_prefix", DiscoveryServerGuidPrefix(k)}});
+  return servers;
+}
+
 /// run_dir/hosts.json: each host's namespace, address, processes and the network settings its
-/// processes use (NetworkFor), for whoever reads the run later.
-void WriteHostsFile(const Scenario& scenario, const HostNetwork& hosts, const fs::path& run_dir) {
+/// processes use (NetworkFor), and the discovery servers, for whoever reads the run later.
+void WriteHostsFile(const Scenario& scenario, const HostNetwork& hosts, int domain_id,
+                    const fs::path& run_dir) {
   nlohmann::json list = nlohmann::json::array();
   for (const HostConfig& h : scenario.hosts) {
     const int member = h.referee              ? kRefereeMember
@@ -257,7 +272,9 @@ void WriteHostsFile(const Scenario& scenario, const HostNetwork& hosts, const fs
                     {"interface", net.interface},
                     {"initial_peers", net.initial_peers}});
   }
-  const nlohmann::json doc = {{"switch", hosts.SwitchNamespace()}, {"hosts", list}};
+  const nlohmann::json doc = {{"switch", hosts.SwitchNamespace()},
+                              {"hosts", list},
+                              {"discovery_servers", DiscoveryServersJson(scenario, domain_id)}};
   WriteRunFile(run_dir / "hosts.json", doc.dump(2) + "\n");
 }
 
@@ -973,36 +990,39 @@ void WriteExternalFile(const Scenario& scenario, const StartConfig& start,
     if (scenario.security) d["security"] = {{"pki_dir", pki.string()}, {"member", MemberName(k)}};
     drones.push_back(d);
   }
-  const json doc = {{"contract", "idl/CONTRACT.md"},
-                    {"scenario", scenario.name},
-                    {"domain_id", domain_id},
-                    {"network",
-                     {{"transport", "UDPv4 only (no shared memory)"},
-                      {"interface", net.interface},
-                      {"initial_peers", net.initial_peers},
-                      {"peer_participant_ids", json::array({0, kPeerParticipantIds - 1})},
-                      {"metatraffic_unicast_port", "7400 + 250 domain_id + 10 + 2 participant_id"},
-                      {"participant_lease_s", net.participant_lease_s},
-                      {"announcement_period_s", net.announcement_period_s},
-                      {"state_liveliness", "MANUAL_BY_TOPIC"},
-                      {"state_liveliness_lease_s", net.liveliness_lease_s},
-                      {"state_multicast",
-                       net.state_multicast.empty() ? json(nullptr) : json(net.state_multicast)}}},
-                    {"security", scenario.security},
-                    {"world",
-                     {{"min_m", point(scenario.world.bounds.min)},
-                      {"max_m", point(scenario.world.bounds.max)},
-                      {"map_pcd", world.points.empty() ? json(nullptr) : json(map.string())}}},
-                    {"limits",
-                     {{"v_max_mps", m.v_max_mps},
-                      {"a_max_mps2", m.a_max_mps2},
-                      {"r_capture_m", m.r_capture_m},
-                      {"r_safe_m", m.r_safe_m},
-                      {"t_limit_s", m.t_limit_s}}},
-                    {"rates", {{"state_hz", m.state_rate_hz}}},
-                    {"peers", {{"wait_s", m.peer_wait_s}, {"lost_after_s", m.peer_lost_after_s}}},
-                    {"team", team},
-                    {"external", drones}};
+  const json doc = {
+      {"contract", "idl/CONTRACT.md"},
+      {"scenario", scenario.name},
+      {"domain_id", domain_id},
+      {"network",
+       {{"transport", "UDPv4 only (no shared memory)"},
+        {"interface", net.interface},
+        {"initial_peers", net.initial_peers},
+        {"discovery", net.discovery == NetworkConfig::Discovery::kServer ? "server" : "peers"},
+        {"discovery_servers", DiscoveryServersJson(scenario, domain_id)},
+        {"peer_participant_ids", json::array({0, kPeerParticipantIds - 1})},
+        {"metatraffic_unicast_port", "7400 + 250 domain_id + 10 + 2 participant_id"},
+        {"participant_lease_s", net.participant_lease_s},
+        {"announcement_period_s", net.announcement_period_s},
+        {"state_liveliness", "MANUAL_BY_TOPIC"},
+        {"state_liveliness_lease_s", net.liveliness_lease_s},
+        {"state_multicast",
+         net.state_multicast.empty() ? json(nullptr) : json(net.state_multicast)}}},
+      {"security", scenario.security},
+      {"world",
+       {{"min_m", point(scenario.world.bounds.min)},
+        {"max_m", point(scenario.world.bounds.max)},
+        {"map_pcd", world.points.empty() ? json(nullptr) : json(map.string())}}},
+      {"limits",
+       {{"v_max_mps", m.v_max_mps},
+        {"a_max_mps2", m.a_max_mps2},
+        {"r_capture_m", m.r_capture_m},
+        {"r_safe_m", m.r_safe_m},
+        {"t_limit_s", m.t_limit_s}}},
+      {"rates", {{"state_hz", m.state_rate_hz}}},
+      {"peers", {{"wait_s", m.peer_wait_s}, {"lost_after_s", m.peer_lost_after_s}}},
+      {"team", team},
+      {"external", drones}};
   WriteRunFile(run_dir / kExternalFile, doc.dump(2) + "\n");
 }
 
@@ -1119,7 +1139,7 @@ int LaunchRun(const LaunchArgs& args) {
       hosts.emplace(scenario, &commands, "sprr" + std::to_string(getpid()));
       hosts->Up();
       launcher->SetNetwork(&*hosts);
-      WriteHostsFile(scenario, *hosts, run_dir);
+      WriteHostsFile(scenario, *hosts, domain, run_dir);
       if (!args.quiet)
         std::cerr << "sprr_launch: " << scenario.hosts.size() << " hosts on the switch "
                   << hosts->SwitchNamespace() << " (run_dir/hosts.json)\n";

@@ -126,8 +126,11 @@ TEST_F(ScenarioTest, ExternalDronesAreListedAndWhatTheLauncherCannotDoToThemIsRe
   EXPECT_TRUE(s.IsExternal(4));
   EXPECT_FALSE(s.IsExternal(0));
   EXPECT_TRUE(LoadScenario(DefaultScenarioPath()).external.empty());
-  // AND each thing the launcher could not do names its key
+  // AND a team that discovers through a server may leave a drone outside too (it becomes the
+  // servers' client, as external.json names them)
   const std::string team = "team: {pursuers: 2, external: [2]}\nworld: {map: {seed: 1}}\n";
+  EXPECT_EQ(LoadError("server.yaml", team + "security: off\nnetwork: {discovery: server}\n"), "");
+  // AND each thing the launcher could not do names its key
   for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
            {"team: {pursuers: 2, external: 2}\nworld: {map: {seed: 1}}\n",
             "team.external: must be a list of drone ids"},
@@ -138,8 +141,6 @@ TEST_F(ScenarioTest, ExternalDronesAreListedAndWhatTheLauncherCannotDoToThemIsRe
             "team.external: lists every drone"},
            {team + "launch: {start_delay_s: {2: 5}}\n",
             "launch.start_delay_s.2: drone 2 is external"},
-           {team + "security: off\nnetwork: {discovery: server}\n",
-            "team.external: not with network.discovery: server"},
            {team + "launch: {faults: [{at_s: 3, drone: 2, action: kill}]}\n",
             "launch.faults[0].drone: drone 2 is external (team.external): the launcher has no "
             "process to fault"},
