@@ -161,6 +161,13 @@ int RunRogue(const Scenario& scenario, int domain, const RogueOptions& opt) {
   DdsHandlers handlers;
   handlers.on_mission = [&](const MissionMsg& m, std::int64_t) {
     std::lock_guard<std::mutex> lock(heard_mutex);
+    // Said at once: Fast DDS 2.9 can abort a participant as its peers leave (README, Large
+    // swarms), and the summary printed at the end would then never be written.
+    if (!heard) {
+      std::printf("rogue: heard a mission status (phase %d, epoch %s)\n", static_cast<int>(m.phase),
+                  m.epoch_ns == 0 ? "not yet" : "set");
+      std::fflush(stdout);
+    }
     heard = m;
   };
   DdsNode node(options, ValidationLimitsFor(scenario.mission, -1), handlers);
