@@ -242,11 +242,14 @@ nlohmann::json DiscoveryServersJson(const Scenario& scenario, int domain_id) {
   nlohmann::json servers = nlohmann::json::array();
   const NetworkConfig& net = scenario.network;
   if (net.discovery != NetworkConfig::Discovery::kServer) return servers;
-  for (int k = 0; k < net.discovery_servers; ++k)
+  for (int k = 0; k < net.discovery_servers; ++k) {
+    // as PlanChildren starts the server
+    const NetworkConfig own = NetworkFor(scenario, DiscoveryMember(k));
     servers.push_back({{"name", MemberName(DiscoveryMember(k))},
-                       {"address", NetworkFor(scenario, DiscoveryMember(k)).interface},
-                       {"port", net.DiscoveryPort(domain_id, k)},
+                       {"address", own.DiscoveryAddress(k)},
+                       {"port", own.DiscoveryPort(domain_id, k)},
                        {"guid_prefix", DiscoveryServerGuidPrefix(k)}});
+  }
   return servers;
 }
 
