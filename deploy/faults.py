@@ -319,6 +319,26 @@ def lost_after_server(run_dir, summary):
     return why
 
 
+def servers_misnamed(run_dir):
+    """Reasons where hosts.json's discovery_servers differ from the address and port each server
+    was started with (launch_events.csv): what a team points its other drones at must be true."""
+    started = {}
+    try:
+        with open(os.path.join(run_dir, "launch_events.csv")) as f:
+            for row in csv.DictReader(f):
+                m = re.match(r"(discovery2?) pid \d+: .* -l (\S+) -p (\d+) ", row.get("detail") or "")
+                if row.get("kind") == "start" and m:
+                    started[m.group(1)] = (m.group(2), int(m.group(3)))
+        with open(os.path.join(run_dir, "hosts.json")) as f:
+            listed = {s["name"]: (s["address"], s["port"])
+                      for s in json.load(f).get("discovery_servers", [])}
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        return ["hosts.json or launch_events.csv unreadable: %s" % e]
+    if listed != started:
+        return ["hosts.json lists the servers %s, they were started at %s" % (listed, started)]
+    return []
+
+
 def judge(case, summary, offline, code, stalled, run_dir=None):
     """(ok, why) against the case's expectation."""
     expect = CASES[case][1]
@@ -333,6 +353,7 @@ def judge(case, summary, offline, code, stalled, run_dir=None):
         allowed.add("fault_killed")
     if run_dir and os.path.isdir(run_dir):
         why += lost_after_server(run_dir, summary)
+        why += servers_misnamed(run_dir)
     if expect == "refused":
         allowed.add("refused")
         if ends.get("drone_3") != "refused":

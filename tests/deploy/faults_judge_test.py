@@ -110,5 +110,38 @@ class ServerFaultTest(unittest.TestCase):
                                       []), (True, ""))
 
 
+class ServersListedTest(unittest.TestCase):
+    """hosts.json must name each discovery server where it was started (launch_events.csv)."""
+
+    def setUp(self):
+        self.dir = tempfile.mkdtemp()
+        with open(os.path.join(self.dir, "launch_events.csv"), "w") as f:
+            f.write("wall_ns,kind,drone,detail\n"
+                    "1,start,,discovery pid 7: ip netns exec sprr9-ds /usr/bin/fast-discovery-server"
+                    " -i 0 -l 10.77.0.4 -p 25402 -x /r/discovery.xml\n"
+                    "2,start,,referee pid 8: ip netns exec sprr9-ground /b/sprr_referee\n")
+
+    def tearDown(self):
+        shutil.rmtree(self.dir)
+
+    def hosts(self, servers):
+        with open(os.path.join(self.dir, "hosts.json"), "w") as f:
+            json.dump({"switch": "sprr9.switch", "hosts": [], "discovery_servers": servers}, f)
+
+    def test_the_server_where_it_was_started_passes(self):
+        self.hosts([{"name": "discovery", "address": "10.77.0.4", "port": 25402,
+                     "guid_prefix": "44.53.00.5f.45.50.52.4f.53.49.4d.41"}])
+        self.assertEqual(faults.servers_misnamed(self.dir), [])
+
+    def test_another_port_or_a_missing_server_is_named(self):
+        self.hosts([{"name": "discovery", "address": "10.77.0.4", "port": 11811}])
+        self.assertIn("11811", faults.servers_misnamed(self.dir)[0])
+        self.hosts([])
+        self.assertIn("25402", faults.servers_misnamed(self.dir)[0])
+
+    def test_no_hosts_file_is_said(self):
+        self.assertIn("unreadable", faults.servers_misnamed(self.dir)[0])
+
+
 if __name__ == "__main__":
     unittest.main()
