@@ -177,6 +177,8 @@ def main():
     outsider_text = outsider_log.read_text()
     if f"drone {EVADER} (evader) is external: join within" not in launcher_text:
         failures.append("the launcher did not say how to join")
+    if args.discovery == "server" and ", through the discovery server 127.0.0.1:" not in launcher_text:
+        failures.append("the launcher did not say which server to join through")
     if launcher_rc != 0:
         failures.append(f"the launcher exited {launcher_rc}, not 0 (captured)")
     if outsider_rc != 0:

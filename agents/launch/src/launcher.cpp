@@ -1216,8 +1216,14 @@ int LaunchRun(const LaunchArgs& args) {
                 << ") is external: join within " << Fixed(scenario.mission.peer_wait_s, 0, " s")
                 << " on DDS domain " << domain << " as participant " << DroneParticipantId(k)
                 << ", partition " << MemberName(k) << ", from (" << Fixed(p.x(), 3) << ", "
-                << Fixed(p.y(), 3) << ", " << Fixed(p.z(), 3) << ") m; everything in "
-                << (run_dir / kExternalFile).string() << " (idl/CONTRACT.md)\n";
+                << Fixed(p.y(), 3) << ", " << Fixed(p.z(), 3) << ") m";
+      // A client of the servers hears nobody else: without them it cannot join.
+      for (const auto& server : DiscoveryServersJson(scenario, domain))
+        std::cerr << ", through the discovery server " << server["address"].get<std::string>()
+                  << ":" << server["port"].get<int>() << " ("
+                  << server["guid_prefix"].get<std::string>() << ")";
+      std::cerr << "; everything in " << (run_dir / kExternalFile).string()
+                << " (idl/CONTRACT.md)\n";
     }
   }
   if (!args.quiet)
