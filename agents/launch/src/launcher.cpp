@@ -243,7 +243,7 @@ nlohmann::json DiscoveryServersJson(const Scenario& scenario, int domain_id) {
   const NetworkConfig& net = scenario.network;
   if (net.discovery != NetworkConfig::Discovery::kServer) return servers;
   for (int k = 0; k < net.discovery_servers; ++k) {
-    // as PlanChildren starts the server
+    // where PlanChildren starts the server
     const NetworkConfig own = NetworkFor(scenario, DiscoveryMember(k));
     servers.push_back({{"name", MemberName(DiscoveryMember(k))},
                        {"address", own.DiscoveryAddress(k)},
