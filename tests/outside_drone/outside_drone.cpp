@@ -10,11 +10,6 @@
 // Exit codes: 0 mission ended (or SIGINT/SIGTERM), 1 DDS failure, 2 bad command line,
 // 3 no mission end within --timeout.
 
-#include <fastdds/rtps/attributes/ServerAttributes.h>
-#include <fastdds/rtps/common/InstanceHandle.h>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastrtps/utils/IPLocator.h>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -24,6 +19,12 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -33,11 +34,10 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <map>
-#include <memory>
-#include <string>
-#include <thread>
-#include <vector>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <fastdds/rtps/common/InstanceHandle.h>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
 
 #include "sprr_msgs.h"
 #include "sprr_msgsPubSubTypes.h"
@@ -299,10 +299,8 @@ bool CreateDds(const Options& o, Dds* d) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   d->participant = factory->create_participant(o.domain, ParticipantQos(o));
   if (d->participant == nullptr) {
-    std::fprintf(stderr,
-                 "sprr_outside_drone: cannot create the participant (domain %d, "
-                 "participant id %d: is the id taken?)\n",
-                 o.domain, o.participant_id);
+    std::fprintf(stderr, "sprr_outside_drone: cannot create the participant (domain %d, "
+                         "participant id %d: is the id taken?)\n", o.domain, o.participant_id);
     return false;
   }
   d->own_prefix = d->participant->guid().guidPrefix;
@@ -314,7 +312,7 @@ bool CreateDds(const Options& o, Dds* d) {
     return false;
   }
   fdds::Topic* state_topic = d->participant->create_topic("sprr/state", state_type.get_type_name(),
-                                                          fdds::TOPIC_QOS_DEFAULT);
+                                                         fdds::TOPIC_QOS_DEFAULT);
   fdds::Topic* mission_topic = d->participant->create_topic(
       "sprr/mission", mission_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
 
@@ -485,8 +483,8 @@ int main(int argc, char** argv) {
   int done_cycles = 0;  // > 0 once the mission has ended
   int exit_code = 0;
   const auto t_start = SteadyClock::now();
-  const auto period =
-      std::chrono::duration_cast<SteadyClock::duration>(std::chrono::duration<double>(kPeriodS));
+  const auto period = std::chrono::duration_cast<SteadyClock::duration>(
+      std::chrono::duration<double>(kPeriodS));
   auto next = SteadyClock::now();
 
   while (!g_stop) {

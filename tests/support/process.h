@@ -14,6 +14,11 @@
 
 namespace sprr::test {
 
+/// A waitpid status as an exit code: the process's own, or 128 + the signal that ended it.
+inline int ExitCode(int status) {
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
 /// Starts the command (args[0] a path) with stdout and stderr into log; returns its pid (-1 if
 /// it could not fork). The caller ends and reaps it.
 inline pid_t StartProcess(const std::vector<std::string>& args, const std::filesystem::path& log) {
@@ -49,7 +54,7 @@ inline int RunProcess(const std::vector<std::string>& args, const std::filesyste
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return ExitCode(status);
 }
 
 }  // namespace sprr::test

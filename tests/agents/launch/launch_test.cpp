@@ -136,7 +136,7 @@ class Rogues {
     for (const auto& [name, pid] : pids_) {
       int status = 0;
       waitpid(pid, &status, 0);
-      endings_[name] = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      endings_[name] = test::ExitCode(status);
     }
     pids_.clear();
   }
