@@ -350,9 +350,16 @@ dds::DataWriterQos StateWriterQos(const NetworkConfig& network) {
   return ManualByTopic(KeepLastBestEffort(dds::DATAWRITER_QOS_DEFAULT), network);
 }
 
+// The readers ask MANUAL_BY_TOPIC with no lease. With a finite one, Fast DDS 2.9 restarts a
+// lease timer on every sample it receives (two wake-ups of its event thread, six futex calls),
+// a tenth of a drone's CPU at 16 pursuers; and nothing here uses it: a drone and the referee
+// tell a lost peer by the age of its newest state. The contract's lease is still enforced: a
+// writer offering a longer one is matched by Fast DDS, but named and refused by this node
+// (ReaderNeeds::max_lease_s).
 dds::DataReaderQos StateReaderQos(const NetworkConfig& network, int domain_id) {
   dds::DataReaderQos qos =
       PerDroneReader(ManualByTopic(KeepLastBestEffort(dds::DATAREADER_QOS_DEFAULT), network));
+  qos.liveliness().lease_duration = eprosima::fastrtps::c_TimeInfinite;
   if (!network.state_multicast.empty()) {
     // Every state reader announces the same group, and a writer whose readers share a multicast
     // locator sends each sample there once (Fast DDS prefers a locator shared by several
@@ -408,10 +415,12 @@ std::string ContractTopic(const std::string& name) {
   return name;
 }
 
-/// What one of this node's readers takes: its QoS and its type's name.
+/// What one of this node's readers takes: its QoS, its type's name and the longest liveliness
+/// lease a writer may offer (the contract's, which the QoS itself need not ask).
 struct ReaderNeeds {
   dds::DataReaderQos qos;
   std::string type;
+  double max_lease_s = std::numeric_limits<double>::infinity();
 };
 
 double DurationS(const eprosima::fastrtps::Duration_t& d) {
@@ -466,7 +475,8 @@ std::string WhyUnmatched(const rtps::WriterProxyData& w, const ReaderNeeds& need
     return std::string("durability ") + DurabilityName(offered.m_durability.kind) +
            "; the readers need " + DurabilityName(asked.durability().kind) + " or stronger";
   const double offered_lease = DurationS(offered.m_liveliness.lease_duration);
-  const double asked_lease = DurationS(asked.liveliness().lease_duration);
+  const double asked_lease =
+      std::min(DurationS(asked.liveliness().lease_duration), need.max_lease_s);
   if (offered.m_liveliness.kind < asked.liveliness().kind || offered_lease > asked_lease) {
     std::snprintf(text, sizeof(text),
                   "liveliness %s with lease %.3g s; the readers need %s with a lease <= %.3g s",
@@ -524,6 +534,9 @@ struct DdsNode::Impl {
   std::set<std::string> refused_participants;                          // under writers_mutex
   std::map<rtps::GuidPrefix_t, std::string> participant_names;         // under writers_mutex
   std::set<rtps::GUID_t> unheard_writers;  // logged as never heard; under writers_mutex
+  /// Writers the contract refuses though Fast DDS may match them (a state writer's lease
+  /// longer than the contract's): their samples are dropped. Under writers_mutex.
+  std::map<rtps::GUID_t, std::string> unmatched_writers;
   std::set<rtps::GuidPrefix_t> unreachable_participants;  // logged; under writers_mutex
   /// What this node's readers ask for, by topic (for the writers that can never match).
   std::map<std::string, ReaderNeeds> readers;  // under writers_mutex
@@ -562,8 +575,9 @@ struct DdsNode::Impl {
   std::string DescribeWriter(const rtps::GUID_t& writer) const;
   void ReportUnheard(const rtps::WriterProxyData& writer, const std::string& why);
   void OnAuthentication(const rtps::ParticipantAuthenticationInfo& info);
-  /// Empty if `writer` may speak in `partition`; otherwise what it publishes in instead.
-  std::string PartitionRefusal(const rtps::GUID_t& writer, const std::string& partition) const;
+  /// Empty if `writer` may speak in `partition`; otherwise why not: it publishes elsewhere, or
+  /// its QoS breaks the contract where Fast DDS matched it all the same.
+  std::string WriterRefusal(const rtps::GUID_t& writer, const std::string& partition) const;
   void AddSecurity(dds::DomainParticipantQos* qos) const;
   template <typename Idl, typename Plain>
   bool Write(Outbox<Idl>* box, const Plain& m);
@@ -717,7 +731,9 @@ void DdsNode::Impl::MakeReader(dds::TopicDescription* topic, const dds::DataRead
       std::move(on_match)));
   {
     std::lock_guard<std::mutex> lock(writers_mutex);
-    readers[ContractTopic(topic->get_name())] = ReaderNeeds{qos, topic->get_type_name()};
+    ReaderNeeds needs{qos, topic->get_type_name()};
+    if (out == &state_reader) needs.max_lease_s = options.network.liveliness_lease_s;
+    readers[ContractTopic(topic->get_name())] = needs;
   }
   dds::DataReader* reader = subscriber->create_datareader(
       topic, qos, listeners.back().get(),
@@ -930,6 +946,7 @@ void DdsNode::Impl::OnWriterDiscovery(const rtps::WriterDiscoveryInfo& info) {
     std::lock_guard<std::mutex> lock(writers_mutex);
     if (info.status == rtps::WriterDiscoveryInfo::REMOVED_WRITER) {
       writer_partitions.erase(guid);
+      unmatched_writers.erase(guid);
       return;
     }
     writer_partitions[guid] = info.info.m_qos.m_partition.getNames();
@@ -937,6 +954,11 @@ void DdsNode::Impl::OnWriterDiscovery(const rtps::WriterDiscoveryInfo& info) {
     const auto reader = readers.find(topic);
     if (reader != readers.end()) {
       unheard = WhyUnmatched(info.info, reader->second, reader_partitions);
+      if (unheard.empty()) {
+        unmatched_writers.erase(guid);
+      } else {
+        unmatched_writers[guid] = unheard;
+      }
     } else if (topic.rfind("sprr", 0) == 0 && topic != kStateTopic && topic != kRegionTopic &&
                topic != kTrajectoryTopic && topic != kMissionTopic) {
       unheard =
@@ -986,11 +1008,14 @@ void DdsNode::Impl::OnAuthentication(const rtps::ParticipantAuthenticationInfo& 
   std::fflush(stderr);
 }
 
-std::string DdsNode::Impl::PartitionRefusal(const rtps::GUID_t& writer,
-                                            const std::string& partition) const {
+std::string DdsNode::Impl::WriterRefusal(const rtps::GUID_t& writer,
+                                         const std::string& partition) const {
   std::lock_guard<std::mutex> lock(writers_mutex);
   const auto it = writer_partitions.find(writer);
   if (it == writer_partitions.end()) return "writer " + Str(writer) + " was never discovered";
+  const auto unmatched = unmatched_writers.find(writer);
+  if (unmatched != unmatched_writers.end())
+    return "writer " + Str(writer) + " offers " + unmatched->second;
   const std::vector<std::string>& names = it->second;
   if (names.size() == 1 && names.front() == partition) return "";
   std::string in;
@@ -1015,7 +1040,7 @@ void DdsNode::Impl::Drain(dds::DataReader* reader, Inbox<Idl, Plain>* box, const
       gate.Refuse(converted, what, SenderOf(box->idl), now_ns, box->why.c_str(), &writer_id);
       continue;
     }
-    const std::string refusal = PartitionRefusal(writer, PartitionFor(box->idl));
+    const std::string refusal = WriterRefusal(writer, PartitionFor(box->idl));
     if (!refusal.empty()) {
       gate.Refuse(Reject::kUnauthorised, what, SenderOf(box->idl), now_ns, refusal.c_str(),
                   &writer_id);

@@ -1,6 +1,6 @@
 // The wire contract (idl/CONTRACT.md): its numbers are the code's, and a participant that breaks
 // it is named at the receiver instead of going unheard. The outside participants here are raw
-// Fast DDS, written as another team would from the IDL and the contract. Domains 216..219.
+// Fast DDS, written as another team would from the IDL and the contract. Domains 203, 216..219.
 
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
@@ -9,6 +9,7 @@
 #include <sprr_msgsPubSubTypes.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -291,6 +292,44 @@ TEST(UnheardOutsider, AStateWriterWithDefaultLivelinessIsNamedWithThePolicy) {
                        "liveliness AUTOMATIC", "MANUAL_BY_TOPIC with a lease <= 0.5 s"},
                       10.0);
   EXPECT_FALSE(line.empty()) << tap.Text();
+}
+
+TEST(UnheardOutsider, AStateWriterWithALongerLeaseIsNamedAndNotHeard) {
+  constexpr int kDomain = 203;
+  StderrTap tap;
+  // GIVEN the team's receiver, and an outside evader whose state writer is MANUAL_BY_TOPIC but
+  // promises liveliness only every 2 s, four times the contract's lease (the receiver asks no
+  // lease of its own, so Fast DDS matches it)
+  std::atomic<int> taken{0};
+  DdsHandlers handlers;
+  handlers.on_state = [&taken](const StateMsg&, std::int64_t) { ++taken; };
+  DdsNode receiver(Receiver(kDomain), Limits(), handlers);
+  Outsider outsider(kDomain, 5, "long-lease");
+  ASSERT_TRUE(outsider.ok());
+  ASSERT_TRUE(outsider.MakeStateWriter("drone1", [](dds::DataWriterQos* q) {
+    q->liveliness().lease_duration = eprosima::fastrtps::Duration_t(2.0);
+  }));
+  // THEN the receiver names the writer, its participant, the topic and the policy, once
+  EXPECT_FALSE(
+      tap.WaitForLine({"receiver:", "'long-lease'", "sprr/state", "never heard",
+                       "MANUAL_BY_TOPIC with lease 2 s", "MANUAL_BY_TOPIC with a lease <= 0.5 s"},
+                      10.0)
+          .empty())
+      << tap.Text();
+  // AND each of its samples, valid as it is, is dropped as unauthorised, none taken
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (receiver.Rejected().count(Reject::kUnauthorised) < 5 &&
+         std::chrono::steady_clock::now() < deadline) {
+    outsider.WriteState(Identity());
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_GE(receiver.Rejected().count(Reject::kUnauthorised), 5u);
+  EXPECT_EQ(receiver.Rejected().total(), receiver.Rejected().count(Reject::kUnauthorised));
+  EXPECT_EQ(taken.load(), 0);
+  EXPECT_FALSE(
+      tap.WaitForLine({"dropped state from drone 1: unauthorised", "offers liveliness"}, 1.0)
+          .empty())
+      << tap.Text();
 }
 
 TEST(UnheardOutsider, AZeroQuaternionNamesTheFieldAndTheSilencedWriterGetsALine) {

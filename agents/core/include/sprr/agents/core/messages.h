@@ -136,7 +136,9 @@ enum class Reject : std::uint8_t {
   kMotion,        ///< moved farther since the sender's previous state than its speed allows
   /// the id a sample claims is not the one its writer may speak for: a state, region or
   /// trajectory of drone K from a writer outside partition "droneK", a mission status from one
-  /// outside "referee" (with DDS Security the partition is bound to the writer's certificate)
+  /// outside "referee" (with DDS Security the partition is bound to the writer's certificate);
+  /// or any sample of a writer whose QoS breaks the contract where the middleware matched it
+  /// all the same (a state writer's liveliness lease longer than the contract's)
   kUnauthorised,
 };
 inline constexpr int kNumRejects = 14;

@@ -7,7 +7,8 @@
 // Topics and QoS:
 //   "sprr/state"       AgentState     best effort, keep last 1, volatile, MANUAL_BY_TOPIC
 //                                     liveliness with lease network.liveliness_lease_s (every
-//                                     write asserts it), on writers and readers alike
+//                                     write asserts it); the readers ask MANUAL_BY_TOPIC with
+//                                     no lease and refuse a writer offering a longer one
 //   "sprr/region"      Region         best effort, keep last 1
 //   "sprr/trajectory"  Trajectory     best effort, keep last 1
 //   "sprr/mission"     MissionStatus  reliable, transient local, keep last 1 (late joiners learn
