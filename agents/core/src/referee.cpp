@@ -277,6 +277,12 @@ std::vector<int> Referee::LostDrones() const {
   return out;
 }
 
+bool Referee::EveryDroneLeft() const {
+  return std::all_of(drones_.begin(), drones_.end(), [](const Drone& d) {
+    return d.heard && (d.lost || d.last.health == Health::kDone);
+  });
+}
+
 std::int64_t Referee::NewestStampNs(int id) const {
   if (id < 0 || id >= static_cast<int>(drones_.size())) return 0;
   return drones_[static_cast<std::size_t>(id)].last.stamp_ns;

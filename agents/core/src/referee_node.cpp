@@ -122,7 +122,10 @@ RefereeReport RefereeNode::Run() {
                          [&](int id) { return referee_.NewestStampNs(id) > ended_ns; }),
           out_of_reach.end());
       const double linger_s = kLingerS + (lost_at_end ? mission_.peer_rejoin_s : 0.0);
-      const bool drones_gone = link_->ConnectedDrones() == 0 && out_of_reach.empty();
+      // A drone leaves its participant to the peers' leases (LeaveQuietly, net/dds.h): its
+      // goodbye says it has gone long before its writer is unmatched.
+      const bool drones_gone =
+          (link_->ConnectedDrones() == 0 || referee_.EveryDroneLeft()) && out_of_reach.empty();
       if (drones_gone || now - ended_ns > SecondsToNs(linger_s)) break;
       if (stop && interrupted && now - ended_ns > kNsPerS) break;
     }

@@ -52,9 +52,9 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   // Declared before the agent, which writes to it until it is destroyed.
   std::unique_ptr<ReplayWriter> replay;
   if (!out.empty()) replay = MakeReplayWriter(out, agent_config);
-  Agent agent(agent_config, &map, &exchange);
-  agent.ExpectTeam(start);
-  agent.SetReplay(replay.get());
+  auto agent = std::make_unique<Agent>(agent_config, &map, &exchange);
+  agent->ExpectTeam(start);
+  agent->SetReplay(replay.get());
   std::unique_ptr<DroneLogs> logs;
   if (!out.empty()) logs = std::make_unique<DroneLogs>(out, id);
   std::printf("%s (%s): ready at (%.2f, %.2f, %.2f), domain %d\n", name.c_str(), scenario_role,
@@ -74,14 +74,20 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
       std::min({kWaitPublishPeriodS, 0.5 * scenario.network.liveliness_lease_s,
                 1.0 / scenario.mission.state_rate_hz});
   SystemClock clock;
-  FlightResult flight = MissionRunner(&agent, &exchange, &clock, options, logs.get()).Run();
+  FlightResult flight = MissionRunner(agent.get(), &exchange, &clock, options, logs.get()).Run();
   flight.report.cpu = cpu;
   flight.report.tick_phase = options.tick_phase;
   if (!out.empty()) WriteReport(out + "/" + DroneReportFile(id), nlohmann::json(flight.report));
   std::printf("%s: %s; %d replans, CPU %.1f %% of one core, %llu samples rejected\n", name.c_str(),
               flight.report.exit_reason.c_str(), flight.report.replans, flight.report.cpu_percent,
               static_cast<unsigned long long>(flight.report.rejected.total));
-  return flight.exit_code;
+  // Everything closed in turn (the logs, the agent and its planner thread, the replay), the
+  // last samples sent, the process leaves its participant to the peers' leases.
+  logs.reset();
+  agent.reset();
+  replay.reset();
+  exchange.Finish();
+  return LeaveQuietly(scenario.network, flight.exit_code);
 }
 
 }  // namespace

@@ -24,6 +24,7 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
@@ -1278,10 +1279,22 @@ void DdsExchange::Rejoin() {
   node_ = std::make_unique<DdsNode>(options_, limits_, handlers_);
 }
 
-DdsExchange::~DdsExchange() {
+void DdsExchange::Finish() {
+  if (sender_ == nullptr) return;
   sender_.reset();                               // first: it sends what is left through the node
   std::this_thread::sleep_for(kTeardownLinger);  // for the readers to take it (dds.h)
+}
+
+DdsExchange::~DdsExchange() {
+  Finish();
   node_.reset();
+}
+
+int LeaveQuietly(const NetworkConfig& network, int code) {
+  if (network.transport != NetworkConfig::Transport::kUdp) return code;
+  eprosima::fastdds::dds::Log::Flush();
+  std::fflush(nullptr);
+  std::_Exit(code);
 }
 
 void DdsExchange::Publish(const StateMsg& m) { sender_->Post(m); }

@@ -246,7 +246,7 @@ int RunRogue(const Scenario& scenario, int domain, const RogueOptions& opt) {
     std::printf("rogue: sent nothing%s\n",
                 opt.attack == Attack::kMissionAbort ? " (it never heard a started mission)" : "");
   std::fflush(stdout);
-  return 0;
+  return LeaveQuietly(scenario.network, 0);
 }
 
 }  // namespace sprr::agents

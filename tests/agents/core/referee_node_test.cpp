@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -126,6 +127,52 @@ TEST(RefereeNodeTest, PublishesFromWaitingToCaptureThenLingersUntilTheDronesHave
   const std::string text((std::istreambuf_iterator<char>(events)),
                          std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("mission_captured"), std::string::npos);
+}
+
+/// The chase of the test above, after whose end the drones fall silent at 0.5 s, each with a
+/// goodbye (health done) if `goodbye` says so, while the link goes on counting their writers
+/// (a drone leaves its participant to the peers' leases). Sets *ended_ns at the end.
+void ChaseThenSilence(RefereeRun* run, std::array<bool, 2> goodbye, std::int64_t* ended_ns) {
+  run->clock.on_advance = [run, goodbye, ended_ns](std::int64_t now) {
+    if (now < kT0_ns + kNsPerS / 2) return;
+    const bool ended = !run->link.published.empty() && Ended(run->link.published.back().phase);
+    if (ended && *ended_ns == 0) *ended_ns = now;
+    const bool last = ended && now - *ended_ns >= kNsPerS / 2;
+    if (last && now - *ended_ns > kNsPerS / 2) return;
+    const std::int64_t epoch =
+        run->link.published.empty() ? 0 : run->link.published.back().epoch_ns;
+    const double t = epoch > 0 && now > epoch ? NsToSeconds(now - epoch) : 0.0;
+    const Health h = epoch > 0 && now >= epoch ? Health::kFlying : Health::kReady;
+    run->node->OnState(run->State(0, Eigen::Vector3d(5.0 + t, 12.0, 2.0), now,
+                                  last && goodbye[0] ? Health::kDone : h));
+    run->node->OnState(run->State(1, Eigen::Vector3d(10.0, 12.0, 2.0), now,
+                                  last && goodbye[1] ? Health::kDone : h));
+  };
+}
+
+TEST(RefereeNodeTest, LeavesOnceEveryDroneSaidGoodbyeThoughItsWriterIsStillMatched) {
+  // GIVEN drones that both say goodbye 0.5 s after the end
+  RefereeRun run(false);
+  std::int64_t ended_ns = 0;
+  ChaseThenSilence(&run, {true, true}, &ended_ns);
+  const RefereeReport report = run.node->Run();
+  EXPECT_TRUE(report.captured);
+  // THEN it left at the goodbyes, though the link still counts two drones
+  EXPECT_EQ(run.link.connected, 2);
+  EXPECT_NEAR(NsToSeconds(run.clock.NowNs() - ended_ns), 0.5, 0.05);
+}
+
+TEST(RefereeNodeTest, LingersForADroneThatHasNotSaidGoodbye) {
+  // GIVEN drone 1's goodbye never arrives (it may still be flying, unheard)
+  RefereeRun run(false);
+  std::int64_t ended_ns = 0;
+  ChaseThenSilence(&run, {true, false}, &ended_ns);
+  const RefereeReport report = run.node->Run();
+  EXPECT_TRUE(report.captured);
+  // THEN it kept its status up past the goodbye, until drone 1 was lost or the linger limit
+  const double lingered_s = NsToSeconds(run.clock.NowNs() - ended_ns);
+  EXPECT_GT(lingered_s, 0.5 + 2 * RefereeNode::kUpdatePeriodS);
+  EXPECT_LE(lingered_s, RefereeNode::kLingerS + 0.05);
 }
 
 TEST(RefereeNodeTest, WithoutDronesItAbortsAfterTheWaitAndStopsAfterTheLinger) {

@@ -98,6 +98,9 @@ class Referee {
   std::vector<int> LostDrones() const;
   /// The stamp of drone id's newest state (0 if never heard).
   std::int64_t NewestStampNs(int id) const;
+  /// Whether every drone is known to have gone: heard, and since then its newest state is its
+  /// goodbye (health done), or it is lost. A drone never heard may still be flying unheard.
+  bool EveryDroneLeft() const;
 
  private:
   struct Drone {

@@ -32,7 +32,8 @@ class RefereeLink {
   virtual void Publish(const MissionMsg& m) = 0;
   /// Samples the referee's receiver dropped so far.
   virtual RejectCounters Rejected() = 0;
-  /// Drones still connected (DDS: matched state writers); the node lingers until this is 0.
+  /// Drones still connected (DDS: matched state writers); the node lingers until this is 0
+  /// or every drone has said goodbye.
   virtual int ConnectedDrones() = 0;
 };
 

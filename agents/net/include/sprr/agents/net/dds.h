@@ -189,6 +189,10 @@ class DdsExchange : public Exchange {
   std::uint64_t SupersededSends() override;
   std::uint64_t SupersededStates() override;
 
+  /// Sends what it was handed and lingers kTeardownLinger for the readers to take it; the
+  /// destructor does it too. Nothing may be published after it.
+  void Finish();
+
   /// The node underneath (for waits on discovery).
   const DdsNode& node() const { return *node_; }
 
@@ -203,5 +207,16 @@ class DdsExchange : public Exchange {
   std::unique_ptr<DdsNode> node_;
   std::unique_ptr<Sender> sender_;  // last: it writes through node_ until it is destroyed
 };
+
+/// Ends this process with `code` without deleting its participants, which the peers then
+/// drop when their lease runs out. For a process whose files are closed and whose last samples
+/// are out (DdsExchange::Finish): stdout, stderr and Fast DDS's log are flushed, nothing else.
+/// A deleted participant announces its end, and a peer that handles that announcement just as
+/// its lease check on the participant comes due aborts inside Fast DDS 2.9 (the assertion in
+/// PDP::check_remote_participant_liveliness, PDP.cpp:1140; README, "Large swarms"); a lease
+/// running out is handled on the thread of that check, where the race cannot happen. With
+/// shared memory (`network.transport` shm or builtin) it returns `code` instead: only a deleted
+/// participant removes its segments, so the usual teardown must run.
+int LeaveQuietly(const NetworkConfig& network, int code);
 
 }  // namespace sprr::agents

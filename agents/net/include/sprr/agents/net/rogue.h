@@ -35,7 +35,8 @@ struct RogueOptions {
 };
 
 /// Publishes for opt.duration_s (or until a stop signal), then prints how many samples it sent
-/// of each kind. Returns kExitBadInput for a target outside the team, 0 otherwise; throws
+/// of each kind. Returns kExitBadInput for a target outside the team; otherwise ends the
+/// process with 0 through LeaveQuietly (dds.h), or returns 0 with shared memory. Throws
 /// std::runtime_error when it cannot join the domain, InputError when its credentials are
 /// refused (DdsNode).
 int RunRogue(const Scenario& scenario, int domain, const RogueOptions& opt);
