@@ -1,11 +1,13 @@
 // The wire contract (idl/CONTRACT.md): its numbers are the code's, and a participant that breaks
 // it is named at the receiver instead of going unheard. The outside participants here are raw
-// Fast DDS, written as another team would from the IDL and the contract. Domains 203, 216..219.
+// Fast DDS, written as another team would from the IDL and the contract. Domains 203, 204,
+// 216..219.
 
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <gtest/gtest.h>
 #include <sched.h>
+#include <signal.h>
 #include <sprr_msgsPubSubTypes.h>
 #include <unistd.h>
 
@@ -15,12 +17,14 @@
 #include <cstdio>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fstream>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -34,6 +38,7 @@
 #include "sprr/agents/core/validate.h"
 #include "sprr/agents/net/dds.h"
 #include "sprr/agents/net/multicast_watch.h"
+#include "support/process.h"
 #include "support/repo.h"
 
 namespace sprr::agents {
@@ -197,7 +202,8 @@ DdsOptions Receiver(int domain) {
 class Outsider {
  public:
   Outsider(int domain, int participant_id, const std::string& name,
-           const std::function<void(dds::DomainParticipantQos*)>& tweak_participant = {}) {
+           const std::function<void(dds::DomainParticipantQos*)>& tweak_participant = {},
+           dds::DomainParticipantListener* listener = nullptr) {
     dds::DomainParticipantQos qos = dds::PARTICIPANT_QOS_DEFAULT;
     qos.name(name);
     qos.wire_protocol().participant_id = participant_id;
@@ -216,7 +222,8 @@ class Outsider {
     own.port = static_cast<std::uint32_t>(MetatrafficUnicastPort(domain, participant_id));
     qos.wire_protocol().builtin.metatrafficUnicastLocatorList.push_back(own);
     if (tweak_participant) tweak_participant(&qos);
-    participant_ = dds::DomainParticipantFactory::get_instance()->create_participant(domain, qos);
+    participant_ =
+        dds::DomainParticipantFactory::get_instance()->create_participant(domain, qos, listener);
   }
   ~Outsider() {
     if (participant_ == nullptr) return;
@@ -456,6 +463,73 @@ TEST(MulticastWatchParser, ReadsThePrefixAndNameAndNeverReadsPastTheEnd) {
     }
   }
   EXPECT_FALSE(ParseRtps(reinterpret_cast<const std::uint8_t*>("RTPX"), 4));
+}
+
+// --- How a drone leaves ------------------------------------------------------------------
+
+/// What a raw participant hears of the others' ends, by participant name.
+class DiscoveryLog : public dds::DomainParticipantListener {
+ public:
+  using Status = rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
+  void on_participant_discovery(dds::DomainParticipant* /*participant*/,
+                                rtps::ParticipantDiscoveryInfo&& info) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    statuses_[info.info.m_participantName.to_string()].push_back(info.status);
+  }
+  std::vector<Status> Of(const std::string& name) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = statuses_.find(name);
+    return it == statuses_.end() ? std::vector<Status>{} : it->second;
+  }
+  /// Waits up to `seconds` for `name` to have at least `count` statuses.
+  bool WaitFor(const std::string& name, std::size_t count, double seconds) const {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (Of(name).size() < count) {
+      if (std::chrono::steady_clock::now() > deadline) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return true;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::string, std::vector<Status>> statuses_;
+};
+
+TEST(DroneEnd, ADroneThatEndsFallsSilentAndIsDroppedByTheLeaseNotRemoved) {
+  constexpr int kDomain = 204;
+  using Status = DiscoveryLog::Status;
+  // GIVEN an observer at a tool's participant id, and drone 0 of a run without security,
+  // waiting for a start that does not come
+  DiscoveryLog log;
+  Outsider observer(kDomain, kToolParticipantId, "observer", {}, &log);
+  ASSERT_TRUE(observer.ok());
+  const std::filesystem::path dir = testing::TempDir();
+  const std::filesystem::path out = dir / "drone_end.log";
+  const std::string scenario = (dir / "drone_end.yaml").string();
+  std::ofstream(scenario) << "team: {pursuers: 1}\nworld: {map: {seed: 1}}\nsecurity: off\n";
+  const pid_t drone = test::StartProcess(
+      {(std::filesystem::read_symlink("/proc/self/exe").parent_path() / "sprr_agent").string(),
+       "--id", "0", "--role", "pursuer", "--scenario", scenario, "--domain",
+       std::to_string(kDomain)},
+      out);
+  ASSERT_GT(drone, 0);
+  const bool heard = log.WaitFor("drone 0", 1, 15.0);
+  // WHEN it ends (Ctrl-C before the start leaves by the same way as a finished flight)
+  kill(drone, SIGINT);
+  int status = 0;
+  waitpid(drone, &status, 0);
+  ASSERT_TRUE(heard) << "drone 0 was never discovered";
+  EXPECT_EQ(test::ExitCode(status), 0);
+  // THEN it announced no end: the observer drops it when its lease runs out, no sooner
+  const auto ended = std::chrono::steady_clock::now();
+  const double lease_s = Scenario().network.participant_lease_s;
+  ASSERT_TRUE(log.WaitFor("drone 0", 2, lease_s + 3.0));
+  const double after_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - ended).count();
+  EXPECT_EQ(log.Of("drone 0"),
+            (std::vector<Status>{Status::DISCOVERED_PARTICIPANT, Status::DROPPED_PARTICIPANT}));
+  EXPECT_GT(after_s, 0.5 * lease_s);
 }
 
 }  // namespace
