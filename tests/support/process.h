@@ -38,12 +38,9 @@ inline pid_t StartProcess(const std::vector<std::string>& args, const std::files
   return pid;
 }
 
-/// Exit code of the command, 128 + signal if it was killed by one, -2 if it ran longer than
+/// Reaps pid: its exit code, 128 + signal if it was killed by one, -2 if it ran longer than
 /// timeout (it is then SIGKILLed: the test never waits for ever).
-inline int RunProcess(const std::vector<std::string>& args, const std::filesystem::path& log,
-                      std::chrono::seconds timeout) {
-  const pid_t pid = StartProcess(args, log);
-  if (pid < 0) return -1;
+inline int WaitProcess(pid_t pid, std::chrono::seconds timeout) {
   int status = 0;
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   while (waitpid(pid, &status, WNOHANG) == 0) {
@@ -55,6 +52,14 @@ inline int RunProcess(const std::vector<std::string>& args, const std::filesyste
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return ExitCode(status);
+}
+
+/// Exit code of the command as WaitProcess gives it (-1 if it could not start).
+inline int RunProcess(const std::vector<std::string>& args, const std::filesystem::path& log,
+                      std::chrono::seconds timeout) {
+  const pid_t pid = StartProcess(args, log);
+  if (pid < 0) return -1;
+  return WaitProcess(pid, timeout);
 }
 
 }  // namespace sprr::test

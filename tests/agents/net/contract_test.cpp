@@ -517,10 +517,9 @@ TEST(DroneEnd, ADroneThatEndsFallsSilentAndIsDroppedByTheLeaseNotRemoved) {
   const bool heard = log.WaitFor("drone 0", 1, 15.0);
   // WHEN it ends (Ctrl-C before the start leaves by the same way as a finished flight)
   kill(drone, SIGINT);
-  int status = 0;
-  waitpid(drone, &status, 0);
+  const int code = test::WaitProcess(drone, std::chrono::seconds(10));
   ASSERT_TRUE(heard) << "drone 0 was never discovered";
-  EXPECT_EQ(test::ExitCode(status), 0);
+  EXPECT_EQ(code, 0);
   // THEN it announced no end: the observer drops it when its lease runs out, no sooner
   const auto ended = std::chrono::steady_clock::now();
   const double lease_s = Scenario().network.participant_lease_s;
