@@ -14,6 +14,11 @@
 
 namespace sprr::test {
 
+/// The folder of the running test binary, where the tools it starts are built too.
+inline std::filesystem::path BinDir() {
+  return std::filesystem::read_symlink("/proc/self/exe").parent_path();
+}
+
 /// A waitpid status as an exit code: the process's own, or 128 + the signal that ended it.
 inline int ExitCode(int status) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);

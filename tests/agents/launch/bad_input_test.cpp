@@ -30,8 +30,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path BinDir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
-
 /// A command that ran past this is killed and counts as hung.
 constexpr auto kCommandTimeout = std::chrono::seconds(60);
 
@@ -70,9 +68,9 @@ class BadInputTest : public testing::Test {
                            const std::vector<std::string>& what) const {
     const std::string scenario = Write(name + ".yaml", scenario_text);
     const fs::path run = dir_ / (name + "_run");
-    const Outcome o = RunBinary(
-        {(BinDir() / "sprr_launch").string(), scenario, "--out", run.string(), "--domain", "229"},
-        dir_ / (name + ".log"));
+    const Outcome o = RunBinary({(test::BinDir() / "sprr_launch").string(), scenario, "--out",
+                                 run.string(), "--domain", "229"},
+                                dir_ / (name + ".log"));
     EXPECT_EQ(o.code, 2) << name << ": " << o.output;
     EXPECT_EQ(o.lines, 1) << name << ": " << o.output;
     EXPECT_LT(o.output.size(), 1000u) << name;
@@ -165,14 +163,14 @@ TEST_F(BadInputTest, UnusableOutFolderIsBadInput) {
   const std::string file = Write("a_file", "x");
   for (const std::string& out : {missing, file}) {
     const Outcome agent =
-        RunBinary({(BinDir() / "sprr_agent").string(), "--id", "0", "--role", "pursuer",
+        RunBinary({(test::BinDir() / "sprr_agent").string(), "--id", "0", "--role", "pursuer",
                    "--scenario", scenario, "--domain", "229", "--out", out},
                   dir_ / "agent.log");
     EXPECT_EQ(agent.code, 2) << agent.output;
     EXPECT_EQ(agent.lines, 1) << agent.output;
     EXPECT_NE(agent.output.find("--out " + out), std::string::npos) << agent.output;
-    const Outcome referee = RunBinary({(BinDir() / "sprr_referee").string(), "--scenario", scenario,
-                                       "--domain", "229", "--out", out},
+    const Outcome referee = RunBinary({(test::BinDir() / "sprr_referee").string(), "--scenario",
+                                       scenario, "--domain", "229", "--out", out},
                                       dir_ / "referee.log");
     EXPECT_EQ(referee.code, 2) << referee.output;
     EXPECT_NE(referee.output.find("--out " + out), std::string::npos) << referee.output;
@@ -180,7 +178,7 @@ TEST_F(BadInputTest, UnusableOutFolderIsBadInput) {
 }
 
 TEST_F(BadInputTest, CommandLineRangesRefuseNaNAndNonsense) {
-  const std::string sim = (BinDir() / "sprr_sim").string();
+  const std::string sim = (test::BinDir() / "sprr_sim").string();
   const std::string out = (dir_ / "sim").string();
   const std::vector<std::vector<std::string>> cases = {
       {sim, "--out", out, "--t-limit", "nan"},
@@ -191,10 +189,10 @@ TEST_F(BadInputTest, CommandLineRangesRefuseNaNAndNonsense) {
       {sim, "--out", out, "--map-seed", "-1"},
       {sim, "--out", out, "--record", "-1"},
       {sim, "--out", out, "--trials", "3", "--record", "3"},
-      {(BinDir() / "sprr_rogue").string(), "--scenario", "x.yaml", "--rate", "nan"},
-      {(BinDir() / "sprr_rogue").string(), "--scenario", "x.yaml", "--duration", "nan"},
-      {(BinDir() / "sprr_bench").string(), "--no-such-option"},
-      {(BinDir() / "sprr_bench").string(), "--configs", "-3"},
+      {(test::BinDir() / "sprr_rogue").string(), "--scenario", "x.yaml", "--rate", "nan"},
+      {(test::BinDir() / "sprr_rogue").string(), "--scenario", "x.yaml", "--duration", "nan"},
+      {(test::BinDir() / "sprr_bench").string(), "--no-such-option"},
+      {(test::BinDir() / "sprr_bench").string(), "--configs", "-3"},
   };
   for (const auto& args : cases) {
     const Outcome o = RunBinary(args, dir_ / "cli.log");
@@ -212,7 +210,7 @@ TEST_F(BadInputTest, CommandLineRangesRefuseNaNAndNonsense) {
 TEST_F(BadInputTest, BenchEchoAloneEndsOnItsOwn) {
   // GIVEN sprr_bench's internal echo process started by hand (it used to wait for ever)
   const Outcome o =
-      RunBinary({(BinDir() / "sprr_bench").string(), "--dds-echo"}, dir_ / "echo.log");
+      RunBinary({(test::BinDir() / "sprr_bench").string(), "--dds-echo"}, dir_ / "echo.log");
   // THEN it gives up after its idle limit (the runner would report -2 for a hang)
   EXPECT_EQ(o.code, 2) << o.output;
   EXPECT_NE(o.output.find("no ping"), std::string::npos) << o.output;
@@ -239,7 +237,7 @@ TEST_F(BadInputTest, Float64CopyOfTheDefaultMapFliesTheSameTrial) {
   for (int k = 0; k < 2; ++k) {
     const fs::path out = dir_ / (k == 0 ? "sim_f4" : "sim_f8");
     const Outcome o =
-        RunBinary({(BinDir() / "sprr_sim").string(), "--fidelity", "full", "--trials", "1",
+        RunBinary({(test::BinDir() / "sprr_sim").string(), "--fidelity", "full", "--trials", "1",
                    "--seed0", "3", "--map", k == 0 ? f4 : f8, "--quiet", "--out", out.string()},
                   dir_ / "sim.log");
     ASSERT_EQ(o.code, 0) << o.output;

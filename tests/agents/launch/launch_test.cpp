@@ -36,7 +36,6 @@ namespace {
 namespace fs = std::filesystem;
 
 using test::RepoRoot;
-fs::path BinDir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
 
 std::string ReadFile(const fs::path& p) {
   std::ifstream f(p);
@@ -97,7 +96,7 @@ LaunchRun LaunchScenario(const fs::path& scenario, int domain,
   LaunchRun run;
   run.dir = scenario.parent_path() / "run";
   fs::remove_all(run.dir);
-  std::vector<std::string> args = {(BinDir() / "sprr_launch").string(),
+  std::vector<std::string> args = {(test::BinDir() / "sprr_launch").string(),
                                    scenario.string(),
                                    "--out",
                                    run.dir.string(),
@@ -149,7 +148,7 @@ class Rogues {
   /// Starts one with these arguments (after --scenario, --domain and --duration 200); its
   /// output goes to rogue_<name>.log.
   void Start(const std::string& name, const std::vector<std::string>& args) {
-    std::vector<std::string> argv = {(BinDir() / "sprr_rogue").string(),
+    std::vector<std::string> argv = {(test::BinDir() / "sprr_rogue").string(),
                                      "--scenario",
                                      scenario_.string(),
                                      "--domain",
@@ -668,10 +667,10 @@ TEST(LaunchTest, BadScenarioFailsAtStartNamingTheKey) {
   text = std::regex_replace(text, std::regex("r_safe_m: 0\\.3"), "r_safe_m: -1");
   std::ofstream(scenario) << text;
   // WHEN the launcher and an agent are started on it
-  const int launch = RunCommand({(BinDir() / "sprr_launch").string(), scenario.string(), "--out",
-                                 (dir / "run").string(), "--domain", "223"},
+  const int launch = RunCommand({(test::BinDir() / "sprr_launch").string(), scenario.string(),
+                                 "--out", (dir / "run").string(), "--domain", "223"},
                                 dir / "launch.log");
-  const int agent = RunCommand({(BinDir() / "sprr_agent").string(), "--id", "0", "--role",
+  const int agent = RunCommand({(test::BinDir() / "sprr_agent").string(), "--id", "0", "--role",
                                 "pursuer", "--scenario", scenario.string(), "--domain", "223"},
                                dir / "agent.log");
   // THEN both fail at once with exit code 2 and a message naming the file and the key
@@ -698,7 +697,7 @@ TEST(LaunchTest, EveryToolAnswersABadCommandLineWithCodeTwoAndHelpWithZero) {
       {"sprr_sim", {"--out", (dir / "sim").string()}},
   };
   for (const auto& [tool, required] : tools) {
-    const std::string bin = (BinDir() / tool).string();
+    const std::string bin = (test::BinDir() / tool).string();
     const fs::path log = dir / (tool + ".log");
     // WHEN it is given an option it does not know
     std::vector<std::string> args = {bin};

@@ -508,11 +508,10 @@ TEST(DroneEnd, ADroneThatEndsFallsSilentAndIsDroppedByTheLeaseNotRemoved) {
   const std::filesystem::path out = dir / "drone_end.log";
   const std::string scenario = (dir / "drone_end.yaml").string();
   std::ofstream(scenario) << "team: {pursuers: 1}\nworld: {map: {seed: 1}}\nsecurity: off\n";
-  const pid_t drone = test::StartProcess(
-      {(std::filesystem::read_symlink("/proc/self/exe").parent_path() / "sprr_agent").string(),
-       "--id", "0", "--role", "pursuer", "--scenario", scenario, "--domain",
-       std::to_string(kDomain)},
-      out);
+  const pid_t drone =
+      test::StartProcess({(test::BinDir() / "sprr_agent").string(), "--id", "0", "--role",
+                          "pursuer", "--scenario", scenario, "--domain", std::to_string(kDomain)},
+                         out);
   ASSERT_GT(drone, 0);
   const bool heard = log.WaitFor("drone 0", 1, 15.0);
   // WHEN it ends (Ctrl-C before the start leaves by the same way as a finished flight)
