@@ -82,7 +82,10 @@ RefereeReport RefereeNode::Run() {
       lost_at_end = !out_of_reach.empty();
     }
     const std::uint64_t rejected = link_->Rejected().total();
-    if (changed || now - last_status_ns >= SecondsToNs(kStatusPeriodS)) {
+    const bool starting =
+        referee_.Status().phase == MissionPhase::kRunning && now < referee_.Status().epoch_ns;
+    if (changed ||
+        now - last_status_ns >= SecondsToNs(starting ? kStartStatusPeriodS : kStatusPeriodS)) {
       MissionMsg status = referee_.Status();
       status.seq = ++seq;
       status.stamp_ns = now;

@@ -100,6 +100,18 @@ TEST(RefereeNodeTest, PublishesFromWaitingToCaptureThenLingersUntilTheDronesHave
   }
   EXPECT_EQ(phases, (std::vector<MissionPhase>{MissionPhase::kWaiting, MissionPhase::kRunning,
                                                MissionPhase::kCaptured}));
+  // AND between the start and its epoch a status every 0.2 s, not once: a drone that first
+  // hears the referee with the start status has its second (a clock is judged on two) in time
+  // to fly from the epoch, not join late (1 in 4 runs of a drone that met the team through a
+  // discovery server started again)
+  std::vector<std::int64_t> before_epoch;
+  for (const MissionMsg& m : run.link.published)
+    if (m.phase == MissionPhase::kRunning && m.stamp_ns < m.epoch_ns)
+      before_epoch.push_back(m.stamp_ns);
+  ASSERT_GE(before_epoch.size(), 5u);
+  for (std::size_t i = 1; i < before_epoch.size(); ++i)
+    EXPECT_LE(NsToSeconds(before_epoch[i] - before_epoch[i - 1]),
+              RefereeNode::kStartStatusPeriodS + RefereeNode::kUpdatePeriodS + 1e-9);
   // AND the verdict: captured by drone 0 once 4.6 m were flown (r_c = 0.4 m), no breach
   EXPECT_TRUE(report.captured);
   EXPECT_EQ(report.captured_by, 0);

@@ -103,6 +103,7 @@ std::map<std::string, double> CodeNumbers() {
       {"motion_tolerance_m", limits.motion_tolerance_m},
       {"silenced_after_samples", kSilencedAfterSamples},
       {"status_period_s", RefereeNode::kStatusPeriodS},
+      {"start_status_period_s", RefereeNode::kStartStatusPeriodS},
       {"start_lead_s", kStartLeadS},
       {"max_epoch_lead_s", 2 * kStartLeadS},
       {"peer_lost_after_s", m.peer_lost_after_s},

@@ -81,12 +81,12 @@ class Referee {
   void OnState(const StateMsg& m);
 
   /// Evaluates at now_ns; returns true when the phase changed: publish the status then, and
-  /// once a second anyway (the publisher numbers the samples). Appends to the events.
+  /// periodically anyway (RefereeNode; the publisher numbers the samples). Appends to the events.
   bool Update(std::int64_t now_ns);
   /// Ends the mission now (Ctrl-C, a fatal error) unless it has ended.
   void Abort(std::int64_t now_ns, const std::string& reason);
 
-  MissionMsg Status() const { return status_; }
+  const MissionMsg& Status() const { return status_; }
   bool ended() const { return Ended(status_.phase); }
   const RefereeResult& result() const { return result_; }
   /// Events not yet taken; TakeEvents clears them.

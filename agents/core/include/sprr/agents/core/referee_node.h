@@ -50,6 +50,9 @@ class RefereeNode {
   /// The judging period: the drones' state period.
   static constexpr double kUpdatePeriodS = 0.02;
   static constexpr double kStatusPeriodS = 1.0;
+  /// Between the start and its epoch (kStartLeadS): a drone that first hears the referee with
+  /// the start status judges its clock on a second one, which must come before the epoch.
+  static constexpr double kStartStatusPeriodS = 0.2;
   /// After the end, how long the node keeps its status up for drones still flying.
   static constexpr double kLingerS = 5.0;
 
