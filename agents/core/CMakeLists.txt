@@ -9,6 +9,7 @@ add_library(sprr_agents_core
   src/drone_logic.cpp
   src/intake.cpp
   src/judge.cpp
+  src/log_file.cpp
   src/messages.cpp
   src/mission_runner.cpp
   src/mission_config.cpp

@@ -101,10 +101,11 @@ dynamics::Reference ReferenceOf(const planner::TrajectoryState& s) {
   return r;
 }
 
-std::unique_ptr<ReplayWriter> MakeReplayWriter(const std::string& dir, const AgentConfig& config) {
+std::unique_ptr<ReplayWriter> MakeReplayWriter(const std::string& dir, const AgentConfig& config,
+                                               LogFile::Mode mode) {
   return std::make_unique<ReplayWriter>(
       dir + "/" + DroneReplayFile(config.drone.id),
-      ReplayHeader::For(config.drone.id, config.drone.role, config.drone.sprr.world));
+      ReplayHeader::For(config.drone.id, config.drone.role, config.drone.sprr.world), 1.0, mode);
 }
 
 dynamics::Reference Agent::ReferenceAt(double t_s) const {

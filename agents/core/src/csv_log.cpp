@@ -1,46 +1,34 @@
 #include "sprr/agents/core/csv_log.h"
 
-#include <stdexcept>
-
-#include "sprr/agents/core/clock.h"
+#include <algorithm>
+#include <cstdio>
 
 namespace sprr::agents {
 
-CsvLog::CsvLog(const std::string& path, const std::string& header, double flush_period_s)
-    : flush_period_ns_(SecondsToNs(flush_period_s)) {
-  file_ = std::fopen(path.c_str(), "w");
-  if (file_ == nullptr) throw std::runtime_error(path + ": cannot create log file");
-  std::fprintf(file_, "%s\n", header.c_str());
-  std::fflush(file_);
-  last_flush_ns_ = SystemNowNs();
-}
-
-CsvLog::~CsvLog() {
-  if (file_ != nullptr) std::fclose(file_);
-}
-
-void CsvLog::MaybeFlush() {
-  const std::int64_t now = SystemNowNs();
-  if (now - last_flush_ns_ >= flush_period_ns_) {
-    std::fflush(file_);
-    last_flush_ns_ = now;
-  }
+CsvLog::CsvLog(const std::string& path, const std::string& header, double flush_period_s,
+               LogFile::Mode mode)
+    : file_(path, "log file", mode, flush_period_s) {
+  row_ = header;
+  row_ += '\n';
+  file_.Write(row_);
+  file_.Flush();
 }
 
 void CsvLog::Row(const std::vector<double>& values) {
-  for (std::size_t i = 0; i < values.size(); ++i)
-    std::fprintf(file_, i == 0 ? "%.6g" : ",%.6g", values[i]);
-  std::fputc('\n', file_);
-  MaybeFlush();
+  row_.clear();
+  char number[32];
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    const int n = std::snprintf(number, sizeof(number), i == 0 ? "%.6g" : ",%.6g", values[i]);
+    row_.append(number, static_cast<std::size_t>(std::clamp(n, 0, int{sizeof(number)} - 1)));
+  }
+  row_ += '\n';
+  file_.Write(row_);
 }
 
 void CsvLog::Line(std::string_view line) {
-  std::fwrite(line.data(), 1, line.size(), file_);
-  std::fputc('\n', file_);
-  MaybeFlush();
+  file_.Write(line);
+  file_.Write("\n");
 }
-
-void CsvLog::Flush() { std::fflush(file_); }
 
 std::string CsvField(const std::string& text) {
   if (text.find_first_of(",\"\n") == std::string::npos) return text;

@@ -40,10 +40,12 @@ const char* RoleName(Role r) { return r == Role::kEvader ? "evader" : "pursuer";
 DroneLogs::DroneLogs(const std::string& dir, int id)
     : state_(dir + "/" + DroneStateFile(id),
              "t_s,id,role,x,y,z,vx,vy,vz,ax,ay,az,qw,qx,qy,qz,health,goal_x,goal_y,goal_z,"
-             "region_volume_m3,clearance_m"),
+             "region_volume_m3,clearance_m",
+             1.0, LogFile::Mode::kDrained),
       timing_(dir + "/" + DroneTimingFile(id),
               "t_s,own_region_ms,evader_region_ms,strategy_ms,route_ms,front_end_ms,"
-              "back_end_ms,replan_cycle_ms") {}
+              "back_end_ms,replan_cycle_ms",
+              1.0, LogFile::Mode::kDrained) {}
 
 void DroneLogs::State(const Agent& agent, double t_s) {
   const StateMsg& s = agent.state();

@@ -9,8 +9,6 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-#include "sprr/agents/core/clock.h"
-
 namespace sprr::agents {
 namespace {
 
@@ -151,10 +149,8 @@ void ReplayPlan::SamplePath(const planner::Trajectory& trajectory) {
 }
 
 ReplayWriter::ReplayWriter(const std::string& path, const ReplayHeader& header,
-                           double flush_period_s)
-    : header_(header), flush_period_ns_(SecondsToNs(flush_period_s)) {
-  file_ = std::fopen(path.c_str(), "wb");
-  if (file_ == nullptr) throw std::runtime_error(path + ": cannot create replay file");
+                           double flush_period_s, LogFile::Mode mode)
+    : file_(path, "replay file", mode, flush_period_s), header_(header) {
   nlohmann::json j;
   j["id"] = header.id;
   j["role"] = header.role == Role::kPursuer ? "pursuer" : "evader";
@@ -165,14 +161,9 @@ ReplayWriter::ReplayWriter(const std::string& path, const ReplayHeader& header,
   buffer_.assign(kReplayMagic, kMagicSize);
   Put<std::uint32_t>(&buffer_, static_cast<std::uint32_t>(text.size()));
   buffer_ += text;
-  std::fwrite(buffer_.data(), 1, buffer_.size(), file_);
+  file_.Write(buffer_);
   bytes_ += buffer_.size();
-  std::fflush(file_);
-  last_flush_ns_ = SystemNowNs();
-}
-
-ReplayWriter::~ReplayWriter() {
-  if (file_ != nullptr) std::fclose(file_);
+  file_.Flush();
 }
 
 void ReplayWriter::Emit(ReplayFrameKind kind) {
@@ -180,14 +171,9 @@ void ReplayWriter::Emit(ReplayFrameKind kind) {
   char head[kFrameHeadSize];
   head[0] = static_cast<char>(kind);
   std::memcpy(head + 1, &size, sizeof(size));
-  std::fwrite(head, 1, sizeof(head), file_);
-  std::fwrite(buffer_.data(), 1, buffer_.size(), file_);
+  file_.Write(std::string_view(head, sizeof(head)));
+  file_.Write(buffer_);
   bytes_ += sizeof(head) + buffer_.size();
-  const std::int64_t now = SystemNowNs();
-  if (now - last_flush_ns_ >= flush_period_ns_) {
-    std::fflush(file_);
-    last_flush_ns_ = now;
-  }
 }
 
 void ReplayWriter::State(const ReplayState& s) {
@@ -221,7 +207,7 @@ void ReplayWriter::Plan(const ReplayPlan& p, double t_s, Health health) {
   Emit(ReplayFrameKind::kPlan);
 }
 
-void ReplayWriter::Flush() { std::fflush(file_); }
+void ReplayWriter::Flush() { file_.Flush(); }
 
 bool ReadReplay(const std::string& path, ReplayFile* out, std::string* error) {
   std::ifstream in(path, std::ios::binary);

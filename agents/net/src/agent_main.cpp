@@ -51,7 +51,7 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   agent_config.plan_in_background = true;
   // Declared before the agent, which writes to it until it is destroyed.
   std::unique_ptr<ReplayWriter> replay;
-  if (!out.empty()) replay = MakeReplayWriter(out, agent_config);
+  if (!out.empty()) replay = MakeReplayWriter(out, agent_config, LogFile::Mode::kDrained);
   auto agent = std::make_unique<Agent>(agent_config, &map, &exchange);
   agent->ExpectTeam(start);
   agent->SetReplay(replay.get());

@@ -87,7 +87,8 @@ struct AgentStats {
 
 /// The replay file of the drone of `config` in run folder `dir` (run_files.h names it), its
 /// positions relative to the corner of Q. Throws std::runtime_error naming the file.
-std::unique_ptr<ReplayWriter> MakeReplayWriter(const std::string& dir, const AgentConfig& config);
+std::unique_ptr<ReplayWriter> MakeReplayWriter(const std::string& dir, const AgentConfig& config,
+                                               LogFile::Mode mode = LogFile::Mode::kDirect);
 
 /// The controller's reference at a point of a planned trajectory (yaw held at 0).
 dynamics::Reference ReferenceOf(const planner::TrajectoryState& s);

@@ -2,34 +2,30 @@
 // A CSV run file that loses at most a second of rows when its process is killed: the logs the
 // drones and the referee write into a run folder.
 
-#include <cstdint>
-#include <cstdio>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "sprr/agents/core/log_file.h"
+
 namespace sprr::agents {
 
-/// A CSV file with a header row; rows are flushed at most every flush_period_s, so a killed
-/// process loses at most that much. Throws std::runtime_error naming the file if it cannot
-/// be created.
+/// A CSV file with a header row; rows are flushed at most every flush_period_s (drained: every
+/// LogFile::kDrainPeriodS, by the drain thread), so a killed process loses at most that much.
+/// Throws std::runtime_error naming the file if it cannot be created.
 class CsvLog {
  public:
-  CsvLog(const std::string& path, const std::string& header, double flush_period_s = 1.0);
-  ~CsvLog();
-  CsvLog(const CsvLog&) = delete;
-  CsvLog& operator=(const CsvLog&) = delete;
+  CsvLog(const std::string& path, const std::string& header, double flush_period_s = 1.0,
+         LogFile::Mode mode = LogFile::Mode::kDirect);
   /// Writes one row of doubles (printed with %.6g).
   void Row(const std::vector<double>& values);
   /// Writes a row already formatted (without the newline); no allocation.
   void Line(std::string_view line);
-  void Flush();
+  void Flush() { file_.Flush(); }
 
  private:
-  void MaybeFlush();
-  std::FILE* file_ = nullptr;
-  std::int64_t flush_period_ns_;
-  std::int64_t last_flush_ns_ = 0;
+  LogFile file_;
+  std::string row_;  // Row's text, its capacity kept
 };
 
 /// Quotes a CSV field if it holds a comma, a quote or a newline.

@@ -37,7 +37,8 @@ inline constexpr int kExitClockOffset = 4;
 inline constexpr double kRefereeSilenceS = 5.0;
 
 /// A drone's CSV logs in its run folder: drone_<K>.csv at the state rate, drone_<K>_timing.csv
-/// one row per replan.
+/// one row per replan. Drained (LogFile): the control loop that writes them makes no system
+/// call for them.
 class DroneLogs {
  public:
   DroneLogs(const std::string& dir, int id);

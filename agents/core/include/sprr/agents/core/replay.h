@@ -26,10 +26,10 @@
 
 #include <Eigen/Core>
 #include <cstdint>
-#include <cstdio>
 #include <string>
 #include <vector>
 
+#include "sprr/agents/core/log_file.h"
 #include "sprr/agents/core/messages.h"
 #include "sprr/perception/geometry.h"
 #include "sprr/planner/polytope.h"
@@ -95,9 +95,10 @@ struct ReplayHeader {
 /// frames are encoded into a reused buffer: no allocation once it has grown.
 class ReplayWriter {
  public:
-  /// Throws std::runtime_error naming the file if it cannot be created.
-  ReplayWriter(const std::string& path, const ReplayHeader& header, double flush_period_s = 1.0);
-  ~ReplayWriter();
+  /// Throws std::runtime_error naming the file if it cannot be created. Drained (LogFile): a
+  /// real-time loop writes it without a system call, the drain thread flushes it.
+  ReplayWriter(const std::string& path, const ReplayHeader& header, double flush_period_s = 1.0,
+               LogFile::Mode mode = LogFile::Mode::kDirect);
   ReplayWriter(const ReplayWriter&) = delete;
   ReplayWriter& operator=(const ReplayWriter&) = delete;
   void State(const ReplayState& s);
@@ -108,11 +109,9 @@ class ReplayWriter {
 
  private:
   void Emit(ReplayFrameKind kind);
-  std::FILE* file_ = nullptr;
+  LogFile file_;
   ReplayHeader header_;
   std::string buffer_;
-  std::int64_t flush_period_ns_;
-  std::int64_t last_flush_ns_ = 0;
   std::uint64_t bytes_ = 0;
 };
 
