@@ -72,11 +72,12 @@ class LogDrain {
 LogFile::LogFile(const std::string& path, const char* what, Mode mode, double flush_period_s,
                  std::size_t ring_bytes)
     : mode_(mode), flush_period_ns_(SecondsToNs(flush_period_s)) {
+  if (mode_ == Mode::kDrained && ring_bytes == 0)
+    throw std::invalid_argument("LogFile: ring_bytes must be > 0");
   file_ = std::fopen(path.c_str(), "wb");
   if (file_ == nullptr) throw std::runtime_error(path + ": cannot create " + what);
   last_flush_ns_ = SystemNowNs();
   if (mode_ == Mode::kDrained) {
-    if (ring_bytes == 0) throw std::invalid_argument("LogFile: ring_bytes must be > 0");
     size_ = ring_bytes;
     ring_.reset(new char[size_]());  // written now, not by the first real-time write
     LogDrain::Get().Add(this);
