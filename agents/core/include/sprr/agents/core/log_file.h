@@ -45,7 +45,6 @@ class LogFile {
   void Flush();
   /// Drained: how many writes found the ring full and emptied it themselves.
   std::uint64_t waits() const { return waits_; }
-  Mode mode() const { return mode_; }
 
  private:
   friend class LogDrain;
