@@ -184,11 +184,47 @@ int KdTree::NearestUncut(const Eigen::Vector3d& query, const Box& box, const std
   return Nearest(query, box.min, box.max, cuts.data(), static_cast<int>(cuts.size()), distance_m);
 }
 
-double KdTree::NearestDistance(const Eigen::Vector3d& query) const {
-  const Eigen::Vector3d unbounded = Eigen::Vector3d::Constant(kInf);
-  double distance_m = kInf;
-  Nearest(query, -unbounded, unbounded, nullptr, 0, &distance_m);
-  return distance_m;
+double KdTree::NearestDistance(const Eigen::Vector3d& query, double within_m) const {
+  // No box and no cuts: only the distance bound prunes, and no tie needs breaking.
+  if (nodes_.empty() || !(within_m > 0.0)) return within_m;
+  double best_d2 = within_m * within_m;
+  bool found = false;
+  struct Entry {
+    int node;
+    double lower_d2;
+  };
+  Entry stack[kMaxStack];
+  int top = 0;
+  stack[top++] = {0, BoxDistance2(query, nodes_[0].lo.cast<double>(), nodes_[0].hi.cast<double>())};
+  while (top > 0) {
+    const Entry entry = stack[--top];
+    if (entry.lower_d2 >= best_d2) continue;
+    const Node& node = nodes_[entry.node];
+    if (node.left < 0) {
+      for (int i = node.begin; i < node.end; ++i) {
+        const Eigen::Vector3d p = points_[i].cast<double>();  // summed as Nearest sums it
+        const double d2 = (p - query).squaredNorm();
+        if (d2 < best_d2) {
+          best_d2 = d2;
+          found = true;
+        }
+      }
+      continue;
+    }
+    // The farther child is pushed first so that the nearer one is searched first.
+    Entry children[2];
+    int count = 0;
+    for (const int child : {node.left, node.right}) {
+      const Node& c = nodes_[child];
+      const double d2 = BoxDistance2(query, c.lo.cast<double>(), c.hi.cast<double>());
+      if (d2 < best_d2) children[count++] = {child, d2};
+    }
+    if (count == 2 && children[0].lower_d2 < children[1].lower_d2) {
+      std::swap(children[0], children[1]);
+    }
+    for (int k = 0; k < count; ++k) stack[top++] = children[k];
+  }
+  return found ? std::sqrt(best_d2) : within_m;
 }
 
 int KdTree::Nearest(const Eigen::Vector3d& query, const Eigen::Vector3d& box_lo,

@@ -193,6 +193,53 @@ Stats BenchObstacles(const Scene& scene, int configs) {
   return st;
 }
 
+// A control tick's clearance measurement (Agent::Advance): the map's nearest point to a drone,
+// searched within its minimum clearance so far plus 0.5 m (the samples), against the whole map
+// and against the search with a query box (NearestUncut, unbounded: what it was before).
+Stats BenchClearance(const Scene& scene, int configs) {
+  Stats st;
+  constexpr int kQueries = 200;  // a sample: this many queries, 2 mm apart like a tick's flight
+  constexpr double kWithinM = 0.4 + 0.5;
+  const sprr::Box everywhere{Eigen::Vector3d::Constant(-1e300),
+                                         Eigen::Vector3d::Constant(1e300)};
+  const std::vector<sprr::perception::Cut> no_cuts;
+  std::vector<double> whole_ms, boxed_ms;
+  double sink = 0.0;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> step(0.0, 1.0);
+  for (int c = 0; c < configs; ++c) {
+    for (const auto& a : scene.Config(1000 + static_cast<std::uint64_t>(c))) {
+      std::vector<Eigen::Vector3d> path{a.position};
+      for (int i = 1; i < kQueries; ++i)
+        path.push_back(path.back() +
+                       0.002 * Eigen::Vector3d(step(rng), step(rng), step(rng)).normalized());
+      st.ms.push_back(TimeMs([&] {
+                        for (const auto& p : path) sink += scene.map.NearestDistance(p, kWithinM);
+                      }) /
+                      kQueries);
+      whole_ms.push_back(
+          TimeMs([&] {
+            for (const auto& p : path) sink += scene.map.NearestDistance(p);
+          }) /
+          kQueries);
+      boxed_ms.push_back(TimeMs([&] {
+                           double d = 0.0;
+                           for (const auto& p : path) {
+                             scene.map.NearestUncut(p, everywhere, no_cuts, &d);
+                             sink += d;
+                           }
+                         }) /
+                         kQueries);
+    }
+  }
+  st.extra["whole_map_p50_ms"] = Percentile(whole_ms, 0.5);
+  st.extra["whole_map_p99_ms"] = Percentile(whole_ms, 0.99);
+  st.extra["query_box_p50_ms"] = Percentile(boxed_ms, 0.5);
+  st.extra["query_box_p99_ms"] = Percentile(boxed_ms, 0.99);
+  st.extra["checksum"] = sink;  // keeps the queries from being optimised away
+  return st;
+}
+
 Stats BenchPolytope(const Scene& scene, int configs) {
   Stats st;
   sprr::planner::SprrBuilder builder(&scene.map, {});
@@ -1084,6 +1131,7 @@ int main(int argc, char** argv) {
       {"sprr_strategy", BenchSprrStrategy},
       {"swarm", BenchSwarm},
       {"sprr_obstacle_halfspaces", BenchObstacles},
+      {"clearance", BenchClearance},
       {"route", BenchRoute},
       {"sprr_polytope", BenchPolytope},
       {"hybrid_astar", BenchHybridAStar},

@@ -148,6 +148,38 @@ TEST(KdTreeTest, NearestDistanceMatchesBruteForce) {
   }
 }
 
+TEST(KdTreeTest, NearestDistanceWithinABoundIsExactInsideItAndTheBoundBeyond) {
+  // GIVEN random clouds and queries, and bounds below and above the nearest distance, near it
+  // and far
+  std::mt19937_64 rng(6);
+  std::uniform_real_distribution<double> u(-2.0, 12.0);
+  int inside = 0, beyond = 0;
+  for (const int n : {1, 7, 200, 20000}) {
+    const KdTree tree(RandomCloud(&rng, n, 10.0));
+    for (int trial = 0; trial < 100; ++trial) {
+      const Eigen::Vector3d q(u(rng), u(rng), u(rng));
+      const double exact = tree.NearestDistance(q);
+      for (const double within : {0.5 * exact, 0.999 * exact, 1.001 * exact, 2.0 * exact}) {
+        // THEN a point closer than the bound gives its distance to the bit, as the unbounded
+        // search does; none gives the bound, never more
+        const double got = tree.NearestDistance(q, within);
+        if (exact < within) {
+          ASSERT_EQ(got, exact) << "n " << n << ", within " << within;
+          ++inside;
+        } else {
+          ASSERT_EQ(got, within) << "n " << n << ", exact " << exact;
+          ++beyond;
+        }
+      }
+    }
+  }
+  EXPECT_GT(inside, 0);
+  EXPECT_GT(beyond, 0);
+  // AND an empty map, or no ball to search, leaves the bound
+  EXPECT_EQ(KdTree().NearestDistance(Eigen::Vector3d::Zero(), 2.0), 2.0);
+  EXPECT_EQ(KdTree().NearestDistance(Eigen::Vector3d::Zero()), kInf);
+}
+
 TEST(KdTreeTest, NearestUncutMatchesBruteForceOnRandomClouds) {
   // GIVEN random clouds, query boxes and cut planes
   std::mt19937_64 rng(5);

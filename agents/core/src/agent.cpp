@@ -23,6 +23,8 @@ using planner::MsSince;
 
 // Replans reserved for up to this long a mission before the timing log reallocates.
 constexpr double kReservedMissionS = 600.0;
+// How far beyond the minimum clearance so far a control tick's measurement looks (Advance).
+constexpr double kClearanceReachM = 0.5;
 
 }  // namespace
 
@@ -483,13 +485,20 @@ void Agent::Advance(std::int64_t tick, std::int64_t epoch_ns) {
   accel_ = (velocity() - last_v_) / config_.control_dt_s;
   last_v_ = velocity();
   // The minimum clearance needs an exact measurement only where it could fall: elsewhere the
-  // last measurement minus the distance flown since bounds it from below.
+  // last measurement minus the distance flown since bounds it from below. Nor does the
+  // measurement look farther than kClearanceReachM beyond the minimum: where no point lies
+  // that close, that distance is the bound it leaves (every tick of a drone holding at its
+  // minimum clearance measures, and it searches a small ball instead of the map).
   const double bound = clearance_anchor_m_ - (position() - clearance_anchor_p_).norm();
   if (bound > stats_.min_obstacle_clearance_m) {
     clearance_exact_ = false;
   } else {
+    const double reach_m = stats_.min_obstacle_clearance_m + kClearanceReachM;
+    clearance_anchor_p_ = position();
+    clearance_anchor_m_ = map_->tree.NearestDistance(position(), reach_m);
+    clearance_exact_ = clearance_anchor_m_ < reach_m;
     stats_.min_obstacle_clearance_m =
-        std::min(stats_.min_obstacle_clearance_m, MeasureClearance(position()));
+        std::min(stats_.min_obstacle_clearance_m, clearance_anchor_m_);
   }
 }
 

@@ -53,9 +53,11 @@ class KdTree {
   int NearestUncut(const Eigen::Vector3d& query, const Box& box, const std::vector<Cut>& cuts,
                    double* distance_m) const;
 
-  /// Distance from query to the nearest point of the map (+inf for an empty map). Does not
-  /// allocate.
-  double NearestDistance(const Eigen::Vector3d& query) const;
+  /// Distance from query to the nearest point of the map if one lies closer than within_m,
+  /// else within_m: so by default the distance (+inf for an empty map), and with a bound a
+  /// lower bound of it that only searches the ball of that radius. Does not allocate.
+  double NearestDistance(const Eigen::Vector3d& query,
+                         double within_m = std::numeric_limits<double>::infinity()) const;
 
   /// The loop of paper Alg. 1 in one traversal of the tree. Next() returns what NearestUncut
   /// (query, box, cuts) would return for the cuts it is handed, provided that between calls

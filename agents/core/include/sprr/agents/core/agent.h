@@ -238,8 +238,8 @@ class Agent {
   TrajectoryMsg trajectory_msg_;
   bool published_state_ = false;
   double region_volume_m3_ = 0.0;
-  // The last exact clearance measurement and where it was made; exact while the model has
-  // not moved since.
+  // The last clearance measurement and where it was made: exact, or a lower bound of the
+  // clearance there (Advance); clearance_exact_ while it is exact and the model has not moved.
   double MeasureClearance(const Eigen::Vector3d& p) const;
   mutable Eigen::Vector3d clearance_anchor_p_ = Eigen::Vector3d::Zero();
   mutable double clearance_anchor_m_ = 0.0;
