@@ -200,8 +200,7 @@ Stats BenchClearance(const Scene& scene, int configs) {
   Stats st;
   constexpr int kQueries = 200;  // a sample: this many queries, 2 mm apart like a tick's flight
   constexpr double kWithinM = 0.4 + 0.5;
-  const sprr::Box everywhere{Eigen::Vector3d::Constant(-1e300),
-                                         Eigen::Vector3d::Constant(1e300)};
+  const sprr::Box everywhere{Eigen::Vector3d::Constant(-1e300), Eigen::Vector3d::Constant(1e300)};
   const std::vector<sprr::perception::Cut> no_cuts;
   std::vector<double> whole_ms, boxed_ms;
   double sink = 0.0;
@@ -217,11 +216,10 @@ Stats BenchClearance(const Scene& scene, int configs) {
                         for (const auto& p : path) sink += scene.map.NearestDistance(p, kWithinM);
                       }) /
                       kQueries);
-      whole_ms.push_back(
-          TimeMs([&] {
-            for (const auto& p : path) sink += scene.map.NearestDistance(p);
-          }) /
-          kQueries);
+      whole_ms.push_back(TimeMs([&] {
+                           for (const auto& p : path) sink += scene.map.NearestDistance(p);
+                         }) /
+                         kQueries);
       boxed_ms.push_back(TimeMs([&] {
                            double d = 0.0;
                            for (const auto& p : path) {
