@@ -395,7 +395,10 @@ FlightResult MissionRunner::Run() {
   report.min_obstacle_clearance_m = st.min_obstacle_clearance_m;
   report.rejected = RejectReport::Of(exchange_->Rejected());
   report.superseded_sends = exchange_->SupersededSends();
-  if (logs_ != nullptr) logs_->Flush();
+  if (logs_ != nullptr) {
+    logs_->Flush();
+    report.log_waits = logs_->waits();
+  }
   return result;
 }
 

@@ -132,6 +132,7 @@ void to_json(json& j, const DroneReport& r) {
   j["rejected_messages"] = r.rejected.total;
   j["rejected_by_reason"] = r.rejected;
   j["superseded_sends"] = r.superseded_sends;
+  j["log_waits"] = r.log_waits;
   j["deadlines"] = r.deadlines;
   j["peer_events"] = r.peer_events;
 }
@@ -201,6 +202,7 @@ bool FromJson(const json& j, DroneReport* r) {
   Take(j, "min_obstacle_clearance_m", &r->min_obstacle_clearance_m, a);
   TakeRejects(j, &r->rejected, a);
   Take(j, "superseded_sends", &r->superseded_sends, a);
+  Take(j, "log_waits", &r->log_waits, a);
   const auto deadlines = j.find("deadlines");
   if (deadlines == j.end() || !deadlines->is_object() ||
       !FromJson(deadlines->value("control", json()), &r->deadlines.control) ||

@@ -196,7 +196,9 @@ void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::pat
       << v.realtime_drones << " of " << v.cpu_percent_by_drone.size() << " drones, planner on "
       << v.realtime_planner_drones << ", pinned " << v.pinned_drones;
   if (v.pinned_drones > 0) out << " on " << v.tick_phases << " tick phases";
-  out << ")\n";
+  out << ")";
+  if (v.log_waits > 0) out << "; " << v.log_waits << " log writes waited for the disk";
+  out << "\n";
   out << "  CPU per drone           mean " << Fixed(v.mean_cpu_percent, 1, " %") << " (";
   for (std::size_t k = 0; k < v.cpu_percent_by_drone.size(); ++k)
     out << (k == 0 ? "" : ", ") << k << ": " << Fixed(v.cpu_percent_by_drone[k], 1);

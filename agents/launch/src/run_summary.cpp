@@ -376,6 +376,7 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
         ++view.pinned_drones;
         pinned_phases.push_back(report.Has("tick_phase") ? report.tick_phase : 0.0);
       }
+      if (report.Has("log_waits")) view.log_waits += report.log_waits;
       if (report.Has("planner_priority") && report.planner_priority > 0)
         ++view.realtime_planner_drones;
       if (report.Has("cpu_percent")) {
@@ -467,6 +468,7 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
                              {"max_late_ms", total.max_late_ms}};
   }
   s["deadlines"] = deadline_totals;
+  s["log_waits"] = view.log_waits;
   s["realtime_control_drones"] = view.realtime_drones;
   s["realtime_planner_drones"] = view.realtime_planner_drones;
   s["pinned_drones"] = view.pinned_drones;

@@ -77,6 +77,7 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   FlightResult flight = MissionRunner(agent.get(), &exchange, &clock, options, logs.get()).Run();
   flight.report.cpu = cpu;
   flight.report.tick_phase = options.tick_phase;
+  if (replay) flight.report.log_waits += replay->waits();
   if (!out.empty()) WriteReport(out + "/" + DroneReportFile(id), nlohmann::json(flight.report));
   std::printf("%s: %s; %d replans, CPU %.1f %% of one core, %llu samples rejected\n", name.c_str(),
               flight.report.exit_reason.c_str(), flight.report.replans, flight.report.cpu_percent,

@@ -132,6 +132,7 @@ class RunSummaryTest : public ::testing::Test {
                                     {"planner_priority", 1},
                                     {"cpu", 0},
                                     {"deadlines", Deadlines(5000, 0, 0.2, 1.0)},
+                                    {"log_waits", 2},
                                     {"replans", 10},
                                     {"min_obstacle_clearance_m", 0.45},
                                     {"rejected_messages", 1},
@@ -150,6 +151,7 @@ class RunSummaryTest : public ::testing::Test {
                                     {"planner_priority", 0},
                                     {"cpu", -1},
                                     {"deadlines", Deadlines(4000, 3, 0.4, 27.0)},
+                                    {"log_waits", 5},
                                     {"replans", 10},
                                     {"min_obstacle_clearance_m", 0.35},
                                     {"rejected_messages", 2},
@@ -344,6 +346,14 @@ TEST_F(RunSummaryTest, MissesThatAQuarterOfTheTeamSharesAreCountedApart) {
   report(1, {5.100});
   Write();
   EXPECT_EQ(ReadSummary(dir_.path())["deadlines"]["control"]["missed_together"], 0);
+}
+
+TEST_F(RunSummaryTest, LogWritesThatWaitedForTheDiskAreSummedOverTheDrones) {
+  // GIVEN drones 0 and 1 whose control loops waited for the disk 2 and 5 times, drone 2 silent
+  const RunSummaryView view = Write();
+  // THEN the run counts 7
+  EXPECT_EQ(ReadSummary(dir_.path())["log_waits"], 7);
+  EXPECT_EQ(view.log_waits, 7u);
 }
 
 TEST_F(RunSummaryTest, CpuIsAveragedOverTheDronesThatReported) {

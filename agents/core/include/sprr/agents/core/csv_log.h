@@ -22,6 +22,8 @@ class CsvLog {
   /// Writes a row already formatted (without the newline); no allocation.
   void Line(std::string_view line);
   void Flush() { file_.Flush(); }
+  /// Drained: how many writes found the ring full and wrote to the file themselves.
+  std::uint64_t waits() const { return file_.waits(); }
 
  private:
   LogFile file_;

@@ -45,6 +45,8 @@ class DroneLogs {
   void State(const Agent& agent, double t_s);
   void Timing(const ReplanTiming& t);
   void Flush();
+  /// Writes of these logs that found their ring full and wrote to the file themselves.
+  std::uint64_t waits() const { return state_.waits() + timing_.waits(); }
 
  private:
   CsvLog state_;

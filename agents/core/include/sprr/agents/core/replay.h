@@ -106,6 +106,8 @@ class ReplayWriter {
   void Plan(const ReplayPlan& p, double t_s, Health health);
   void Flush();
   std::uint64_t bytes() const { return bytes_; }
+  /// Drained: how many writes found the ring full and wrote to the file themselves.
+  std::uint64_t waits() const { return file_.waits(); }
 
  private:
   void Emit(ReplayFrameKind kind);

@@ -102,6 +102,9 @@ struct DroneReport {
   /// Own samples never sent: a newer one of the topic took their place, or the middleware
   /// would not take them (Exchange::SupersededSends).
   std::uint64_t superseded_sends = 0;
+  /// Writes of the flight's logs (state, timing, replay) that found their ring full and
+  /// wrote to the file themselves: each a control tick that waited for the disk (LogFile).
+  std::uint64_t log_waits = 0;
   DeadlineReports deadlines;
   std::vector<PeerEventRecord> peer_events;
   /// Keys that were absent or unreadable when read back (never written).

@@ -104,6 +104,8 @@ struct RunSummaryView {
   std::uint64_t missed_control_timed = 0;
   std::uint64_t missed_state = 0;
   std::uint64_t missed_replan = 0;
+  /// Log writes of the control loops that waited for the disk (DroneReport::log_waits), summed.
+  std::uint64_t log_waits = 0;
   double control_p99_late_ms = 0.0;
   int realtime_drones = 0;          ///< drones whose control loop ran under SCHED_FIFO
   int realtime_planner_drones = 0;  ///< drones whose planner thread ran under SCHED_FIFO
@@ -127,7 +129,8 @@ struct RunSummaryView {
 /// crashed_processes [{name, ending, exit_code, signal}], without_verdict [name], processes
 /// [{..., ending}], timing_ms {stage: {p50, p99, max,
 /// count}}, timing_ms_by_drone, deadlines {control|state|replan: {runs, missed, missed_timed,
-/// missed_together, p99_late_ms_max, max_late_ms}}, deadlines_by_drone,
+/// missed_together, p99_late_ms_max, max_late_ms}}, deadlines_by_drone, log_waits (the drones'
+/// log writes that waited for the disk, summed),
 /// realtime_control_drones (drones whose control loop ran under SCHED_FIFO),
 /// realtime_planner_drones (the same of their planner threads), pinned_drones (whose process
 /// ran on one CPU), tick_phases (the distinct tick phases of those), cpu_percent {mean, max,
