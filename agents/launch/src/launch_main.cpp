@@ -85,9 +85,9 @@ int main(int argc, char** argv) {
                  "pinned drones tick this many of a core at a time, each group at its own phase "
                  "of the period: fewer wake-ups, a group's later drones a little later; 1: each "
                  "drone its own phase; auto: 1 up to " +
-                     std::to_string(agents::kMaxTickPhasesPerCore) +
-                     " drones a core, else the fewest a group that keep a core to that many "
-                     "phases (README, Deadlines)")
+                     std::to_string(agents::kOwnPhaseDronesPerCore) +
+                     " drones a core, else the fewest a group, at least 2, that keep a core to " +
+                     std::to_string(agents::kMaxTickPhasesPerCore) + " phases (README, Deadlines)")
       ->check(CLI::IsMember({"auto"}) | CLI::Range(1, agents::kMaxDrones))
       ->capture_default_str();
   app.footer(kFooter);

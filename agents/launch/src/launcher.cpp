@@ -778,7 +778,9 @@ double GroupTickPhase(int drone, int num_drones, int num_cpus, int group) {
 }
 
 int AutoTickGroup(int drones, int cores) {
-  return CeilDiv(CeilDiv(std::max(drones, 1), std::max(cores, 1)), kMaxTickPhasesPerCore);
+  const int per_core = CeilDiv(std::max(drones, 1), std::max(cores, 1));
+  if (per_core <= kOwnPhaseDronesPerCore) return 1;
+  return std::max(2, CeilDiv(per_core, kMaxTickPhasesPerCore));
 }
 
 int LocalDrones(const Scenario& scenario) {

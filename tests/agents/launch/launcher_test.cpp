@@ -319,23 +319,27 @@ TEST(LauncherTest, ControlLoopsAreRealTimeUnlessTooManyDronesShareTheHost) {
   EXPECT_EQ(ControlPriorityFor(s, -1, 2, true), -1);
 }
 
-TEST(LauncherTest, AutoTickGroupsKeepACoreToItsMostPhases) {
-  // Up to kMaxTickPhasesPerCore drones a core: each its own phase (the default run, swarm16)
+TEST(LauncherTest, AutoTickGroupsPairACrowdedCoreAndKeepItToItsMostPhases) {
+  // Up to kOwnPhaseDronesPerCore drones a core: each its own phase (the default run)
   EXPECT_EQ(AutoTickGroup(5, 2), 1);
-  EXPECT_EQ(AutoTickGroup(17, 2), 1);
-  EXPECT_EQ(AutoTickGroup(2 * kMaxTickPhasesPerCore, 2), 1);
-  // More: the fewest a group that keep a core to that many phases (swarm32: pairs)
+  EXPECT_EQ(AutoTickGroup(2 * kOwnPhaseDronesPerCore, 2), 1);
+  EXPECT_EQ(AutoTickGroup(32, 8), 1);
+  // More: pairs (swarm16), up to twice kMaxTickPhasesPerCore a core (swarm32)
+  EXPECT_EQ(AutoTickGroup(2 * kOwnPhaseDronesPerCore + 1, 2), 2);
+  EXPECT_EQ(AutoTickGroup(17, 2), 2);
   EXPECT_EQ(AutoTickGroup(2 * kMaxTickPhasesPerCore + 1, 2), 2);
   EXPECT_EQ(AutoTickGroup(32, 2), 2);
+  // Beyond: the fewest a group that keep a core to that many phases
   EXPECT_EQ(AutoTickGroup(32, 1), 4);
-  EXPECT_EQ(AutoTickGroup(32, 8), 1);
   for (int drones = 1; drones <= kMaxDrones; ++drones)
     for (const int cores : {1, 2, 3, 4}) {
       const int group = AutoTickGroup(drones, cores);
       const int per_core = (drones + cores - 1) / cores;
       const int phases = (per_core + group - 1) / group;
       EXPECT_LE(phases, kMaxTickPhasesPerCore) << drones << " drones, " << cores << " cores";
-      if (group > 1) {  // and no larger a group than that needs
+      EXPECT_EQ(group > 1, per_core > kOwnPhaseDronesPerCore)
+          << drones << " drones, " << cores << " cores";
+      if (group > 2) {  // and no larger a group than that needs
         EXPECT_GT((per_core + group - 2) / (group - 1), kMaxTickPhasesPerCore)
             << drones << " drones, " << cores << " cores";
       }

@@ -226,21 +226,28 @@ int ControlPriorityFor(const Scenario& scenario, int asked, int cores, bool quie
 /// group >= 1 and drone in [0, num_drones).
 double GroupTickPhase(int drone, int num_drones, int num_cpus, int group);
 
+/// Under --tick-group auto, up to this many pinned drones a core each tick on their own phase;
+/// more tick in pairs at least. A wake-up of its own costs a drone more than the wait behind
+/// its pair's tick (tens of microseconds): on 2 cores, 16 pursuers (9 drones a core), eight
+/// pairs of runs interleaved, in pairs 2.91-3.71 % of a core a drone (mean 3.27) against
+/// 3.04-4.42 % (mean 3.81) each on its own phase, replan p99 1.9-2.3 against 1.9-2.7 ms, control
+/// ticks missed 0-15 against 0-7 (five runs of eight none against four). A bare 500 Hz loop
+/// with 20 us of work, 17 of them on 2 cores: 1.56-1.64 % in pairs, 1.85 % each alone; with 5
+/// of them, alike (README, Deadlines).
+inline constexpr int kOwnPhaseDronesPerCore = 4;
 /// The most tick phases sprr_launch gives a core's pinned drones by default (--tick-group auto):
-/// up to this many drones a core each ticks on its own phase, more tick in the fewest groups
-/// that keep a core to this many phases. On 2 cores, 16 pursuers (9 drones a core), runs of the
-/// same hour: each on its own phase 2.7-2.9 % of a core a drone, 2-173 control ticks missed
-/// (p99 0.12-0.15 ms late; nine runs); in groups of 3, 2.4-2.6 % but 24-499 missed (p99
-/// 0.27-0.56 ms; thirteen runs): a group's later drones start nearer the deadline. With 32
-/// drones (16 a core, --control-priority 20) the wake-ups cost more than the waits: each on its
-/// own phase 4.0-4.5 % and 914-12,462 missed (the host stopping a busier machine for 100 ms), in
-/// pairs 3.3-3.9 % and 0-1,940 (README, Deadlines).
+/// beyond twice this many drones a core they tick in the fewest groups that keep a core to this
+/// many phases. On 2 cores, 16 pursuers, groups of 3 took 2.4-2.6 % a drone but missed 24-499
+/// ticks (p99 0.27-0.56 ms late; thirteen runs): a group's later drones start nearer the
+/// deadline. With 32 drones (16 a core, --control-priority 20) each on its own phase 4.0-4.5 %
+/// and 914-12,462 missed (the host stopping a busier machine for 100 ms), in pairs 3.3-3.9 % and
+/// 0-1,940 (README, Deadlines).
 inline constexpr int kMaxTickPhasesPerCore = 10;
 /// --tick-group auto.
 inline constexpr int kAutoTickGroup = 0;
 /// The tick group of `drones` pinned drones on `cores` cores under --tick-group auto: 1 (each
-/// drone its own phase) up to kMaxTickPhasesPerCore drones a core, else the fewest a group
-/// that keep every core to kMaxTickPhasesPerCore phases.
+/// drone its own phase) up to kOwnPhaseDronesPerCore drones a core, else the fewest a group,
+/// at least 2, that keep every core to kMaxTickPhasesPerCore phases.
 int AutoTickGroup(int drones, int cores);
 
 /// sprr_launch's command line.
