@@ -228,10 +228,10 @@ double GroupTickPhase(int drone, int num_drones, int num_cpus, int group);
 
 /// Under --tick-group auto, up to this many pinned drones a core each tick on their own phase;
 /// more tick in pairs at least. A wake-up of its own costs a drone more than the wait behind
-/// its pair's tick (tens of microseconds): on 2 cores, 16 pursuers (9 drones a core), eight
-/// pairs of runs interleaved, in pairs 2.91-3.71 % of a core a drone (mean 3.27) against
-/// 3.04-4.42 % (mean 3.81) each on its own phase, replan p99 1.9-2.3 against 1.9-2.7 ms, control
-/// ticks missed 0-15 against 0-7 (five runs of eight none against four). A bare 500 Hz loop
+/// its pair's tick (tens of microseconds): on 2 cores, 16 pursuers (9 drones a core), ten pairs
+/// of runs interleaved, in pairs 2.91-3.71 % of a core a drone (mean 3.20) against 3.04-4.42 %
+/// (mean 3.72) each on its own phase, replan p99 1.9-2.5 against 1.9-2.7 ms, control ticks
+/// missed 0-15 against 0-7 (six runs of ten none either way). A bare 500 Hz loop
 /// with 20 us of work, 17 of them on 2 cores: 1.56-1.64 % in pairs, 1.85 % each alone; with 5
 /// of them, alike (README, Deadlines).
 inline constexpr int kOwnPhaseDronesPerCore = 4;
