@@ -186,6 +186,7 @@ int KdTree::NearestUncut(const Eigen::Vector3d& query, const Box& box, const std
 
 double KdTree::NearestDistance(const Eigen::Vector3d& query, double within_m) const {
   // No box and no cuts: only the distance bound prunes, and no tie needs breaking.
+  if (query.hasNaN()) return std::numeric_limits<double>::quiet_NaN();
   if (nodes_.empty() || !(within_m > 0.0)) return within_m;
   double best_d2 = within_m * within_m;
   bool found = false;

@@ -159,6 +159,11 @@ TEST(KdTreeTest, NearestDistanceWithinABoundIsExactInsideItAndTheBoundBeyond) {
     for (int trial = 0; trial < 100; ++trial) {
       const Eigen::Vector3d q(u(rng), u(rng), u(rng));
       const double exact = tree.NearestDistance(q);
+      // (the distance of the search it replaced, with an unbounded query box, to the bit)
+      double boxed = 0.0;
+      tree.NearestUncut(q, {-Eigen::Vector3d::Constant(kInf), Eigen::Vector3d::Constant(kInf)}, {},
+                        &boxed);
+      ASSERT_EQ(exact, boxed) << "n " << n;
       for (const double within : {0.5 * exact, 0.999 * exact, 1.001 * exact, 2.0 * exact}) {
         // THEN a point closer than the bound gives its distance to the bit, as the unbounded
         // search does; none gives the bound, never more
@@ -175,9 +180,12 @@ TEST(KdTreeTest, NearestDistanceWithinABoundIsExactInsideItAndTheBoundBeyond) {
   }
   EXPECT_GT(inside, 0);
   EXPECT_GT(beyond, 0);
-  // AND an empty map, or no ball to search, leaves the bound
+  // AND an empty map, or no ball to search, leaves the bound; a NaN query has no distance
   EXPECT_EQ(KdTree().NearestDistance(Eigen::Vector3d::Zero(), 2.0), 2.0);
   EXPECT_EQ(KdTree().NearestDistance(Eigen::Vector3d::Zero()), kInf);
+  const KdTree tree(RandomCloud(&rng, 50, 10.0));
+  EXPECT_EQ(tree.NearestDistance(Eigen::Vector3d::Zero(), 0.0), 0.0);
+  EXPECT_TRUE(std::isnan(tree.NearestDistance(Eigen::Vector3d(std::nan(""), 1.0, 1.0))));
 }
 
 TEST(KdTreeTest, NearestUncutMatchesBruteForceOnRandomClouds) {

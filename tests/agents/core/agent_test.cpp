@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -127,6 +128,108 @@ TEST(AgentTest, APlannerThreadFliesTheMissionAndDropsAReplanStartedBeforeAReset)
   }
   EXPECT_EQ(background_agent.timing().size(), before);
   EXPECT_TRUE(background_agent.trajectory().empty());
+}
+
+TEST(AgentTest, ItsMinimumClearanceIsTheMinimumOverEveryTickAndItsClearanceExact) {
+  // GIVEN each pursuer of the default start chasing a scripted evader, inline
+  const PlanningMap& map = test::Map().map;
+  const MissionConfig trial = FullTrial();
+  const StartConfig start = DefaultStart(trial);
+  StateMsg evader;
+  evader.id = trial.num_pursuers;
+  evader.role = Role::kEvader;
+  evader.p = start.evader;
+  int fell = 0;
+  for (int id = 0; id < trial.num_pursuers; ++id) {
+    ScriptedExchange ex;
+    Agent agent(AgentConfigFor(trial, id, start.pursuers[static_cast<std::size_t>(id)]), &map, &ex);
+    // (its start counts: the minimum is measured there before the first tick)
+    double running_min = map.tree.NearestDistance(start.pursuers[static_cast<std::size_t>(id)]);
+    double first_min = 0.0;
+    // WHEN it flies six seconds, tick by tick
+    for (int k = 0; k < 3000; ++k) {
+      evader.stamp_ns = kEpochNs + std::int64_t{k} * 2'000'000;
+      ex.peers = {evader};
+      agent.Tick(k, kEpochNs);
+      // THEN after every tick its minimum is the minimum of the exact clearances so far, to
+      // the bit, though most ticks measure nothing and the rest search only a small ball
+      const double exact = map.tree.NearestDistance(agent.position());
+      running_min = std::min(running_min, exact);
+      ASSERT_EQ(agent.stats().min_obstacle_clearance_m, running_min)
+          << "drone " << id << " tick " << k;
+      if (k == 0) first_min = running_min;
+      // AND the clearance it reports (its state log's) is the exact one where it is
+      ASSERT_EQ(agent.clearance_m(), exact) << "drone " << id << " tick " << k;
+    }
+    fell += running_min < first_min ? 1 : 0;
+  }
+  // (the minimum fell in flight for the team)
+  EXPECT_GT(fell, 0);
+}
+
+TEST(AgentTest, AClearanceSearchThatFindsNothingInItsBallLeavesTheMinimumAndNoFalseClearance) {
+  // GIVEN a pursuer whose minimum so far is about 0.5 m (its start beside an obstacle), reset
+  // into open space 2 m or more from everything, with the evader 4 m on along a line that
+  // keeps 1.3 m from everything: its first search there, after flying its clearance less the
+  // minimum, finds nothing within minimum + 0.5 m
+  const PlanningMap& map = test::Map().map;
+  const perception::World& world = test::Map().world;
+  const auto clear = [&](const Eigen::Vector3d& p) {
+    return world.InsideObstacle(p) ? 0.0 : map.tree.NearestDistance(p);
+  };
+  std::optional<Eigen::Vector3d> near, open, goal;
+  for (double x = 1.0; x <= 24.0 && !(near && goal); x += 0.25)
+    for (double y = 1.0; y <= 24.0 && !(near && goal); y += 0.25) {
+      const Eigen::Vector3d p(x, y, 2.0);
+      const double c = clear(p);
+      if (!near && c >= 0.45 && c <= 0.6) near = p;
+      if (goal || c < 2.0) continue;
+      for (const Eigen::Vector3d& dir :
+           std::vector<Eigen::Vector3d>{Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitX(),
+                                        Eigen::Vector3d::UnitY(), -Eigen::Vector3d::UnitY()}) {
+        const Eigen::Vector3d g = p + 4.0 * dir;
+        if ((g.array() < 1.0).any() || (g.array() > 24.0).any()) continue;
+        bool free = true;
+        for (double s = 0.0; s <= 4.0 && free; s += 0.05) free = clear(p + s * dir) >= 1.3;
+        if (free) {
+          open = p;
+          goal = g;
+          break;
+        }
+      }
+    }
+  ASSERT_TRUE(near && goal) << "the default map has no such places";
+  MissionConfig trial = FullTrial();
+  trial.num_pursuers = 1;
+  ScriptedExchange ex;
+  Agent agent(AgentConfigFor(trial, 0, *near), &map, &ex);
+  agent.ResetAt(1, *open);
+  const double minimum = map.tree.NearestDistance(*near);
+  ASSERT_EQ(agent.stats().min_obstacle_clearance_m, minimum);
+  StateMsg evader;
+  evader.id = 1;
+  evader.role = Role::kEvader;
+  evader.p = *goal;
+  // WHEN it flies four seconds toward the evader
+  const double open_clearance = map.tree.NearestDistance(*open);
+  bool searched = false;
+  for (int k = 1; k < 2000; ++k) {
+    evader.stamp_ns = kEpochNs + std::int64_t{k} * 2'000'000;
+    ex.peers = {evader};
+    agent.Tick(k, kEpochNs);
+    // THEN its minimum stays where it was
+    const double exact = map.tree.NearestDistance(agent.position());
+    ASSERT_GT(exact, minimum + 0.5) << "tick " << k;
+    ASSERT_EQ(agent.stats().min_obstacle_clearance_m, minimum) << "tick " << k;
+    // AND at the tick its clearance at the reset less the distance flown since came down to
+    // the minimum (it searched, and found nothing), the clearance it reports is the exact one
+    // where it is, not the bound the search left (asked at that tick only: asking measures)
+    if (!searched && open_clearance - (agent.position() - *open).norm() <= minimum) {
+      ASSERT_EQ(agent.clearance_m(), exact) << "tick " << k;
+      searched = true;
+    }
+  }
+  EXPECT_TRUE(searched);
 }
 
 TEST(AgentTest, NoticesALostPeerAndGrowsAStaleOne) {

@@ -55,7 +55,8 @@ class KdTree {
 
   /// Distance from query to the nearest point of the map if one lies closer than within_m,
   /// else within_m: so by default the distance (+inf for an empty map), and with a bound a
-  /// lower bound of it that only searches the ball of that radius. Does not allocate.
+  /// lower bound of it that only searches the ball of that radius. NaN for a NaN query. Does
+  /// not allocate.
   double NearestDistance(const Eigen::Vector3d& query,
                          double within_m = std::numeric_limits<double>::infinity()) const;
 
