@@ -323,8 +323,10 @@ TEST(LauncherTest, AutoTickGroupsPairACrowdedCoreAndKeepItToItsMostPhases) {
   // Up to kOwnPhaseDronesPerCore drones a core: each its own phase (the default run)
   EXPECT_EQ(AutoTickGroup(5, 2), 1);
   EXPECT_EQ(AutoTickGroup(2 * kOwnPhaseDronesPerCore, 2), 1);
-  EXPECT_EQ(AutoTickGroup(32, 8), 1);
+  EXPECT_EQ(AutoTickGroup(24, 8), 1);
   // More: pairs (swarm16), up to twice kMaxTickPhasesPerCore a core (swarm32)
+  EXPECT_EQ(AutoTickGroup(8, 2), 2);
+  EXPECT_EQ(AutoTickGroup(32, 8), 2);
   EXPECT_EQ(AutoTickGroup(2 * kOwnPhaseDronesPerCore + 1, 2), 2);
   EXPECT_EQ(AutoTickGroup(17, 2), 2);
   EXPECT_EQ(AutoTickGroup(2 * kMaxTickPhasesPerCore + 1, 2), 2);

@@ -231,10 +231,11 @@ double GroupTickPhase(int drone, int num_drones, int num_cpus, int group);
 /// its pair's tick (tens of microseconds): on 2 cores, 16 pursuers (9 drones a core), ten pairs
 /// of runs interleaved, in pairs 2.91-3.71 % of a core a drone (mean 3.20) against 3.04-4.42 %
 /// (mean 3.72) each on its own phase, replan p99 1.9-2.5 against 1.9-2.7 ms, control ticks
-/// missed 0-15 against 0-7 (six runs of ten none either way). A bare 500 Hz loop
-/// with 20 us of work, 17 of them on 2 cores: 1.56-1.64 % in pairs, 1.85 % each alone; with 5
-/// of them, alike (README, Deadlines).
-inline constexpr int kOwnPhaseDronesPerCore = 4;
+/// missed 0-15 against 0-7 (six runs of ten none either way); 7 pursuers (4 a core), four pairs,
+/// 3.88-4.08 % (mean 4.01) against 4.45-4.65 % (mean 4.57), ticks missed 0.2-1.0 against
+/// 0.4-2.1 per thousand. A bare 500 Hz loop with 20 us of work a tick saves 0.15-0.5 % of a core
+/// in pairs from 3.5 a core up, nothing at 2.5 (README, Deadlines).
+inline constexpr int kOwnPhaseDronesPerCore = 3;
 /// The most tick phases sprr_launch gives a core's pinned drones by default (--tick-group auto):
 /// beyond twice this many drones a core they tick in the fewest groups that keep a core to this
 /// many phases. On 2 cores, 16 pursuers, groups of 3 took 2.4-2.6 % a drone but missed 24-499
