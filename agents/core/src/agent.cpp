@@ -493,19 +493,16 @@ void Agent::Advance(std::int64_t tick, std::int64_t epoch_ns) {
   if (bound > stats_.min_obstacle_clearance_m) {
     clearance_exact_ = false;
   } else {
-    const double reach_m = stats_.min_obstacle_clearance_m + kClearanceReachM;
-    clearance_anchor_p_ = position();
-    clearance_anchor_m_ = map_->tree.NearestDistance(position(), reach_m);
-    clearance_exact_ = clearance_anchor_m_ < reach_m;
     stats_.min_obstacle_clearance_m =
-        std::min(stats_.min_obstacle_clearance_m, clearance_anchor_m_);
+        std::min(stats_.min_obstacle_clearance_m,
+                 MeasureClearance(position(), stats_.min_obstacle_clearance_m + kClearanceReachM));
   }
 }
 
-double Agent::MeasureClearance(const Eigen::Vector3d& p) const {
+double Agent::MeasureClearance(const Eigen::Vector3d& p, double within_m) const {
   clearance_anchor_p_ = p;
-  clearance_anchor_m_ = map_->tree.NearestDistance(p);
-  clearance_exact_ = true;
+  clearance_anchor_m_ = map_->tree.NearestDistance(p, within_m);
+  clearance_exact_ = clearance_anchor_m_ < within_m;
   return clearance_anchor_m_;
 }
 

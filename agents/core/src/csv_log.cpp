@@ -14,11 +14,13 @@ CsvLog::CsvLog(const std::string& path, const std::string& header, double flush_
   file_.Flush();
 }
 
-void CsvLog::Row(const std::vector<double>& values) {
+void CsvLog::Row(std::initializer_list<double> values) {
   row_.clear();
   char number[32];
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    const int n = std::snprintf(number, sizeof(number), i == 0 ? "%.6g" : ",%.6g", values[i]);
+  const char* format = "%.6g";
+  for (const double v : values) {
+    const int n = std::snprintf(number, sizeof(number), format, v);
+    format = ",%.6g";
     row_.append(number, static_cast<std::size_t>(std::clamp(n, 0, int{sizeof(number)} - 1)));
   }
   row_ += '\n';

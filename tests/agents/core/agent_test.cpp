@@ -45,6 +45,15 @@ MissionConfig FullTrial() {
   return trial;
 }
 
+/// The evader's sample a scripted exchange hands a pursuer (stamp it each tick).
+StateMsg ScriptedEvader(int id, const Eigen::Vector3d& p) {
+  StateMsg evader;
+  evader.id = id;
+  evader.role = Role::kEvader;
+  evader.p = p;
+  return evader;
+}
+
 /// The start of seed 1 on the default map.
 StartConfig DefaultStart(const MissionConfig& trial) {
   return SampleStart(test::Map().world, test::Map().map.tree, trial.num_pursuers, 1);
@@ -56,10 +65,7 @@ TEST(AgentTest, PublishesStateAtItsRateAndRegionsAtEachReplan) {
   const MissionConfig trial = FullTrial();
   const StartConfig start = DefaultStart(trial);
   ScriptedExchange ex;
-  StateMsg evader;
-  evader.id = trial.num_pursuers;
-  evader.role = Role::kEvader;
-  evader.p = start.evader;
+  StateMsg evader = ScriptedEvader(trial.num_pursuers, start.evader);
   Agent agent(AgentConfigFor(trial, 0, start.pursuers[0]), &map, &ex);
   // WHEN it runs one second of ticks, the evader's sample always fresh
   const int ticks = 500;
@@ -88,10 +94,7 @@ TEST(AgentTest, APlannerThreadFliesTheMissionAndDropsAReplanStartedBeforeAReset)
   const PlanningMap& map = test::Map().map;
   const MissionConfig trial = FullTrial();
   const StartConfig start = DefaultStart(trial);
-  StateMsg evader;
-  evader.id = trial.num_pursuers;
-  evader.role = Role::kEvader;
-  evader.p = start.evader;
+  StateMsg evader = ScriptedEvader(trial.num_pursuers, start.evader);
   AgentConfig background = AgentConfigFor(trial, 0, start.pursuers[0]);
   background.plan_in_background = true;
   ScriptedExchange inline_ex, background_ex;
@@ -135,10 +138,7 @@ TEST(AgentTest, ItsMinimumClearanceIsTheMinimumOverEveryTickAndItsClearanceExact
   const PlanningMap& map = test::Map().map;
   const MissionConfig trial = FullTrial();
   const StartConfig start = DefaultStart(trial);
-  StateMsg evader;
-  evader.id = trial.num_pursuers;
-  evader.role = Role::kEvader;
-  evader.p = start.evader;
+  StateMsg evader = ScriptedEvader(trial.num_pursuers, start.evader);
   int fell = 0;
   for (int id = 0; id < trial.num_pursuers; ++id) {
     ScriptedExchange ex;
@@ -206,10 +206,7 @@ TEST(AgentTest, AClearanceSearchThatFindsNothingInItsBallLeavesTheMinimumAndNoFa
   agent.ResetAt(1, *open);
   const double minimum = map.tree.NearestDistance(*near);
   ASSERT_EQ(agent.stats().min_obstacle_clearance_m, minimum);
-  StateMsg evader;
-  evader.id = 1;
-  evader.role = Role::kEvader;
-  evader.p = *goal;
+  StateMsg evader = ScriptedEvader(1, *goal);
   // WHEN it flies four seconds toward the evader
   const double open_clearance = map.tree.NearestDistance(*open);
   bool searched = false;
@@ -313,10 +310,7 @@ TEST(AgentTest, PursuersThatNeverHearEachOtherStayApartByTheBisectorOfTheirStart
   StartConfig start;
   start.pursuers = {Eigen::Vector3d(10.5, 10.0, 2.5), Eigen::Vector3d(14.5, 10.0, 2.5)};
   start.evader = Eigen::Vector3d(12.5, 14.0, 2.5);
-  StateMsg evader;
-  evader.id = trial.num_pursuers;
-  evader.role = Role::kEvader;
-  evader.p = start.evader;
+  StateMsg evader = ScriptedEvader(trial.num_pursuers, start.evader);
   std::vector<std::unique_ptr<ScriptedExchange>> exchanges;
   std::vector<std::unique_ptr<Agent>> pursuers;
   for (int id = 0; id < 2; ++id) {

@@ -22,6 +22,7 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -240,7 +241,9 @@ class Agent {
   double region_volume_m3_ = 0.0;
   // The last clearance measurement and where it was made: exact, or a lower bound of the
   // clearance there (Advance); clearance_exact_ while it is exact and the model has not moved.
-  double MeasureClearance(const Eigen::Vector3d& p) const;
+  // Within within_m of p (KdTree::NearestDistance): exact when it finds a point.
+  double MeasureClearance(const Eigen::Vector3d& p,
+                          double within_m = std::numeric_limits<double>::infinity()) const;
   mutable Eigen::Vector3d clearance_anchor_p_ = Eigen::Vector3d::Zero();
   mutable double clearance_anchor_m_ = 0.0;
   mutable bool clearance_exact_ = false;

@@ -2,9 +2,9 @@
 // A CSV run file that loses at most a second of rows when its process is killed: the logs the
 // drones and the referee write into a run folder.
 
+#include <initializer_list>
 #include <string>
 #include <string_view>
-#include <vector>
 
 #include "sprr/agents/core/log_file.h"
 
@@ -17,8 +17,8 @@ class CsvLog {
  public:
   CsvLog(const std::string& path, const std::string& header, double flush_period_s = 1.0,
          LogFile::Mode mode = LogFile::Mode::kDirect);
-  /// Writes one row of doubles (printed with %.6g).
-  void Row(const std::vector<double>& values);
+  /// Writes one row of doubles (printed with %.6g); a braced list, no allocation.
+  void Row(std::initializer_list<double> values);
   /// Writes a row already formatted (without the newline); no allocation.
   void Line(std::string_view line);
   void Flush() { file_.Flush(); }
