@@ -86,8 +86,8 @@ int main(int argc, char** argv) {
                  "of the period: fewer wake-ups, a group's later drones a little later; 1: each "
                  "drone its own phase; auto: 1 up to " +
                      std::to_string(agents::kOwnPhaseDronesPerCore) +
-                     " drones a core, else the fewest a group, at least 2, that keep a core to " +
-                     std::to_string(agents::kMaxTickPhasesPerCore) + " phases (README, Deadlines)")
+                     " drones a core, else a core's drones on the fewest phases of at most " +
+                     std::to_string(agents::kMaxAutoTickGroup) + " each (README, Deadlines)")
       ->check(CLI::IsMember({"auto"}) | CLI::Range(1, agents::kMaxDrones))
       ->capture_default_str();
   app.footer(kFooter);

@@ -780,7 +780,7 @@ double GroupTickPhase(int drone, int num_drones, int num_cpus, int group) {
 int AutoTickGroup(int drones, int cores) {
   const int per_core = CeilDiv(std::max(drones, 1), std::max(cores, 1));
   if (per_core <= kOwnPhaseDronesPerCore) return 1;
-  return std::max(2, CeilDiv(per_core, kMaxTickPhasesPerCore));
+  return CeilDiv(per_core, CeilDiv(per_core, kMaxAutoTickGroup));
 }
 
 int LocalDrones(const Scenario& scenario) {

@@ -319,32 +319,36 @@ TEST(LauncherTest, ControlLoopsAreRealTimeUnlessTooManyDronesShareTheHost) {
   EXPECT_EQ(ControlPriorityFor(s, -1, 2, true), -1);
 }
 
-TEST(LauncherTest, AutoTickGroupsPairACrowdedCoreAndKeepItToItsMostPhases) {
+TEST(LauncherTest, AutoTickGroupsPutACrowdedCoreOnItsFewestPhasesOfAtMostTheLargestGroup) {
   // Up to kOwnPhaseDronesPerCore drones a core: each its own phase (the default run)
   EXPECT_EQ(AutoTickGroup(5, 2), 1);
   EXPECT_EQ(AutoTickGroup(2 * kOwnPhaseDronesPerCore, 2), 1);
   EXPECT_EQ(AutoTickGroup(24, 8), 1);
-  // More: pairs (swarm16), up to twice kMaxTickPhasesPerCore a core (swarm32)
-  EXPECT_EQ(AutoTickGroup(8, 2), 2);
-  EXPECT_EQ(AutoTickGroup(32, 8), 2);
-  EXPECT_EQ(AutoTickGroup(2 * kOwnPhaseDronesPerCore + 1, 2), 2);
-  EXPECT_EQ(AutoTickGroup(17, 2), 2);
-  EXPECT_EQ(AutoTickGroup(2 * kMaxTickPhasesPerCore + 1, 2), 2);
-  EXPECT_EQ(AutoTickGroup(32, 2), 2);
-  // Beyond: the fewest a group that keep a core to that many phases
-  EXPECT_EQ(AutoTickGroup(32, 1), 4);
+  // More, up to kMaxAutoTickGroup a core: all of a core's drones on one phase (swarm16)
+  EXPECT_EQ(AutoTickGroup(2 * kOwnPhaseDronesPerCore + 1, 2), kOwnPhaseDronesPerCore + 1);
+  EXPECT_EQ(AutoTickGroup(8, 2), 4);
+  EXPECT_EQ(AutoTickGroup(17, 2), 9);
+  EXPECT_EQ(AutoTickGroup(2 * kMaxAutoTickGroup, 2), kMaxAutoTickGroup);
+  // Beyond: the fewest phases of at most that many, as even as whole groups go (swarm32)
+  EXPECT_EQ(AutoTickGroup(2 * kMaxAutoTickGroup + 1, 2), 5);
+  EXPECT_EQ(AutoTickGroup(32, 2), 8);
+  EXPECT_EQ(AutoTickGroup(33, 2), 9);
+  EXPECT_EQ(AutoTickGroup(32, 1), 8);
+  EXPECT_EQ(AutoTickGroup(kMaxDrones, 1), 8);
   for (int drones = 1; drones <= kMaxDrones; ++drones)
     for (const int cores : {1, 2, 3, 4}) {
       const int group = AutoTickGroup(drones, cores);
       const int per_core = (drones + cores - 1) / cores;
       const int phases = (per_core + group - 1) / group;
-      EXPECT_LE(phases, kMaxTickPhasesPerCore) << drones << " drones, " << cores << " cores";
-      EXPECT_EQ(group > 1, per_core > kOwnPhaseDronesPerCore)
-          << drones << " drones, " << cores << " cores";
-      if (group > 2) {  // and no larger a group than that needs
-        EXPECT_GT((per_core + group - 2) / (group - 1), kMaxTickPhasesPerCore)
-            << drones << " drones, " << cores << " cores";
-      }
+      const std::string where =
+          std::to_string(drones) + " drones, " + std::to_string(cores) + " cores";
+      EXPECT_EQ(group > 1, per_core > kOwnPhaseDronesPerCore) << where;
+      if (group == 1) continue;
+      EXPECT_LE(group, kMaxAutoTickGroup) << where;
+      // the fewest phases groups of kMaxAutoTickGroup need, and no group larger than they need
+      EXPECT_EQ(phases, (per_core + kMaxAutoTickGroup - 1) / kMaxAutoTickGroup) << where;
+      EXPECT_GE(group * phases, per_core) << where;
+      EXPECT_LT(group * phases - per_core, phases) << where;  // one fewer a group would not do
     }
 }
 

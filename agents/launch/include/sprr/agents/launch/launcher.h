@@ -227,28 +227,25 @@ int ControlPriorityFor(const Scenario& scenario, int asked, int cores, bool quie
 double GroupTickPhase(int drone, int num_drones, int num_cpus, int group);
 
 /// Under --tick-group auto, up to this many pinned drones a core each tick on their own phase;
-/// more tick in pairs at least. A wake-up of its own costs a drone more than the wait behind
-/// its pair's tick (tens of microseconds): on 2 cores, 16 pursuers (9 drones a core), ten pairs
-/// of runs interleaved, in pairs 2.91-3.71 % of a core a drone (mean 3.20) against 3.04-4.42 %
-/// (mean 3.72) each on its own phase, replan p99 1.9-2.5 against 1.9-2.7 ms, control ticks
-/// missed 0-15 against 0-7 (six runs of ten none either way); 7 pursuers (4 a core), four pairs,
-/// 3.88-4.08 % (mean 4.01) against 4.45-4.65 % (mean 4.57), ticks missed 0.2-1.0 against
-/// 0.4-2.1 per thousand. A bare 500 Hz loop with 20 us of work a tick saves 0.15-0.5 % of a core
-/// in pairs from 3.5 a core up, nothing at 2.5 (README, Deadlines).
+/// more share phases. A wake-up of its own costs a drone more than the wait behind the others of
+/// its group (tens of microseconds on a virtual machine): a bare 500 Hz loop with 20 us of work a
+/// tick saves 0.15-0.5 % of a core in pairs from 3.5 a core up, nothing at 2.5 (README,
+/// Deadlines).
 inline constexpr int kOwnPhaseDronesPerCore = 3;
-/// The most tick phases sprr_launch gives a core's pinned drones by default (--tick-group auto):
-/// beyond twice this many drones a core they tick in the fewest groups that keep a core to this
-/// many phases. On 2 cores, 16 pursuers, groups of 3 took 2.4-2.6 % a drone but missed 24-499
-/// ticks (p99 0.27-0.56 ms late; thirteen runs): a group's later drones start nearer the
-/// deadline. With 32 drones (16 a core, --control-priority 20) each on its own phase 4.0-4.5 %
-/// and 914-12,462 missed (the host stopping a busier machine for 100 ms), in pairs 3.3-3.9 % and
-/// 0-1,940 (README, Deadlines).
-inline constexpr int kMaxTickPhasesPerCore = 10;
+/// Under --tick-group auto, a core's pinned drones beyond kOwnPhaseDronesPerCore share the
+/// fewest phases that hold at most this many each. On 2 cores, 16 pursuers (9 drones a core),
+/// four runs of each interleaved: on one phase a core 2.73-3.65 % of a core a drone (mean 3.40),
+/// in fours 3.38-3.98 (mean 3.67), in pairs 3.91-4.60 (mean 4.13); control ticks missed 0-9
+/// whichever, nearly all with a quarter of the team late at once; a core's last drone done
+/// 0.5-0.8 ms into its 2 ms tick at p99 against 0.25-0.28 ms in pairs. A bare loop as above, 32
+/// of them: 1.45 % in eights against 1.74 % in pairs (README, Deadlines).
+inline constexpr int kMaxAutoTickGroup = 9;
 /// --tick-group auto.
 inline constexpr int kAutoTickGroup = 0;
 /// The tick group of `drones` pinned drones on `cores` cores under --tick-group auto: 1 (each
-/// drone its own phase) up to kOwnPhaseDronesPerCore drones a core, else the fewest a group,
-/// at least 2, that keep every core to kMaxTickPhasesPerCore phases.
+/// drone its own phase) up to kOwnPhaseDronesPerCore drones a core; else a core's drones over
+/// the fewest phases of at most kMaxAutoTickGroup each, as evenly as whole groups go (9 drones a
+/// core: one phase; 16: two of 8).
 int AutoTickGroup(int drones, int cores);
 
 /// sprr_launch's command line.
