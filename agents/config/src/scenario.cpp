@@ -612,7 +612,8 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
       r.Fail("network.interface", "must be an IPv4 address (or empty for every interface), got '" +
                                       Cut(net.interface) + "'");
   }
-  if (n.IsDefined() && n.IsMap() && n["initial_peers"].IsDefined()) {
+  const bool peers_given = n.IsDefined() && n.IsMap() && n["initial_peers"].IsDefined();
+  if (peers_given) {
     const YAML::Node peers = n["initial_peers"];
     net.initial_peers.clear();
     if (!peers.IsNull()) {
@@ -669,6 +670,15 @@ void ReadNetwork(const Reader& r, const YAML::Node& root, Scenario* s) {
                  Cut(net.state_multicast) + "'");
     if (!net.state_multicast.empty() && net.transport == NetworkConfig::Transport::kShm)
       r.Fail("network.state_multicast", "needs UDP: network.transport udp or builtin, not shm");
+  }
+  if (net.transport == NetworkConfig::Transport::kShm) {
+    // Shared memory alone cannot reach a UDP address: a participant given one as its only
+    // peer would never discover anybody. It discovers over shared memory instead.
+    if (peers_given && !net.initial_peers.empty())
+      r.Fail("network.initial_peers",
+             "are UDP addresses, which network.transport shm cannot reach: give [] (discovery "
+             "over shared memory) or transport udp or builtin");
+    net.initial_peers.clear();
   }
   if (net.discovery == NetworkConfig::Discovery::kServer &&
       net.transport != NetworkConfig::Transport::kUdp)

@@ -191,6 +191,18 @@ TEST_F(ScenarioTest, MissingSectionsFallBackToDefaults) {
   EXPECT_EQ(s.launch.start_delay_s.size(), 3u);
 }
 
+TEST_F(ScenarioTest, SharedMemoryDiscoversOverSharedMemoryNotTheDefaultUdpPeer) {
+  // GIVEN scenarios on shared memory, one naming no peers and one an empty list
+  for (const char* network :
+       {"network: {transport: shm}\n", "network: {transport: shm, initial_peers: []}\n"}) {
+    // WHEN each is loaded
+    const Scenario s = LoadScenario(Write("shm.yaml", std::string(kMinimal) + network));
+    // THEN no UDP peer is left (a shared-memory participant given one never discovers anybody)
+    EXPECT_EQ(s.network.transport, NetworkConfig::Transport::kShm) << network;
+    EXPECT_TRUE(s.network.initial_peers.empty()) << network;
+  }
+}
+
 struct BadCase {
   const char* what;
   std::string yaml;
@@ -244,6 +256,9 @@ TEST_F(ScenarioTest, EveryErrorNamesTheFileAndTheKey) {
       {"state multicast over shared memory",
        team + base + "network: {transport: shm, state_multicast: 239.255.0.1}\n",
        {"network.state_multicast", "needs UDP"}},
+      {"UDP initial peers over shared memory",
+       team + base + "network: {transport: shm, initial_peers: [127.0.0.1]}\n",
+       {"network.initial_peers", "UDP addresses", "give []"}},
       {"liveliness lease too long",
        team + base + "network: {liveliness_lease_s: 2}\n",
        {"network.liveliness_lease_s", "[0.05, 1] s"}},
