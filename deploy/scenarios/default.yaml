@@ -76,8 +76,9 @@ airframe: ../airframes/default.yaml
 
 network:
   transport: udp              # udp (UDPv4 only, for multi-host and fault runs) | shm (shared
-                              #   memory only, one host; it discovers over shared memory, so
-                              #   initial_peers [] or absent) | builtin (Fast DDS default: shm + UDPv4)
+                              #   memory only, one host; it discovers over shared memory:
+                              #   initial_peers [] or absent) | builtin (Fast DDS default:
+                              #   shm + UDPv4)
   interface: 127.0.0.1        # the one local IPv4 address to use; "" = every interface
   initial_peers: [127.0.0.1]  # unicast discovery peers, IPv4 addresses (at most 256); [] = multicast
   domain_id: auto             # DDS domain: auto (the launcher picks a fresh one) or [0, 232]
