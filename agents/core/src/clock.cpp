@@ -1,9 +1,11 @@
 #include "sprr/agents/core/clock.h"
 
+#include <fcntl.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -72,6 +74,44 @@ bool SetThreadRealtimePriority(pthread_t thread, int priority, std::string* erro
   *error =
       std::string("SCHED_FIFO priority ") + std::to_string(priority) + ": " + std::strerror(code);
   return false;
+}
+
+bool CpuLatencyRequest::Hold(int us, std::string* error, const char* device) {
+  Release();
+  if (us < 0) {
+    *error = "CPU latency " + std::to_string(us) + " us: must be >= 0";
+    return false;
+  }
+  const int fd = open(device, O_WRONLY | O_CLOEXEC);
+  if (fd < 0) {
+    *error = std::string(device) + ": " + std::strerror(errno);
+    return false;
+  }
+  // The request is the 32-bit value itself, in the machine's byte order.
+  const std::int32_t value = us;
+  if (write(fd, &value, sizeof(value)) != static_cast<ssize_t>(sizeof(value))) {
+    *error =
+        std::string(device) + ": writing " + std::to_string(us) + " us: " + std::strerror(errno);
+    close(fd);
+    return false;
+  }
+  fd_ = fd;
+  return true;
+}
+
+void CpuLatencyRequest::Release() {
+  if (fd_ < 0) return;
+  close(fd_);
+  fd_ = -1;
+}
+
+long CurrentCpuLatencyUs(const char* device) {
+  const int fd = open(device, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return -1;
+  std::int32_t value = -1;
+  const bool ok = read(fd, &value, sizeof(value)) == static_cast<ssize_t>(sizeof(value));
+  close(fd);
+  return ok ? static_cast<long>(value) : -1;
 }
 
 std::vector<int> AllowedCpus() {

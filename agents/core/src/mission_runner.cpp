@@ -251,6 +251,14 @@ FlightResult MissionRunner::Run() {
       else
         Say("control loop normally scheduled: %s", error.c_str());
     }
+    CpuLatencyRequest idle_bound;
+    if (options_.cpu_latency_us >= 0) {
+      std::string error;
+      if (idle_bound.Hold(options_.cpu_latency_us, &error))
+        report.cpu_latency_us = options_.cpu_latency_us;
+      else
+        Say("cores idle as the kernel chooses: %s", error.c_str());
+    }
     if (report.control_priority > options_.planner_priority && options_.planner_priority > 0) {
       std::string error;
       if (agent.SetPlannerPriority(options_.planner_priority, &error))
@@ -362,6 +370,7 @@ FlightResult MissionRunner::Run() {
     if (report.planner_priority > 0) agent.SetPlannerPriority(0, &error);
     if (report.send_priority > 0) exchange_->SetSendPriority(0, &error);
     if (report.control_priority > 0) SetRealtimePriority(0, &error);
+    idle_bound.Release();
     {
       std::lock_guard<std::mutex> lock(state_mutex);
       report.deadlines = {control_deadlines.Report(), state_deadlines.Report(),

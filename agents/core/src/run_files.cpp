@@ -122,6 +122,7 @@ void to_json(json& j, const DroneReport& r) {
   j["planner_priority"] = r.planner_priority;
   j["send_priority"] = r.send_priority;
   j["cpu"] = r.cpu;
+  j["cpu_latency_us"] = r.cpu_latency_us;
   j["tick_phase"] = r.tick_phase;
   j["replans"] = r.replans;
   j["unusable_regions"] = r.unusable_regions;
@@ -193,6 +194,7 @@ bool FromJson(const json& j, DroneReport* r) {
   Take(j, "planner_priority", &r->planner_priority, a);
   Take(j, "send_priority", &r->send_priority, a);
   Take(j, "cpu", &r->cpu, a);
+  Take(j, "cpu_latency_us", &r->cpu_latency_us, a);
   Take(j, "tick_phase", &r->tick_phase, a);
   Take(j, "replans", &r->replans, a);
   Take(j, "unusable_regions", &r->unusable_regions, a);

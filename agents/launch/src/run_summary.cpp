@@ -376,6 +376,12 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
         ++view.pinned_drones;
         pinned_phases.push_back(report.Has("tick_phase") ? report.tick_phase : 0.0);
       }
+      if (report.Has("cpu_latency_us") && report.cpu_latency_us >= 0) {
+        ++view.latency_bound_drones;
+        view.cpu_latency_us = view.cpu_latency_us < 0
+                                  ? report.cpu_latency_us
+                                  : std::min(view.cpu_latency_us, report.cpu_latency_us);
+      }
       if (report.Has("log_waits")) view.log_waits += report.log_waits;
       if (report.Has("planner_priority") && report.planner_priority > 0)
         ++view.realtime_planner_drones;
@@ -476,6 +482,8 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
   for (std::size_t k = 0; k < pinned_phases.size(); ++k)
     if (k == 0 || pinned_phases[k] - pinned_phases[k - 1] > 1e-6) ++view.tick_phases;
   s["tick_phases"] = view.tick_phases;
+  s["cpu_latency"] = {{"drones", view.latency_bound_drones},
+                      {"us", view.cpu_latency_us >= 0 ? json(view.cpu_latency_us) : json(nullptr)}};
   s["deadlines_by_drone"] = deadlines_by_drone;
   view.missed_control = deadlines["control"].missed;
   view.missed_control_together = together["control"];

@@ -19,7 +19,8 @@ namespace {
 
 int Run(int id, const std::string& role, const std::string& scenario_path, int domain_arg,
         const std::string& out, double clock_offset_ms, const std::string& pki,
-        int control_priority, int planner_priority, int cpu, double tick_phase) {
+        int control_priority, int planner_priority, int cpu, double tick_phase,
+        int cpu_latency_us) {
   SetClockOffsetNs(SecondsToNs(clock_offset_ms * 1e-3));
   // First, before the middleware starts its threads: they inherit the CPU.
   if (cpu >= 0) {
@@ -63,6 +64,7 @@ int Run(int id, const std::string& role, const std::string& scenario_path, int d
   RunnerOptions options = RunnerOptionsFor(scenario.mission, name);
   options.control_priority = control_priority;
   options.planner_priority = planner_priority;
+  options.cpu_latency_us = cpu_latency_us;
   // Given (sprr_launch gives the drones it pins evenly spaced phases), or else spread over the
   // period by id (the golden ratio's fraction: even for any team size).
   options.tick_phase = tick_phase >= 0.0 ? tick_phase : std::fmod(0.6180339887 * id, 1.0);
@@ -100,6 +102,7 @@ int main(int argc, char** argv) {
   int planner_priority = agents::kDefaultPlannerPriority;
   int cpu = -1;
   double tick_phase = -1.0;
+  int cpu_latency_us = -1;
   double clock_offset_ms = 0.0;
   std::string role, scenario, out, pki;
   CLI::App app{
@@ -135,6 +138,13 @@ int main(int argc, char** argv) {
                  "default spread by id (sprr_launch gives the drones it pins phases evenly apart, "
                  "--tick-group N of a core on each)")
       ->check(agents::FiniteRange(0.0, 0.999999));
+  app.add_option("--cpu-latency-us", cpu_latency_us,
+                 "while flying, hold the kernel's CPU latency QoS (/dev/cpu_dma_latency) at this "
+                 "many microseconds: no core takes longer to wake from idle; 0 = idle cores poll "
+                 "instead of halting (sprr_launch asks it for cores it crowds; README "
+                 "\"Deadlines\"). Default: the kernel's own idle states; without access the "
+                 "drone says so and flies on")
+      ->check(CLI::Range(0, 1000000));
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();
   agents::InstallPlannerFaultHandlers();
@@ -145,6 +155,6 @@ int main(int argc, char** argv) {
                                std::to_string(control_priority) +
                                " (a planner must never delay a control tick)");
     return agents::Run(id, role, scenario, domain, out, clock_offset_ms, pki, control_priority,
-                       planner_priority, cpu, tick_phase);
+                       planner_priority, cpu, tick_phase, cpu_latency_us);
   });
 }

@@ -9,8 +9,13 @@
 #include <sched.h>
 #include <sys/mman.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <new>
 #include <optional>
@@ -102,11 +107,12 @@ struct Drone {
             }(),
             &map, &exchange) {}
 
-  FlightResult Fly(int control_priority = 0, int planner_priority = 0) {
+  FlightResult Fly(int control_priority = 0, int planner_priority = 0, int cpu_latency_us = -1) {
     RunnerOptions options = RunnerOptionsFor(mission, "drone 0");
     options.out = nullptr;
     options.control_priority = control_priority;
     options.planner_priority = planner_priority;
+    options.cpu_latency_us = cpu_latency_us;
     options.tick_phase = tick_phase;
     options.stop = [this] { return stop; };
     return MissionRunner(&agent, &exchange, &clock, options).Run();
@@ -568,6 +574,68 @@ void OnAFreshStack(const std::function<void()>& body) {
   const long before = MinorFaultsOfThisThread();
   for (std::size_t i = 0; i < sizeof(frame); i += 4096) frame[i] = 1;
   return MinorFaultsOfThisThread() - before;
+}
+
+// The request is the 32-bit value on the device, held while the object lives: what the
+// kernel's CPU latency QoS reads. A regular file stands in for the device here.
+TEST(CpuLatencyRequestTest, WritesTheBoundAsA32BitValueAndSaysWhichDeviceFailed) {
+  const std::filesystem::path file =
+      std::filesystem::temp_directory_path() / ("sprr_cpu_latency_" + std::to_string(getpid()));
+  std::ofstream(file).close();
+  {
+    CpuLatencyRequest request;
+    std::string error;
+    ASSERT_TRUE(request.Hold(25, &error, file.c_str())) << error;
+    EXPECT_TRUE(request.held());
+    EXPECT_EQ(CurrentCpuLatencyUs(file.c_str()), 25);
+    EXPECT_EQ(std::filesystem::file_size(file), sizeof(std::int32_t));
+    request.Release();
+    EXPECT_FALSE(request.held());
+  }
+  std::filesystem::remove(file);
+  // A device that is not there, or a negative bound, is refused by name; nothing is held
+  CpuLatencyRequest request;
+  std::string error;
+  EXPECT_FALSE(request.Hold(0, &error, file.c_str()));
+  EXPECT_NE(error.find(file.string()), std::string::npos) << error;
+  EXPECT_FALSE(request.held());
+  EXPECT_FALSE(request.Hold(-1, &error));
+  EXPECT_NE(error.find("-1 us"), std::string::npos) << error;
+  EXPECT_EQ(CurrentCpuLatencyUs(file.c_str()), -1);
+}
+
+// Whether this process may ask the kernel's CPU latency QoS (*error says why not).
+bool MayBoundCpuLatency(std::string* error) {
+  CpuLatencyRequest probe;
+  return probe.Hold(0, error);
+}
+
+// Flying with a bound holds it on the kernel's device while the loop runs, says so in the
+// report, and lets go when the flight is over; where the process may not, the drone flies on.
+TEST(MissionRunnerTest, HoldsTheCpuLatencyBoundWhileItFliesOnly) {
+  const long before = CurrentCpuLatencyUs();
+  Drone d;
+  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+  long in_flight = -2;
+  d.clock.on_advance = [&](std::int64_t now) {
+    d.exchange.mission = Status(MissionPhase::kRunning, epoch, now);
+    if (now >= epoch && in_flight == -2) in_flight = CurrentCpuLatencyUs();
+    if (now >= epoch + kNsPerS / 10) d.stop = true;
+  };
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  const FlightResult r = d.Fly(0, 0, 0);
+  EXPECT_EQ(r.report.exit_reason, "interrupted");
+  std::string error;
+  if (!MayBoundCpuLatency(&error)) {
+    EXPECT_EQ(r.report.cpu_latency_us, -1);
+    GTEST_SKIP() << "this process may not bound the CPU latency (" << error << ")";
+  }
+  EXPECT_EQ(r.report.cpu_latency_us, 0);
+  EXPECT_EQ(in_flight, 0);
+  // AND once it is over the kernel's bound is what it was (unless another process holds 0)
+  if (before != 0) {
+    EXPECT_EQ(CurrentCpuLatencyUs(), before);
+  }
 }
 
 // A real-time loop's first ticks go down a stack and through code they never ran before: every

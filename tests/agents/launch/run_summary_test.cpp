@@ -390,6 +390,30 @@ TEST_F(RunSummaryTest, CountsTheDronesWhoseLoopsRanRealTime) {
   }
 }
 
+TEST_F(RunSummaryTest, CountsTheDronesThatBoundedTheirCoresIdleWakeUps) {
+  // GIVEN drones whose reports say no CPU latency bound, or none at all
+  RunSummaryView view = Write();
+  json s = ReadSummary(dir_.path());
+  // THEN none held one, and its bound is null
+  EXPECT_EQ(s["cpu_latency"]["drones"].get<int>(), 0);
+  EXPECT_TRUE(s["cpu_latency"]["us"].is_null());
+  EXPECT_EQ(view.latency_bound_drones, 0);
+  // AND with drone 0 holding 10 us and drone 1 0 us (the poll), both count and the lowest holds
+  dir_.Write("drone_0.json", json{{"id", 0}, {"cpu_latency_us", 10}}.dump());
+  dir_.Write("drone_1.json", json{{"id", 1}, {"cpu_latency_us", 0}}.dump());
+  view = Write();
+  s = ReadSummary(dir_.path());
+  EXPECT_EQ(s["cpu_latency"]["drones"].get<int>(), 2);
+  EXPECT_EQ(s["cpu_latency"]["us"].get<int>(), 0);
+  EXPECT_EQ(view.latency_bound_drones, 2);
+  EXPECT_EQ(view.cpu_latency_us, 0);
+  // AND one saying -1 (it could not hold one) does not count
+  dir_.Write("drone_1.json", json{{"id", 1}, {"cpu_latency_us", -1}}.dump());
+  view = Write();
+  EXPECT_EQ(view.latency_bound_drones, 1);
+  EXPECT_EQ(view.cpu_latency_us, 10);
+}
+
 TEST_F(RunSummaryTest, NoticedByIsTheDelayToEachDronesFirstPeerLostAfterTheFault) {
   // GIVEN drone 2 killed at F; drone 0 saw it lost at F + 0.7 s (and once before F, and another
   // drone at F + 0.2 s), drone 1 at F + 1.25 s

@@ -41,6 +41,40 @@ double ProcessCpuSeconds();
 bool SetRealtimePriority(int priority, std::string* error);
 /// The same for another thread of this process (a std::thread's native_handle()).
 bool SetThreadRealtimePriority(pthread_t thread, int priority, std::string* error);
+/// The kernel's CPU latency QoS device: while a process holds a request open on it, no core
+/// enters an idle state that takes longer than the request's microseconds to leave.
+inline constexpr const char* kCpuLatencyDevice = "/dev/cpu_dma_latency";
+
+/// A request for a bound on how long a core may take to wake from idle (the kernel's CPU
+/// latency QoS, what cyclictest holds while it measures), held while this object lives. At 0
+/// no core halts: an idle core polls until the next thread is due. On a virtual machine a
+/// halted virtual core hands its physical one back to the host, which runs other work on it;
+/// the drone that runs first after the wake-up then finds caches and TLB cold and pays for it
+/// (README "Deadlines"). The price is a core that never sleeps: the host sees it busy. The
+/// kernel drops the request when the file closes, so a killed process never leaves it behind.
+class CpuLatencyRequest {
+ public:
+  CpuLatencyRequest() = default;
+  ~CpuLatencyRequest() { Release(); }
+  CpuLatencyRequest(const CpuLatencyRequest&) = delete;
+  CpuLatencyRequest& operator=(const CpuLatencyRequest&) = delete;
+
+  /// Asks for at most `us` microseconds (>= 0) through `device` (replacing an earlier request
+  /// of this object). False with *error naming the device and why (not root, say): nothing is
+  /// held then.
+  bool Hold(int us, std::string* error, const char* device = kCpuLatencyDevice);
+  /// Withdraws the request (nothing if none is held).
+  void Release();
+  bool held() const { return fd_ >= 0; }
+
+ private:
+  int fd_ = -1;
+};
+
+/// The bound the kernel applies now, the lowest of every process's request (microseconds; a
+/// very large number when nobody asks), or -1 if `device` cannot be read.
+long CurrentCpuLatencyUs(const char* device = kCpuLatencyDevice);
+
 /// The CPUs this process may run on (its affinity), ascending.
 std::vector<int> AllowedCpus();
 /// Runs the calling thread on CPU `cpu` only; threads it starts afterwards inherit it, so a

@@ -91,7 +91,9 @@ struct DroneReport {
   int planner_priority = 0;  ///< SCHED_FIFO priority the planner thread ran at, 0 normal
   int send_priority = 0;     ///< SCHED_FIFO priority the exchange's send thread ran at, 0 normal
   int cpu = -1;              ///< the one CPU the process ran on (sprr_agent --cpu), -1 any
-  double tick_phase = 0.0;   ///< where in the control period its ticks fell, a fraction
+  /// The CPU latency bound (us) the process held while it flew (CpuLatencyRequest), -1 none.
+  int cpu_latency_us = -1;
+  double tick_phase = 0.0;  ///< where in the control period its ticks fell, a fraction
   int replans = 0;
   int unusable_regions = 0;
   int failed_plans = 0;

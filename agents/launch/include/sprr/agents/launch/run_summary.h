@@ -110,6 +110,10 @@ struct RunSummaryView {
   int realtime_drones = 0;          ///< drones whose control loop ran under SCHED_FIFO
   int realtime_planner_drones = 0;  ///< drones whose planner thread ran under SCHED_FIFO
   int pinned_drones = 0;            ///< drones whose process ran on one CPU (sprr_agent --cpu)
+  /// Drones that held the CPU latency QoS while they flew (sprr_agent --cpu-latency-us), and the
+  /// lowest bound they held (us; -1 when none did).
+  int latency_bound_drones = 0;
+  int cpu_latency_us = -1;
   /// The distinct tick phases of the pinned drones (their --tick-phase): as many as the pinned
   /// drones when each ticks on its own phase, fewer when they tick in groups (--tick-group).
   int tick_phases = 0;
@@ -133,7 +137,8 @@ struct RunSummaryView {
 /// log writes that waited for the disk, summed),
 /// realtime_control_drones (drones whose control loop ran under SCHED_FIFO),
 /// realtime_planner_drones (the same of their planner threads), pinned_drones (whose process
-/// ran on one CPU), tick_phases (the distinct tick phases of those), cpu_percent {mean, max,
+/// ran on one CPU), tick_phases (the distinct tick phases of those), cpu_latency {drones (that
+/// held the CPU latency QoS), us (the lowest bound held, null if none)}, cpu_percent {mean, max,
 /// by_drone}, drones, faults [{wall_ns, drone, action, noticed_by {K: s}, not_noticed_because {K:
 /// text}, a server's: process, peers_lost_after}], lost_drones, missing_at_start, missing_files,
 /// truncated_files.
