@@ -90,22 +90,19 @@ int main(int argc, char** argv) {
                      std::to_string(agents::kMaxAutoTickGroup) + " each (README, Deadlines)")
       ->check(CLI::IsMember({"auto"}) | CLI::Range(1, agents::kMaxDrones))
       ->capture_default_str();
-  std::string cpu_latency = "auto";
+  std::string cpu_latency = "off";
   app.add_option("--cpu-latency-us", cpu_latency,
                  "while they fly, the drones hold the kernel's CPU latency QoS at this many "
-                 "microseconds (sprr_agent --cpu-latency-us; 0: idle cores poll instead of "
-                 "halting, and the host sees them busy); off: the kernel's own idle states; "
-                 "auto: 0 when pinned drones are more than " +
-                     std::to_string(agents::kOwnPhaseDronesPerCore) +
-                     " a core, else off (README, Deadlines)")
-      ->check(CLI::IsMember({"auto", "off"}) | CLI::Range(0, 1000000))
+                 "microseconds (sprr_agent --cpu-latency-us); 0: idle cores poll instead of "
+                 "halting: less CPU a drone, but the cores never sleep and on a virtual machine "
+                 "the host stops them more often (README, Deadlines); off: the kernel's own idle "
+                 "states")
+      ->check(CLI::IsMember({"off"}) | CLI::Range(0, 1000000))
       ->capture_default_str();
   app.footer(kFooter);
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   args.tick_group = tick_group == "auto" ? agents::kAutoTickGroup : std::stoi(tick_group);
-  args.cpu_latency_us = cpu_latency == "auto"  ? agents::kAutoCpuLatency
-                        : cpu_latency == "off" ? agents::kNoCpuLatency
-                                               : std::stoi(cpu_latency);
+  args.cpu_latency_us = cpu_latency == "off" ? agents::kNoCpuLatency : std::stoi(cpu_latency);
   args.pin = pin == "on"    ? agents::LaunchArgs::Pin::kOn
              : pin == "off" ? agents::LaunchArgs::Pin::kOff
                             : agents::LaunchArgs::Pin::kAuto;

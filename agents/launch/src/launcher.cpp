@@ -785,11 +785,6 @@ int AutoTickGroup(int drones, int cores) {
   return CeilDiv(per_core, CeilDiv(per_core, kMaxAutoTickGroup));
 }
 
-int AutoCpuLatencyUs(int drones, int cores, bool pinned) {
-  const int per_core = CeilDiv(std::max(drones, 1), std::max(cores, 1));
-  return pinned && per_core > kOwnPhaseDronesPerCore ? 0 : kNoCpuLatency;
-}
-
 int LocalDrones(const Scenario& scenario) {
   int drones = 0;
   for (int k = 0; k < scenario.num_drones(); ++k) drones += scenario.IsExternal(k) ? 0 : 1;
@@ -1197,18 +1192,12 @@ int LaunchRun(const LaunchArgs& args) {
   const int tick_group = args.tick_group == kAutoTickGroup
                              ? AutoTickGroup(LocalDrones(scenario), cores)
                              : args.tick_group;
-  // A crowded core's first drone after a wake-up from halt found the caches the host had
-  // meanwhile and paid for them: there the cores poll while the drones fly (README, Deadlines).
-  const int cpu_latency_us =
-      args.cpu_latency_us == kAutoCpuLatency
-          ? AutoCpuLatencyUs(LocalDrones(scenario), cores, pin && !cpus.empty())
-          : args.cpu_latency_us;
   for (Child& c : PlanChildren(scenario, scenario_file, bin_dir, run_dir, domain, args.quiet,
                                hosts ? &*hosts : nullptr, pki)) {
     if (c.drone >= 0 && control_priority >= 0)
       c.argv.insert(c.argv.end(), {"--control-priority", std::to_string(control_priority)});
-    if (c.drone >= 0 && cpu_latency_us >= 0)
-      c.argv.insert(c.argv.end(), {"--cpu-latency-us", std::to_string(cpu_latency_us)});
+    if (c.drone >= 0 && args.cpu_latency_us >= 0)
+      c.argv.insert(c.argv.end(), {"--cpu-latency-us", std::to_string(args.cpu_latency_us)});
     if (c.drone >= 0 && pin && !cpus.empty()) {
       const std::size_t core = static_cast<std::size_t>(c.drone) % cpus.size();
       c.argv.insert(c.argv.end(), {"--cpu", std::to_string(cpus[core])});

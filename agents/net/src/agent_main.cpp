@@ -141,9 +141,8 @@ int main(int argc, char** argv) {
   app.add_option("--cpu-latency-us", cpu_latency_us,
                  "while flying, hold the kernel's CPU latency QoS (/dev/cpu_dma_latency) at this "
                  "many microseconds: no core takes longer to wake from idle; 0 = idle cores poll "
-                 "instead of halting (sprr_launch asks it for cores it crowds; README "
-                 "\"Deadlines\"). Default: the kernel's own idle states; without access the "
-                 "drone says so and flies on")
+                 "instead of halting (README \"Deadlines\"). Default: the kernel's own idle "
+                 "states; without access the drone says so and flies on")
       ->check(CLI::Range(0, 1000000));
   if (const int code = agents::ParseCommandLine(app, argc, argv); code >= 0) return code;
   agents::InstallStopHandlers();

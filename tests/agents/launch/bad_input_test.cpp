@@ -193,11 +193,20 @@ TEST_F(BadInputTest, CommandLineRangesRefuseNaNAndNonsense) {
       {(test::BinDir() / "sprr_rogue").string(), "--scenario", "x.yaml", "--duration", "nan"},
       {(test::BinDir() / "sprr_bench").string(), "--no-such-option"},
       {(test::BinDir() / "sprr_bench").string(), "--configs", "-3"},
+      {(test::BinDir() / "sprr_launch").string(), "x.yaml", "--cpu-latency-us", "-1"},
+      {(test::BinDir() / "sprr_launch").string(), "x.yaml", "--cpu-latency-us", "auto"},
+      {(test::BinDir() / "sprr_agent").string(), "--id", "0", "--role", "pursuer", "--scenario",
+       "x.yaml", "--cpu-latency-us", "nan"},
   };
   for (const auto& args : cases) {
     const Outcome o = RunBinary(args, dir_ / "cli.log");
     EXPECT_EQ(o.code, 2) << args[1] << " " << args.back() << ": " << o.output;
     EXPECT_LE(o.lines, 3) << o.output;
+    // the option at fault is named
+    const std::string& option = args[args.size() - 2];
+    if (option.rfind("--", 0) == 0) {
+      EXPECT_NE(o.output.find(option), std::string::npos) << o.output;
+    }
   }
   EXPECT_FALSE(fs::exists(out)) << "sprr_sim ran";
   // a trial to record that the batch does not have is named with the trials it has

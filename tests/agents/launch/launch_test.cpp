@@ -262,6 +262,8 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
     }
     const nlohmann::json report = nlohmann::json::parse(ReadFile(run.dir / DroneReportFile(id)));
     EXPECT_EQ(static_cast<int>(replay.plans.size()), report.value("replans", -1)) << id;
+    // AND its cores kept the kernel's own idle states (sprr_launch --cpu-latency-us off)
+    EXPECT_EQ(report.value("cpu_latency_us", -2), -1) << id;
     // AND, its control loop real time, each drone ran on one CPU: drone k on the k-th of the
     // host's (sprr_launch --pin auto), at its core's share of the period (--tick-group)
     if (report.value("control_priority", 0) > 0) {

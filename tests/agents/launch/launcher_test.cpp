@@ -352,25 +352,6 @@ TEST(LauncherTest, AutoTickGroupsPutACrowdedCoreOnItsFewestPhasesOfAtMostTheLarg
     }
 }
 
-TEST(LauncherTest, AutoCpuLatencyMakesOnlyCrowdedPinnedCoresPoll) {
-  // The default run (5 drones on 2 cores, 3 a core at most) keeps the kernel's idle states
-  EXPECT_EQ(AutoCpuLatencyUs(5, 2, true), kNoCpuLatency);
-  EXPECT_EQ(AutoCpuLatencyUs(2 * kOwnPhaseDronesPerCore, 2, true), kNoCpuLatency);
-  EXPECT_EQ(AutoCpuLatencyUs(24, 8, true), kNoCpuLatency);
-  // One drone more than that on a core, 16 pursuers or 32 drones: the cores poll
-  EXPECT_EQ(AutoCpuLatencyUs(2 * kOwnPhaseDronesPerCore + 1, 2, true), 0);
-  EXPECT_EQ(AutoCpuLatencyUs(17, 2, true), 0);
-  EXPECT_EQ(AutoCpuLatencyUs(32, 2, true), 0);
-  EXPECT_EQ(AutoCpuLatencyUs(kOwnPhaseDronesPerCore + 1, 1, true), 0);
-  // Unpinned drones (normally scheduled control loops) never ask: the scheduler moves them
-  EXPECT_EQ(AutoCpuLatencyUs(17, 2, false), kNoCpuLatency);
-  // It polls exactly where the drones tick in groups (AutoTickGroup > 1)
-  for (int drones = 1; drones <= kMaxDrones; ++drones)
-    for (const int cores : {1, 2, 3, 4})
-      EXPECT_EQ(AutoCpuLatencyUs(drones, cores, true) == 0, AutoTickGroup(drones, cores) > 1)
-          << drones << " drones, " << cores << " cores";
-}
-
 TEST(LauncherTest, TellsACrashFromAnExitWithAReason) {
   // GIVEN how processes may end
   const auto outcome = [](int drone, bool exited, int code, int sig) {

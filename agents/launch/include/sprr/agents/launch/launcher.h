@@ -248,16 +248,8 @@ inline constexpr int kAutoTickGroup = 0;
 /// core: one phase; 16: two of 8).
 int AutoTickGroup(int drones, int cores);
 
-/// --cpu-latency-us auto and off.
-inline constexpr int kAutoCpuLatency = -2;
+/// --cpu-latency-us off.
 inline constexpr int kNoCpuLatency = -1;
-/// The CPU latency bound (sprr_agent --cpu-latency-us) under --cpu-latency-us auto: 0 (idle
-/// cores poll instead of halting) when `pinned` drones crowd their cores, more than
-/// kOwnPhaseDronesPerCore of `drones` a core of `cores`; else kNoCpuLatency (the kernel's own
-/// idle states). On this 2-core virtual machine, 16 pursuers, runs interleaved: 2.2-3.1 % of a
-/// core a drone against 3.1-4.4 % (README, Deadlines); a run of a few drones keeps its cores'
-/// sleep.
-int AutoCpuLatencyUs(int drones, int cores, bool pinned);
 
 /// sprr_launch's command line.
 struct LaunchArgs {
@@ -281,9 +273,10 @@ struct LaunchArgs {
   /// core, each group's later drones a little later. 1: each drone its own phase;
   /// kAutoTickGroup: AutoTickGroup of the drones on this host.
   int tick_group = kAutoTickGroup;
-  /// >= 0: every drone's --cpu-latency-us; kNoCpuLatency none; kAutoCpuLatency
-  /// AutoCpuLatencyUs.
-  int cpu_latency_us = kAutoCpuLatency;
+  /// >= 0: every drone's --cpu-latency-us (its cores poll instead of halting at 0: less CPU a
+  /// drone, more of the host's stalls on a virtual machine; README, Deadlines); kNoCpuLatency:
+  /// the kernel's own idle states.
+  int cpu_latency_us = kNoCpuLatency;
 };
 
 /// The whole run: load and check everything the processes will load (a bad map, start or
