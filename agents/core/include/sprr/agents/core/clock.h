@@ -48,10 +48,11 @@ inline constexpr const char* kCpuLatencyDevice = "/dev/cpu_dma_latency";
 /// A request for a bound on how long a core may take to wake from idle (the kernel's CPU
 /// latency QoS, what cyclictest holds while it measures), held while this object lives. At 0
 /// no core halts: an idle core polls until the next thread is due. On a virtual machine a
-/// halted virtual core hands its physical one back to the host, which runs other work on it;
-/// the drone that runs first after the wake-up then finds caches and TLB cold and pays for it
-/// (README "Deadlines"). The price is a core that never sleeps: the host sees it busy. The
-/// kernel drops the request when the file closes, so a killed process never leaves it behind.
+/// halted virtual core hands its physical one back to the host; the thread that runs first
+/// after the wake-up pays for what the host did meanwhile, and every thread runs slower than on
+/// a core kept awake (README "Deadlines", the cores' idle states). The price is a core that
+/// never sleeps: the host sees it busy, and may stop it more often. The kernel drops the
+/// request when the file closes, so a killed process never leaves it behind.
 class CpuLatencyRequest {
  public:
   CpuLatencyRequest() = default;
