@@ -105,15 +105,6 @@ void CpuLatencyRequest::Release() {
   fd_ = -1;
 }
 
-long CurrentCpuLatencyUs(const char* device) {
-  const int fd = open(device, O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return -1;
-  std::int32_t value = -1;
-  const bool ok = read(fd, &value, sizeof(value)) == static_cast<ssize_t>(sizeof(value));
-  close(fd);
-  return ok ? static_cast<long>(value) : -1;
-}
-
 std::vector<int> AllowedCpus() {
   std::vector<int> cpus;
   cpu_set_t set;

@@ -102,7 +102,7 @@ int main(int argc, char** argv) {
   int planner_priority = agents::kDefaultPlannerPriority;
   int cpu = -1;
   double tick_phase = -1.0;
-  int cpu_latency_us = -1;
+  int cpu_latency_us = agents::kNoCpuLatency;
   double clock_offset_ms = 0.0;
   std::string role, scenario, out, pki;
   CLI::App app{

@@ -4,6 +4,7 @@
 
 #include "sprr/agents/core/mission_runner.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <pthread.h>
 #include <sched.h>
@@ -573,6 +574,17 @@ void OnAFreshStack(const std::function<void()>& body) {
   const long before = MinorFaultsOfThisThread();
   for (std::size_t i = 0; i < sizeof(frame); i += 4096) frame[i] = 1;
   return MinorFaultsOfThisThread() - before;
+}
+
+// The bound the kernel applies now, the lowest of every process's request (microseconds; a
+// very large number when nobody asks), or -1 if `device` cannot be read.
+long CurrentCpuLatencyUs(const char* device = kCpuLatencyDevice) {
+  const int fd = open(device, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return -1;
+  std::int32_t value = -1;
+  const bool ok = read(fd, &value, sizeof(value)) == static_cast<ssize_t>(sizeof(value));
+  close(fd);
+  return ok ? static_cast<long>(value) : -1;
 }
 
 // The request is the 32-bit value on the device, held while the object lives: what the

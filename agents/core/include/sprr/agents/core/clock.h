@@ -44,6 +44,9 @@ bool SetThreadRealtimePriority(pthread_t thread, int priority, std::string* erro
 /// The kernel's CPU latency QoS device: while a process holds a request open on it, no core
 /// enters an idle state that takes longer than the request's microseconds to leave.
 inline constexpr const char* kCpuLatencyDevice = "/dev/cpu_dma_latency";
+/// A CPU latency bound meaning none: the kernel's own idle states (sprr_agent and sprr_launch
+/// --cpu-latency-us absent or off; a report's cpu_latency_us when none was held).
+inline constexpr int kNoCpuLatency = -1;
 
 /// A request for a bound on how long a core may take to wake from idle (the kernel's CPU
 /// latency QoS, what cyclictest holds while it measures), held while this object lives. At 0
@@ -71,10 +74,6 @@ class CpuLatencyRequest {
  private:
   int fd_ = -1;
 };
-
-/// The bound the kernel applies now, the lowest of every process's request (microseconds; a
-/// very large number when nobody asks), or -1 if `device` cannot be read.
-long CurrentCpuLatencyUs(const char* device = kCpuLatencyDevice);
 
 /// The CPUs this process may run on (its affinity), ascending.
 std::vector<int> AllowedCpus();

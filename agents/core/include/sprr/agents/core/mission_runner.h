@@ -93,9 +93,9 @@ struct RunnerOptions {
   /// >= 0: while the flight's loop runs, the process holds the kernel's CPU latency QoS at
   /// this many microseconds (CpuLatencyRequest; 0: idle cores poll instead of halting), so
   /// that a tick does not start on a core the host has had meanwhile. Where the process may
-  /// not (no access to kCpuLatencyDevice) it says so once and flies on. -1: the kernel's own
-  /// idle states.
-  int cpu_latency_us = -1;
+  /// not (no access to kCpuLatencyDevice) it says so once and flies on. kNoCpuLatency: the
+  /// kernel's own idle states.
+  int cpu_latency_us = kNoCpuLatency;
   /// Where in its period this drone's control tick falls, as a fraction of the period in
   /// [0, 1): tick k runs at epoch + (k + tick_phase) dt. Drones that share a computer spread
   /// their ticks over the period (sprr_agent: by id) instead of all waking at once, which on a

@@ -248,9 +248,6 @@ inline constexpr int kAutoTickGroup = 0;
 /// core: one phase; 16: two of 8).
 int AutoTickGroup(int drones, int cores);
 
-/// --cpu-latency-us off.
-inline constexpr int kNoCpuLatency = -1;
-
 /// sprr_launch's command line.
 struct LaunchArgs {
   std::string scenario;
