@@ -340,7 +340,7 @@ class Agent::BackgroundPlanner {
  public:
   explicit BackgroundPlanner(Agent* agent) : agent_(agent), thread_([this] { Loop(); }) {
     // Named, so that top -H, perf and /proc tell it from the middleware's threads.
-    pthread_setname_np(thread_.native_handle(), "sprr_planner");
+    pthread_setname_np(thread_.native_handle(), kPlannerThreadName);
   }
   ~BackgroundPlanner() {
     {
@@ -478,7 +478,10 @@ void Agent::Advance(std::int64_t tick, std::int64_t epoch_ns) {
   // The kinematic vehicle steps onto the point decided (within its reach by construction).
   const dynamics::Reference reference =
       kinematic() ? dynamics::Reference::Hold(kinematic_next_, 0.0) : ReferenceAt(t_s);
-  if (vehicle_->Step(reference, config_.control_dt_s) != dynamics::Status::kOk) {
+  const auto model_t0 = Stopwatch::now();
+  const dynamics::Status stepped = vehicle_->Step(reference, config_.control_dt_s);
+  stats_.vehicle_model_s += 1e-3 * MsSince(model_t0);
+  if (stepped != dynamics::Status::kOk) {
     ++stats_.vehicle_faults;
     health_ = Health::kFault;
   }

@@ -1,9 +1,11 @@
 #include "sprr/agents/core/clock.h"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -60,6 +62,39 @@ double ProcessCpuSeconds() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+int CurrentThreadId() { return static_cast<int>(syscall(SYS_gettid)); }
+
+std::vector<ThreadCpu> ThreadCpuTimes() {
+  std::vector<ThreadCpu> threads;
+  DIR* dir = opendir("/proc/self/task");
+  if (dir == nullptr) return threads;
+  while (const dirent* entry = readdir(dir)) {
+    char* end = nullptr;
+    const long tid = std::strtol(entry->d_name, &end, 10);
+    if (end == entry->d_name || *end != '\0' || tid <= 0) continue;
+    // The CPU clock of one thread of this process, as pthread_getcpuclockid makes it (the
+    // kernel's MAKE_THREAD_CPUCLOCK: the id inverted, shifted by 3, the per-thread scheduler
+    // clock in the low bits), for threads this process did not start and has no handle of.
+    const auto clock =
+        static_cast<clockid_t>((~static_cast<unsigned>(tid) << 3) | 6U);  // 6: per-thread sched
+    timespec ts{};
+    if (clock_gettime(clock, &ts) != 0) continue;  // ended meanwhile
+    ThreadCpu t;
+    t.tid = static_cast<int>(tid);
+    t.cpu_s = static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+    threads.push_back(t);
+  }
+  closedir(dir);
+  return threads;
+}
+
+std::string ThreadName(int tid) {
+  std::ifstream comm("/proc/self/task/" + std::to_string(tid) + "/comm");
+  std::string name;
+  std::getline(comm, name);
+  return name;
 }
 
 bool SetRealtimePriority(int priority, std::string* error) {

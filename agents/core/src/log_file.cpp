@@ -29,7 +29,7 @@ class LogDrain {
     files_.push_back(file);
     if (!thread_.joinable()) {
       thread_ = std::thread([this] { Run(); });
-      pthread_setname_np(thread_.native_handle(), "sprr_logs");
+      pthread_setname_np(thread_.native_handle(), kLogThreadName);
     }
   }
   /// Waits for a drain pass under way: the file is never touched again from here.

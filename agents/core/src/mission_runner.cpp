@@ -5,6 +5,7 @@
 #include <cstdarg>
 #include <mutex>
 #include <optional>
+#include <unordered_map>
 
 #include "sprr/agents/core/percentile.h"
 
@@ -68,6 +69,24 @@ void DroneLogs::Timing(const ReplanTiming& t) {
 void DroneLogs::Flush() {
   state_.Flush();
   timing_.Flush();
+}
+
+CpuByThread SplitCpuByThread(const std::vector<ThreadCpu>& before,
+                             const std::vector<ThreadCpu>& after, int control_tid) {
+  std::unordered_map<int, double> start_s;
+  for (const ThreadCpu& t : before) start_s[t.tid] = t.cpu_s;
+  CpuByThread split;
+  for (const ThreadCpu& t : after) {
+    const auto it = start_s.find(t.tid);
+    const double s = std::max(0.0, t.cpu_s - (it == start_s.end() ? 0.0 : it->second));
+    double* into = t.tid == control_tid           ? &split.control
+                   : t.name == kPlannerThreadName ? &split.planner
+                   : t.name == kSendThreadName    ? &split.send
+                   : t.name == kLogThreadName     ? &split.logs
+                                                  : &split.middleware;
+    *into += s;
+  }
+  return split;
 }
 
 RunnerOptions RunnerOptionsFor(const MissionConfig& mission, std::string name) {
@@ -186,6 +205,7 @@ FlightResult MissionRunner::Run() {
   }
 
   double flight_s = 0.0, cpu_s = 0.0;
+  CpuByThread by_thread_s;
   if (stop()) {
     report.exit_reason = "interrupted before the mission started";
   } else if (!mission || mission->phase == MissionPhase::kWaiting) {
@@ -277,6 +297,8 @@ FlightResult MissionRunner::Run() {
       else if (!error.empty())
         Say("send thread normally scheduled: %s", error.c_str());
     }
+    const std::vector<ThreadCpu> threads0 = ThreadCpuTimes();
+    const double model0_s = agent.stats().vehicle_model_s;
     const double cpu0 = ProcessCpuSeconds();
     const std::int64_t wall0 = clock.NowNs();
     std::size_t timing_logged = 0;
@@ -363,6 +385,8 @@ FlightResult MissionRunner::Run() {
     }
     flight_s = NsToSeconds(clock.NowNs() - wall0);
     cpu_s = ProcessCpuSeconds() - cpu0;
+    std::vector<ThreadCpu> threads1 = ThreadCpuTimes();
+    const double model_s = agent.stats().vehicle_model_s - model0_s;
     // The flight is over, and what is left (the reports, the goodbye, the middleware's
     // teardown: milliseconds) runs normally scheduled: at real-time priority it held back
     // the ticks of the drones still flying the mission's last instant, which end a tick later.
@@ -371,6 +395,9 @@ FlightResult MissionRunner::Run() {
     if (report.send_priority > 0) exchange_->SetSendPriority(0, &error);
     if (report.control_priority > 0) SetRealtimePriority(0, &error);
     idle_bound.Release();
+    for (ThreadCpu& t : threads1) t.name = ThreadName(t.tid);
+    by_thread_s = SplitCpuByThread(threads0, threads1, CurrentThreadId());
+    by_thread_s.vehicle_model = model_s;
     {
       std::lock_guard<std::mutex> lock(state_mutex);
       report.deadlines = {control_deadlines.Report(), state_deadlines.Report(),
@@ -395,7 +422,12 @@ FlightResult MissionRunner::Run() {
   const AgentStats& st = agent.stats();
   report.flight_s = flight_s;
   report.cpu_s = cpu_s;
-  report.cpu_percent = flight_s > 0.0 ? 100.0 * cpu_s / flight_s : 0.0;
+  const double percent_per_s = flight_s > 0.0 ? 100.0 / flight_s : 0.0;
+  report.cpu_percent = percent_per_s * cpu_s;
+  report.cpu_percent_by_thread = {
+      percent_per_s * by_thread_s.control, percent_per_s * by_thread_s.vehicle_model,
+      percent_per_s * by_thread_s.planner, percent_per_s * by_thread_s.send,
+      percent_per_s * by_thread_s.logs,    percent_per_s * by_thread_s.middleware};
   report.replans = st.replans;
   report.unusable_regions = st.unusable_regions;
   report.failed_plans = st.failed_plans;

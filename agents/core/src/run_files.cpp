@@ -109,6 +109,24 @@ bool FromJson(const json& j, DeadlineReport* d) {
   return missing.empty();
 }
 
+void to_json(json& j, const CpuByThread& c) {
+  j = {{"control", c.control}, {"vehicle_model", c.vehicle_model},
+       {"planner", c.planner}, {"send", c.send},
+       {"logs", c.logs},       {"middleware", c.middleware}};
+}
+
+bool FromJson(const json& j, CpuByThread* c) {
+  if (!j.is_object()) return false;
+  std::set<std::string> missing;
+  Take(j, "control", &c->control, &missing);
+  Take(j, "vehicle_model", &c->vehicle_model, &missing);
+  Take(j, "planner", &c->planner, &missing);
+  Take(j, "send", &c->send, &missing);
+  Take(j, "logs", &c->logs, &missing);
+  Take(j, "middleware", &c->middleware, &missing);
+  return missing.empty();
+}
+
 void to_json(json& j, const DroneReport& r) {
   j = json::object();
   j["id"] = r.id;
@@ -118,6 +136,7 @@ void to_json(json& j, const DroneReport& r) {
   j["flight_s"] = r.flight_s;
   j["cpu_s"] = r.cpu_s;
   j["cpu_percent"] = r.cpu_percent;
+  j["cpu_percent_by_thread"] = r.cpu_percent_by_thread;
   j["control_priority"] = r.control_priority;
   j["planner_priority"] = r.planner_priority;
   j["send_priority"] = r.send_priority;
@@ -190,6 +209,9 @@ bool FromJson(const json& j, DroneReport* r) {
   Take(j, "flight_s", &r->flight_s, a);
   Take(j, "cpu_s", &r->cpu_s, a);
   Take(j, "cpu_percent", &r->cpu_percent, a);
+  // Optional: reports of older runs have no breakdown.
+  if (!FromJson(j.value("cpu_percent_by_thread", json()), &r->cpu_percent_by_thread))
+    a->insert("cpu_percent_by_thread");
   Take(j, "control_priority", &r->control_priority, a);
   Take(j, "planner_priority", &r->planner_priority, a);
   Take(j, "send_priority", &r->send_priority, a);

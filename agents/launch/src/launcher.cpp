@@ -205,6 +205,14 @@ void PrintTable(const RunSummaryView& v, const Scenario& scenario, const fs::pat
   for (std::size_t k = 0; k < v.cpu_percent_by_drone.size(); ++k)
     out << (k == 0 ? "" : ", ") << k << ": " << Fixed(v.cpu_percent_by_drone[k], 1);
   out << ")\n";
+  if (v.cpu_by_thread_drones > 0) {
+    const CpuByThread& m = v.mean_cpu_by_thread;
+    out << "  CPU by thread, mean     control " << Fixed(m.control, 2) << " (vehicle model "
+        << Fixed(m.vehicle_model, 2) << "), planner " << Fixed(m.planner, 2) << ", send "
+        << Fixed(m.send, 2) << ", middleware " << Fixed(m.middleware, 2) << ", logs "
+        << Fixed(m.logs, 2, " %") << "; without the vehicle model "
+        << Fixed(v.mean_cpu_without_vehicle_percent, 2, " %") << "\n";
+  }
   out << "  crashed processes       " << v.crashed_processes;
   if (!v.crashed_names.empty()) out << " (" << Join(v.crashed_names) << ")";
   out << "\n";

@@ -390,6 +390,18 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
         cpu_values.push_back(report.cpu_percent);
         view.cpu_percent_by_drone[static_cast<std::size_t>(k)] = report.cpu_percent;
       }
+      if (report.Has("cpu_percent_by_thread")) {
+        const CpuByThread& c = report.cpu_percent_by_thread;
+        CpuByThread& sum = view.mean_cpu_by_thread;
+        sum.control += c.control;
+        sum.vehicle_model += c.vehicle_model;
+        sum.planner += c.planner;
+        sum.send += c.send;
+        sum.logs += c.logs;
+        sum.middleware += c.middleware;
+        view.mean_cpu_without_vehicle_percent += report.cpu_percent - c.vehicle_model;
+        ++view.cpu_by_thread_drones;
+      }
     } else {
       drones[key] = nullptr;
     }
@@ -509,9 +521,24 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
     view.mean_cpu_percent = sum / static_cast<double>(cpu_values.size());
     cpu_max = *std::max_element(cpu_values.begin(), cpu_values.end());
   }
+  json by_thread = nullptr;
+  std::optional<double> without_vehicle;
+  if (view.cpu_by_thread_drones > 0) {
+    CpuByThread& m = view.mean_cpu_by_thread;
+    const double n = view.cpu_by_thread_drones;
+    for (double* part : {&m.control, &m.vehicle_model, &m.planner, &m.send, &m.logs, &m.middleware})
+      *part /= n;
+    by_thread = m;
+    view.mean_cpu_without_vehicle_percent /= n;
+    without_vehicle = view.mean_cpu_without_vehicle_percent;
+  } else {
+    view.mean_cpu_without_vehicle_percent = kNaN;
+  }
   s["cpu_percent"] = {{"mean", OrNull(view.mean_cpu_percent)},
                       {"max", OrNull(cpu_max)},
-                      {"by_drone", cpu_by_drone}};
+                      {"by_drone", cpu_by_drone},
+                      {"by_thread", by_thread},
+                      {"mean_without_vehicle_model", OrNull(without_vehicle)}};
   s["drones"] = drones;
 
   json fault_list = json::array();

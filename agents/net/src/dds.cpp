@@ -1095,7 +1095,7 @@ class DdsExchange::Sender {
     if (sem_init(&wake_, 0, 0) != 0)
       throw std::system_error(errno, std::generic_category(), "sem_init");
     thread_ = std::thread([this] { Loop(); });
-    pthread_setname_np(thread_.native_handle(), "sprr_send");
+    pthread_setname_np(thread_.native_handle(), kSendThreadName);
   }
   ~Sender() {
     {

@@ -12,8 +12,12 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -23,6 +27,7 @@
 #include <thread>
 #include <vector>
 
+#include "sprr/agents/core/clock.h"
 #include "sprr/agents/core/mission_config.h"
 #include "support/threads.h"
 
@@ -401,7 +406,7 @@ TEST(MissionRunnerTest, AStopRequestEndsTheFlight) {
 // once the mission time has started.
 // The scheduling policy of this process's planner thread (Agent names it sprr_planner), or -1
 // when there is none.
-int PlannerThreadPolicy() { return test::ThreadPolicy("sprr_planner"); }
+int PlannerThreadPolicy() { return test::ThreadPolicy(kPlannerThreadName); }
 
 // With a planner thread (planner_priority >= 0), *planner_policy is its policy in flight;
 // *policy_after, if given, the flight thread's once the runner has returned.
@@ -511,6 +516,85 @@ TEST(MissionRunnerTest, RunsTheExchangesSendThreadOneBelowARealTimeControlLoop) 
     EXPECT_TRUE(normal.exchange.send_priorities.empty()) << control;
     EXPECT_EQ(r.report.send_priority, 0) << control;
   }
+}
+
+// What a drone's report splits its CPU by: every thread of the process, the CPU it ran, its name.
+TEST(ThreadCpuTest, ListsEveryThreadWithTheCpuItRanAndItsName) {
+  // GIVEN a named thread that has run 30 ms of CPU and waits
+  std::atomic<int> spinner_tid{0};
+  std::atomic<bool> done{false};
+  std::thread spinner([&] {
+    pthread_setname_np(pthread_self(), "sprr_test_spin");
+    timespec ts{};
+    do {
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    } while (ts.tv_sec == 0 && ts.tv_nsec < 30'000'000);
+    spinner_tid = CurrentThreadId();
+    while (!done) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  });
+  while (spinner_tid == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  // THEN the list has it, with at least those 30 ms, and the calling thread
+  const std::vector<ThreadCpu> threads = ThreadCpuTimes();
+  const auto find = [&](int tid) {
+    return std::find_if(threads.begin(), threads.end(),
+                        [&](const ThreadCpu& t) { return t.tid == tid; });
+  };
+  ASSERT_NE(find(spinner_tid), threads.end());
+  EXPECT_GE(find(spinner_tid)->cpu_s, 0.03);
+  EXPECT_LT(find(spinner_tid)->cpu_s, 30.0);
+  EXPECT_NE(find(CurrentThreadId()), threads.end());
+  EXPECT_EQ(ThreadName(spinner_tid), "sprr_test_spin");
+  // AND once it has ended it is in neither
+  done = true;
+  spinner.join();
+  const std::vector<ThreadCpu> after = ThreadCpuTimes();
+  EXPECT_TRUE(std::none_of(after.begin(), after.end(),
+                           [&](const ThreadCpu& t) { return t.tid == spinner_tid; }));
+  EXPECT_EQ(ThreadName(spinner_tid), "");
+}
+
+TEST(SplitCpuByThreadTest, EachThreadCountsWhatItRanInBetweenUnderItsPart) {
+  // GIVEN the control loop (tid 10), a planner, a send thread, a log writer, two middleware
+  // threads of which one starts in between, and one thread that ends in between
+  const std::vector<ThreadCpu> before = {{10, 1.0, ""}, {11, 2.0, ""}, {12, 0.5, ""},
+                                         {13, 0.0, ""}, {14, 4.0, ""}, {15, 9.0, ""}};
+  const std::vector<ThreadCpu> after = {
+      {10, 1.5, "sprr_agent"},      {11, 2.25, kPlannerThreadName}, {12, 0.625, kSendThreadName},
+      {13, 0.0625, kLogThreadName}, {14, 4.5, "sprr_agent"},        {16, 0.125, "sprr_agent"}};
+  // THEN each part is what its threads ran since: the new thread from zero, the ended one not
+  const CpuByThread split = SplitCpuByThread(before, after, 10);
+  EXPECT_DOUBLE_EQ(split.control, 0.5);
+  EXPECT_DOUBLE_EQ(split.planner, 0.25);
+  EXPECT_DOUBLE_EQ(split.send, 0.125);
+  EXPECT_DOUBLE_EQ(split.logs, 0.0625);
+  EXPECT_DOUBLE_EQ(split.middleware, 0.625);
+  EXPECT_DOUBLE_EQ(split.vehicle_model, 0.0);
+  // AND the control loop's thread is told by its id, whatever its name
+  EXPECT_DOUBLE_EQ(SplitCpuByThread(before, after, 14).control, 0.5);
+}
+
+// The report says where the process's CPU went while it flew: the control loop, of it the
+// vehicle model, the rest; together no more than the process's CPU. (The launch tests see
+// every part of real drones run.)
+TEST(MissionRunnerTest, SplitsItsFlightsCpuByThread) {
+  Drone d(true);
+  const std::int64_t epoch = kT0_ns + SecondsToNs(kStartLeadS);
+  d.clock.on_advance = [&](std::int64_t now) {
+    d.exchange.mission = Status(MissionPhase::kRunning, epoch, now);
+    if (now >= epoch + 2 * kNsPerS) d.stop = true;
+  };
+  d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
+  const FlightResult r = d.Fly();
+  ASSERT_EQ(r.report.exit_reason, "interrupted");
+  const CpuByThread& c = r.report.cpu_percent_by_thread;
+  EXPECT_GT(c.control, 0.0);
+  EXPECT_GT(c.vehicle_model, 0.0);
+  EXPECT_GE(c.planner, 0.0);  // on a manual clock the flight may end before a replan runs
+  EXPECT_EQ(c.send, 0.0);     // the scripted exchange has no send thread
+  const double parts = c.control + c.planner + c.send + c.logs + c.middleware;
+  // the process's CPU was read a moment before the threads'
+  EXPECT_LE(parts, r.report.cpu_percent + 100.0 * 1e-3 / r.report.flight_s);
+  EXPECT_GT(parts, 0.5 * r.report.cpu_percent);
 }
 
 // sprr_agent --cpu: the process's threads (the ones started after it too) on one CPU.

@@ -238,6 +238,9 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
     EXPECT_LE(s["timing_ms"][stage].value("p50", 1e9), s["timing_ms"][stage].value("p99", -1.0));
   }
   EXPECT_GT(s["cpu_percent"].value("mean", 0.0), 0.0);
+  EXPECT_GT(s["cpu_percent"]["by_thread"].value("control", 0.0), 0.0);
+  EXPECT_LT(s["cpu_percent"].value("mean_without_vehicle_model", 1e9),
+            s["cpu_percent"].value("mean", 0.0));
   for (int id = 0; id < 5; ++id) {
     const std::string k = std::to_string(id);
     EXPECT_TRUE(fs::exists(run.dir / ("drone_" + k + ".csv"))) << id;
@@ -264,6 +267,15 @@ TEST(LaunchTest, DefaultScenarioCapturesSafelyAndRecordsTheRun) {
     EXPECT_EQ(static_cast<int>(replay.plans.size()), report.value("replans", -1)) << id;
     // AND its cores kept the kernel's own idle states (sprr_launch --cpu-latency-us off)
     EXPECT_EQ(report.value("cpu_latency_us", -2), -1) << id;
+    // AND it split its CPU by thread: every part ran, and together they are the process's
+    const nlohmann::json& by_thread = report["cpu_percent_by_thread"];
+    double parts = 0.0;
+    for (const char* part : {"control", "vehicle_model", "planner", "send", "middleware"})
+      EXPECT_GT(by_thread.value(part, 0.0), 0.0) << id << " " << part;
+    for (const char* part : {"control", "planner", "send", "logs", "middleware"})
+      parts += by_thread.value(part, 0.0);
+    EXPECT_LE(parts, report.value("cpu_percent", 0.0) + 0.01) << id;
+    EXPECT_GT(parts, 0.9 * report.value("cpu_percent", 0.0)) << id;
     // AND, its control loop real time, each drone ran on one CPU: drone k on the k-th of the
     // host's (sprr_launch --pin auto), at its core's share of the period (--tick-group)
     if (report.value("control_priority", 0) > 0) {

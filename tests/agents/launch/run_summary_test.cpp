@@ -390,6 +390,48 @@ TEST_F(RunSummaryTest, CountsTheDronesWhoseLoopsRanRealTime) {
   }
 }
 
+TEST_F(RunSummaryTest, CpuByThreadIsAveragedOverTheDronesThatSplitIt) {
+  // GIVEN drones without a split (reports of older runs)
+  RunSummaryView view = Write();
+  json s = ReadSummary(dir_.path());
+  // THEN the summary has none
+  EXPECT_TRUE(s["cpu_percent"]["by_thread"].is_null());
+  EXPECT_TRUE(s["cpu_percent"]["mean_without_vehicle_model"].is_null());
+  EXPECT_EQ(view.cpu_by_thread_drones, 0);
+  // AND with drones 0 and 1 splitting theirs, and drone 2's split missing a part, the means
+  // are over 0 and 1
+  const auto with_split = [](int id, double k) {
+    return json{{"id", id},
+                {"cpu_percent", 10.0 * k},
+                {"cpu_percent_by_thread",
+                 {{"control", 1.0 * k},
+                  {"vehicle_model", 0.25 * k},
+                  {"planner", 2.0 * k},
+                  {"send", 3.0 * k},
+                  {"logs", 0.5 * k},
+                  {"middleware", 3.5 * k}}}};
+  };
+  dir_.Write("drone_0.json", with_split(0, 1.0).dump());
+  dir_.Write("drone_1.json", with_split(1, 3.0).dump());
+  json partial = with_split(2, 100.0);
+  partial["cpu_percent_by_thread"].erase("send");
+  dir_.Write("drone_2.json", partial.dump());
+  view = Write();
+  s = ReadSummary(dir_.path());
+  EXPECT_EQ(view.cpu_by_thread_drones, 2);
+  const json& m = s["cpu_percent"]["by_thread"];
+  EXPECT_DOUBLE_EQ(m["control"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(m["vehicle_model"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(m["planner"].get<double>(), 4.0);
+  EXPECT_DOUBLE_EQ(m["send"].get<double>(), 6.0);
+  EXPECT_DOUBLE_EQ(m["logs"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(m["middleware"].get<double>(), 7.0);
+  EXPECT_DOUBLE_EQ(view.mean_cpu_by_thread.middleware, 7.0);
+  // AND without the simulated vehicle the drones took (10 - 0.25 + 30 - 0.75) / 2 %
+  EXPECT_DOUBLE_EQ(s["cpu_percent"]["mean_without_vehicle_model"].get<double>(), 19.5);
+  EXPECT_DOUBLE_EQ(view.mean_cpu_without_vehicle_percent, 19.5);
+}
+
 TEST_F(RunSummaryTest, CountsTheDronesThatBoundedTheirCoresIdleWakeUps) {
   // GIVEN drones whose reports say no CPU latency bound, or none at all
   RunSummaryView view = Write();

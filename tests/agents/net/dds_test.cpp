@@ -536,7 +536,7 @@ TEST(DdsExchange, PublishLeavesTheSendToItsThreadAndCountsTheSamplesThatGaveWay)
 TEST(DdsExchange, RunsItsSendThreadAtThePriorityAsked) {
   // GIVEN a drone's exchange
   DdsExchange drone(Options(229, "drone0"), Limits(0));
-  const auto send_policy = [] { return test::ThreadPolicy("sprr_send"); };
+  const auto send_policy = [] { return test::ThreadPolicy(kSendThreadName); };
 
   // THEN its send thread is a thread of its own, normally scheduled
   EXPECT_EQ(send_policy(), SCHED_OTHER);

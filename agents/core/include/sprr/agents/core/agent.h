@@ -84,6 +84,9 @@ struct AgentStats {
   int braking_plans = 0;
   int vehicle_faults = 0;
   double min_obstacle_clearance_m = 0.0;  ///< of the model, every control tick
+  /// Wall time spent in the vehicle model's steps, s: the SUNDIALS model standing in for the
+  /// hardware, a cost a real drone does not pay.
+  double vehicle_model_s = 0.0;
 };
 
 /// The replay file of the drone of `config` in run folder `dir` (run_files.h names it), its

@@ -34,6 +34,27 @@ std::int64_t SystemNowNs();
 void SetClockOffsetNs(std::int64_t offset_ns);
 /// CPU time of the whole process (every thread), seconds.
 double ProcessCpuSeconds();
+/// The names this stack gives its own threads (pthread_setname_np), so that top -H, perf and
+/// ThreadCpuTimes tell them from the middleware's: a drone's planner, its exchange's send
+/// thread, and the log writer. A drone's control loop runs on its process's main thread.
+inline constexpr const char* kPlannerThreadName = "sprr_planner";
+inline constexpr const char* kSendThreadName = "sprr_send";
+inline constexpr const char* kLogThreadName = "sprr_logs";
+/// The calling thread's id (gettid): what ThreadCpuTimes lists it under.
+int CurrentThreadId();
+/// One thread of this process and the CPU time it has run since it started.
+struct ThreadCpu {
+  int tid = 0;
+  double cpu_s = 0.0;
+  std::string name;  ///< ThreadName(tid), where the caller asks for it
+};
+/// Every thread of this process now (/proc/self/task) and its CPU time, read from its own CPU
+/// clock: a system call a thread and no file, so that a real-time loop can take it at its
+/// start and end. Names are left empty. Empty when /proc cannot tell; a thread that ends while
+/// it is read is left out.
+std::vector<ThreadCpu> ThreadCpuTimes();
+/// The name of thread tid of this process (/proc/self/task/<tid>/comm); empty if it has ended.
+std::string ThreadName(int tid);
 /// Puts the calling thread under SCHED_FIFO at `priority` (1..99), so that it preempts every
 /// normally scheduled thread of the host when it wakes: a flight controller's loop; 0 puts it
 /// back under the normal scheduler. Threads it starts afterwards inherit it. False with *error

@@ -136,6 +136,14 @@ class DeadlineMeter {
   std::uint64_t missed_ = 0;
 };
 
+/// Where this process's CPU went between two ThreadCpuTimes (the later one named), s, by
+/// thread: the one with id control_tid, the threads this stack names (kPlannerThreadName,
+/// kSendThreadName, kLogThreadName) and the rest, the middleware's. A thread started in
+/// between counts from zero; one that ended in between is not in `after`, so not in the split.
+/// vehicle_model is left 0: the thread times cannot tell it.
+CpuByThread SplitCpuByThread(const std::vector<ThreadCpu>& before,
+                             const std::vector<ThreadCpu>& after, int control_tid);
+
 struct FlightResult {
   int exit_code = kExitMissionOver;
   DroneReport report;

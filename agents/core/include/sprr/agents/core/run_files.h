@@ -79,6 +79,20 @@ struct DeadlineReports {
   DeadlineReport replan;
 };
 
+/// Where a drone's CPU went over its flight, % of a core, by thread: its control loop, and of
+/// that its vehicle model's steps (the SUNDIALS model standing in for the hardware, which a real
+/// drone does not pay); its planner; its exchange's send thread; its log writer; and the
+/// middleware's own threads (Fast DDS's receive, event and discovery threads). Together they are
+/// cpu_percent, less what a thread that ended during the flight ran.
+struct CpuByThread {
+  double control = 0.0;
+  double vehicle_model = 0.0;  ///< part of control
+  double planner = 0.0;
+  double send = 0.0;
+  double logs = 0.0;
+  double middleware = 0.0;
+};
+
 struct DroneReport {
   int id = 0;
   std::string role;  ///< "pursuer" or "evader"
@@ -87,6 +101,7 @@ struct DroneReport {
   double flight_s = 0.0;
   double cpu_s = 0.0;
   double cpu_percent = 0.0;
+  CpuByThread cpu_percent_by_thread;
   int control_priority = 0;  ///< SCHED_FIFO priority the control loop ran at, 0 normal
   int planner_priority = 0;  ///< SCHED_FIFO priority the planner thread ran at, 0 normal
   int send_priority = 0;     ///< SCHED_FIFO priority the exchange's send thread ran at, 0 normal
@@ -146,10 +161,13 @@ void SetMission(const MissionConfig& mission, RefereeReport* report);
 
 void to_json(nlohmann::json& j, const RejectReport& r);
 void to_json(nlohmann::json& j, const PeerEventRecord& e);
+void to_json(nlohmann::json& j, const CpuByThread& c);
 void to_json(nlohmann::json& j, const DroneReport& r);
 void to_json(nlohmann::json& j, const RefereeReport& r);
 /// Tolerant readers (see the file comment); false when j is not an object.
 bool FromJson(const nlohmann::json& j, RejectReport* r);
+/// False also when a part is missing.
+bool FromJson(const nlohmann::json& j, CpuByThread* c);
 bool FromJson(const nlohmann::json& j, DroneReport* r);
 bool FromJson(const nlohmann::json& j, RefereeReport* r);
 

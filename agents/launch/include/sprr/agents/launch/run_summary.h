@@ -21,6 +21,7 @@
 
 #include "sprr/agents/config/scenario.h"
 #include "sprr/agents/core/percentile.h"
+#include "sprr/agents/core/run_files.h"
 
 namespace sprr::agents {
 
@@ -95,6 +96,12 @@ struct RunSummaryView {
   double replan_p50_ms = 0.0;  ///< replan_cycle over all drones together
   double replan_p99_ms = 0.0;
   double mean_cpu_percent = 0.0;  ///< mean over the drones that reported it
+  /// The drones' CPU by thread (DroneReport::cpu_percent_by_thread), mean over the ones that
+  /// reported it, and how many did; and their CPU less the vehicle model's share, mean over the
+  /// same: what the flight software took, without the simulated hardware.
+  CpuByThread mean_cpu_by_thread;
+  int cpu_by_thread_drones = 0;
+  double mean_cpu_without_vehicle_percent = 0.0;
   /// Missed deadlines summed over the drones (DeadlineMeter), and the worst drone's p99
   /// lateness of its control ticks.
   std::uint64_t missed_control = 0;
@@ -139,9 +146,10 @@ struct RunSummaryView {
 /// realtime_planner_drones (the same of their planner threads), pinned_drones (whose process
 /// ran on one CPU), tick_phases (the distinct tick phases of those), cpu_latency {drones (that
 /// held the CPU latency QoS), us (the lowest bound held, null if none)}, cpu_percent {mean, max,
-/// by_drone}, drones, faults [{wall_ns, drone, action, noticed_by {K: s}, not_noticed_because {K:
-/// text}, a server's: process, peers_lost_after}], lost_drones, missing_at_start, missing_files,
-/// truncated_files.
+/// by_drone, by_thread {control, vehicle_model, planner, send, logs, middleware: the means},
+/// mean_without_vehicle_model}, drones, faults [{wall_ns, drone, action, noticed_by {K: s},
+/// not_noticed_because {K: text}, a server's: process, peers_lost_after}], lost_drones,
+/// missing_at_start, missing_files, truncated_files.
 ///
 /// noticed_by: for each drone K (other than the faulted one) whose report exists, the seconds
 /// from the fault's wall_ns to K's first peer event about the faulted drone at or after it —
