@@ -339,6 +339,19 @@ dds::DataReaderQos PerDroneReader(dds::DataReaderQos qos) {
   return qos;
 }
 
+// How many messages a writer (and a participant) encrypts with one session key before it derives
+// the next, where Fast DDS 2.9 would derive one every 32. Deriving one makes an OpenSSL key
+// (EVP_PKEY_new), which takes a global lock of OpenSSL's for writing; the receive threads derive
+// one for every sample they decrypt. A drone's send thread is real time and shares its core with
+// them: in three of eleven secured default runs it met that lock held, spun on it (glibc's
+// rwlock: perf had all its samples there) for about 0.9 s at priority 19, and starved the
+// drone's planner and receive threads, and those of the other drones on its core, until the
+// holder got to run (the kernel's fair server gives normal threads 50 ms a second). At 2^16 a
+// session spans minutes of a drone's samples, and its 64-bit random IV suffixes stay far from
+// colliding (about 2^-33 within one session).
+constexpr const char* kSessionBlocksProperty = "dds.sec.crypto.maxblockspersession";
+constexpr int kSessionBlocks = 1 << 16;
+
 // MANUAL_BY_TOPIC: every write asserts liveliness (AUTOMATIC is broken in Fast DDS 2.9).
 template <typename Qos>
 Qos ManualByTopic(Qos qos, const NetworkConfig& network) {
@@ -673,6 +686,7 @@ void DdsNode::Impl::AddSecurity(dds::DomainParticipantQos* qos) const {
   set("dds.sec.access.builtin.Access-Permissions.governance", file(files.governance));
   set("dds.sec.access.builtin.Access-Permissions.permissions", file(files.permissions));
   set("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+  set(kSessionBlocksProperty, std::to_string(kSessionBlocks));
 }
 
 dds::Topic* DdsNode::Impl::MakeTopic(dds::TopicDataType* type, const char* name) {
@@ -687,7 +701,11 @@ dds::Topic* DdsNode::Impl::MakeTopic(dds::TopicDataType* type, const char* name)
 }
 
 dds::DataWriter* DdsNode::Impl::MakeWriter(dds::Topic* topic, const dds::DataWriterQos& qos) {
-  dds::DataWriter* writer = publisher->create_datawriter(topic, qos, nullptr);
+  dds::DataWriterQos secured = qos;
+  if (!options.pki_dir.empty())
+    secured.properties().properties().emplace_back(kSessionBlocksProperty,
+                                                   std::to_string(kSessionBlocks));
+  dds::DataWriter* writer = publisher->create_datawriter(topic, secured, nullptr);
   if (writer == nullptr && !options.pki_dir.empty()) {
     const std::string member = options.member.empty() ? options.partition : options.member;
     throw InputError("security: the permissions of " + member + " (" +
