@@ -205,7 +205,7 @@ FlightResult MissionRunner::Run() {
   }
 
   double flight_s = 0.0, cpu_s = 0.0;
-  CpuByThread by_thread_s;
+  std::optional<CpuByThread> by_thread_s;  ///< none where /proc could not list the threads
   if (stop()) {
     report.exit_reason = "interrupted before the mission started";
   } else if (!mission || mission->phase == MissionPhase::kWaiting) {
@@ -395,9 +395,11 @@ FlightResult MissionRunner::Run() {
     if (report.send_priority > 0) exchange_->SetSendPriority(0, &error);
     if (report.control_priority > 0) SetRealtimePriority(0, &error);
     idle_bound.Release();
-    for (ThreadCpu& t : threads1) t.name = ThreadName(t.tid);
-    by_thread_s = SplitCpuByThread(threads0, threads1, CurrentThreadId());
-    by_thread_s.vehicle_model = model_s;
+    if (!threads0.empty() && !threads1.empty()) {
+      for (ThreadCpu& t : threads1) t.name = ThreadName(t.tid);
+      by_thread_s = SplitCpuByThread(threads0, threads1, CurrentThreadId());
+      by_thread_s->vehicle_model = model_s;
+    }
     {
       std::lock_guard<std::mutex> lock(state_mutex);
       report.deadlines = {control_deadlines.Report(), state_deadlines.Report(),
@@ -424,10 +426,12 @@ FlightResult MissionRunner::Run() {
   report.cpu_s = cpu_s;
   const double percent_per_s = flight_s > 0.0 ? 100.0 / flight_s : 0.0;
   report.cpu_percent = percent_per_s * cpu_s;
-  report.cpu_percent_by_thread = {
-      percent_per_s * by_thread_s.control, percent_per_s * by_thread_s.vehicle_model,
-      percent_per_s * by_thread_s.planner, percent_per_s * by_thread_s.send,
-      percent_per_s * by_thread_s.logs,    percent_per_s * by_thread_s.middleware};
+  if (by_thread_s) {
+    const CpuByThread& t = *by_thread_s;
+    report.cpu_percent_by_thread = CpuByThread{
+        percent_per_s * t.control, percent_per_s * t.vehicle_model, percent_per_s * t.planner,
+        percent_per_s * t.send,    percent_per_s * t.logs,          percent_per_s * t.middleware};
+  }
   report.replans = st.replans;
   report.unusable_regions = st.unusable_regions;
   report.failed_plans = st.failed_plans;

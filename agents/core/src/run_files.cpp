@@ -136,7 +136,8 @@ void to_json(json& j, const DroneReport& r) {
   j["flight_s"] = r.flight_s;
   j["cpu_s"] = r.cpu_s;
   j["cpu_percent"] = r.cpu_percent;
-  j["cpu_percent_by_thread"] = r.cpu_percent_by_thread;
+  j["cpu_percent_by_thread"] =
+      r.cpu_percent_by_thread ? json(*r.cpu_percent_by_thread) : json(nullptr);
   j["control_priority"] = r.control_priority;
   j["planner_priority"] = r.planner_priority;
   j["send_priority"] = r.send_priority;
@@ -209,8 +210,11 @@ bool FromJson(const json& j, DroneReport* r) {
   Take(j, "flight_s", &r->flight_s, a);
   Take(j, "cpu_s", &r->cpu_s, a);
   Take(j, "cpu_percent", &r->cpu_percent, a);
-  // Optional: reports of older runs have no breakdown.
-  if (!FromJson(j.value("cpu_percent_by_thread", json()), &r->cpu_percent_by_thread))
+  // Optional: reports of older runs have no split, nor has a drone that could not measure one.
+  CpuByThread by_thread;
+  if (FromJson(j.value("cpu_percent_by_thread", json()), &by_thread))
+    r->cpu_percent_by_thread = by_thread;
+  else
     a->insert("cpu_percent_by_thread");
   Take(j, "control_priority", &r->control_priority, a);
   Take(j, "planner_priority", &r->planner_priority, a);

@@ -390,8 +390,8 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
         cpu_values.push_back(report.cpu_percent);
         view.cpu_percent_by_drone[static_cast<std::size_t>(k)] = report.cpu_percent;
       }
-      if (report.Has("cpu_percent_by_thread")) {
-        const CpuByThread& c = report.cpu_percent_by_thread;
+      if (report.cpu_percent_by_thread) {
+        const CpuByThread& c = *report.cpu_percent_by_thread;
         CpuByThread& sum = view.mean_cpu_by_thread;
         sum.control += c.control;
         sum.vehicle_model += c.vehicle_model;

@@ -313,6 +313,7 @@ TEST(MissionRunnerTest, GivesUpOnASilentRefereeAndOnAStartThatNeverComes) {
   const FlightResult n = lonely.Fly();
   EXPECT_EQ(n.exit_code, kExitNoReferee);
   EXPECT_EQ(n.report.exit_reason, "no mission start from the referee");
+  EXPECT_FALSE(n.report.cpu_percent_by_thread.has_value());  // it never flew: no split
   EXPECT_NEAR(NsToSeconds(lonely.clock.NowNs() - kT0_ns),
               lonely.mission.peer_wait_s + kRefereeSilenceS + 2 * kStartLeadS, 0.1);
 }
@@ -586,7 +587,8 @@ TEST(MissionRunnerTest, SplitsItsFlightsCpuByThread) {
   d.exchange.mission = Status(MissionPhase::kRunning, epoch, kT0_ns);
   const FlightResult r = d.Fly();
   ASSERT_EQ(r.report.exit_reason, "interrupted");
-  const CpuByThread& c = r.report.cpu_percent_by_thread;
+  ASSERT_TRUE(r.report.cpu_percent_by_thread.has_value());
+  const CpuByThread& c = *r.report.cpu_percent_by_thread;
   EXPECT_GT(c.control, 0.0);
   EXPECT_GT(c.vehicle_model, 0.0);
   EXPECT_GE(c.planner, 0.0);  // on a manual clock the flight may end before a replan runs

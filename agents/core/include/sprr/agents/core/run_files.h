@@ -101,7 +101,8 @@ struct DroneReport {
   double flight_s = 0.0;
   double cpu_s = 0.0;
   double cpu_percent = 0.0;
-  CpuByThread cpu_percent_by_thread;
+  /// Absent (null) when /proc could not list the threads, or the drone never flew.
+  std::optional<CpuByThread> cpu_percent_by_thread;
   int control_priority = 0;  ///< SCHED_FIFO priority the control loop ran at, 0 normal
   int planner_priority = 0;  ///< SCHED_FIFO priority the planner thread ran at, 0 normal
   int send_priority = 0;     ///< SCHED_FIFO priority the exchange's send thread ran at, 0 normal
