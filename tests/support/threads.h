@@ -3,20 +3,17 @@
 
 #include <sched.h>
 
-#include <filesystem>
-#include <fstream>
 #include <string>
+
+#include "sprr/agents/core/clock.h"
 
 namespace sprr::test {
 
 /// The scheduling policy (SCHED_OTHER, SCHED_FIFO, ...) of this process's thread named
 /// `name`, or -1 when there is none.
 inline int ThreadPolicy(const std::string& name) {
-  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
-    std::ifstream comm(task.path() / "comm");
-    std::string got;
-    std::getline(comm, got);
-    if (got == name) return sched_getscheduler(std::stoi(task.path().filename()));
+  for (const agents::ThreadCpu& t : agents::ThreadCpuTimes()) {
+    if (agents::ThreadName(t.tid) == name) return sched_getscheduler(t.tid);
   }
   return -1;
 }

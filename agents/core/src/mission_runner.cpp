@@ -426,12 +426,7 @@ FlightResult MissionRunner::Run() {
   report.cpu_s = cpu_s;
   const double percent_per_s = flight_s > 0.0 ? 100.0 / flight_s : 0.0;
   report.cpu_percent = percent_per_s * cpu_s;
-  if (by_thread_s) {
-    const CpuByThread& t = *by_thread_s;
-    report.cpu_percent_by_thread = CpuByThread{
-        percent_per_s * t.control, percent_per_s * t.vehicle_model, percent_per_s * t.planner,
-        percent_per_s * t.send,    percent_per_s * t.logs,          percent_per_s * t.middleware};
-  }
+  if (by_thread_s) report.cpu_percent_by_thread = *by_thread_s * percent_per_s;
   report.replans = st.replans;
   report.unusable_regions = st.unusable_regions;
   report.failed_plans = st.failed_plans;

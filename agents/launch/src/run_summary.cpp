@@ -391,15 +391,9 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
         view.cpu_percent_by_drone[static_cast<std::size_t>(k)] = report.cpu_percent;
       }
       if (report.cpu_percent_by_thread) {
-        const CpuByThread& c = *report.cpu_percent_by_thread;
-        CpuByThread& sum = view.mean_cpu_by_thread;
-        sum.control += c.control;
-        sum.vehicle_model += c.vehicle_model;
-        sum.planner += c.planner;
-        sum.send += c.send;
-        sum.logs += c.logs;
-        sum.middleware += c.middleware;
-        view.mean_cpu_without_vehicle_percent += report.cpu_percent - c.vehicle_model;
+        view.mean_cpu_by_thread += *report.cpu_percent_by_thread;
+        view.mean_cpu_without_vehicle_percent +=
+            report.cpu_percent - report.cpu_percent_by_thread->vehicle_model;
         ++view.cpu_by_thread_drones;
       }
     } else {
@@ -524,11 +518,9 @@ RunSummaryView WriteRunSummary(const std::string& run_dir, const Scenario& scena
   json by_thread = nullptr;
   std::optional<double> without_vehicle;
   if (view.cpu_by_thread_drones > 0) {
-    CpuByThread& m = view.mean_cpu_by_thread;
     const double n = view.cpu_by_thread_drones;
-    for (double* part : {&m.control, &m.vehicle_model, &m.planner, &m.send, &m.logs, &m.middleware})
-      *part /= n;
-    by_thread = m;
+    view.mean_cpu_by_thread = view.mean_cpu_by_thread * (1.0 / n);
+    by_thread = view.mean_cpu_by_thread;
     view.mean_cpu_without_vehicle_percent /= n;
     without_vehicle = view.mean_cpu_without_vehicle_percent;
   } else {

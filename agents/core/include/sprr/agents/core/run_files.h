@@ -91,6 +91,20 @@ struct CpuByThread {
   double send = 0.0;
   double logs = 0.0;
   double middleware = 0.0;
+
+  CpuByThread& operator+=(const CpuByThread& o) {
+    control += o.control;
+    vehicle_model += o.vehicle_model;
+    planner += o.planner;
+    send += o.send;
+    logs += o.logs;
+    middleware += o.middleware;
+    return *this;
+  }
+  /// Every part times k (seconds into percent, a sum into a mean).
+  CpuByThread operator*(double k) const {
+    return {control * k, vehicle_model * k, planner * k, send * k, logs * k, middleware * k};
+  }
 };
 
 struct DroneReport {
